@@ -1,1 +1,25 @@
-"""Stabilization controller blocks of thesis chapter 3 (pure numerics: no FMI, files or boards)."""
+"""Stabilization controller blocks of thesis chapter 3 (pure numerics: no FMI, files or boards).
+
+- :class:`AxisParams` — parameters of one axis (Tables 7-9), flat ``<block>_<param>`` fields;
+- :class:`MultiAxisController`, :class:`TwoAxisController` — Figure 3.1 per axis, stepped by one
+  compiled call for all axes;
+- :data:`INPUT_NAMES` — columns of the measurement matrix passed to ``step``;
+- :mod:`controller.metrics` — stabilization accuracy (3.26) and forgetting sums (3.25).
+
+See ``docs/controller.md`` for the equations, the readings of the thesis and the deviations.
+"""
+
+from . import metrics
+from .core import INPUT_NAMES, OPTION_NAMES, MultiAxisController, TwoAxisController
+from .kernels import SIGNAL_NAMES
+from .params import AxisParams
+
+__all__ = [
+    "AxisParams",
+    "INPUT_NAMES",
+    "OPTION_NAMES",
+    "MultiAxisController",
+    "SIGNAL_NAMES",
+    "TwoAxisController",
+    "metrics",
+]

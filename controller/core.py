@@ -1,0 +1,272 @@
+"""Multi-axis controller: state layout, Python step wrapper, options, snapshot/restore.
+
+All numerics are in :mod:`controller.kernels`; one compiled call steps every axis. The state
+of all axes is one float64 buffer (so :meth:`MultiAxisController.snapshot` is an array copy);
+:attr:`MultiAxisController.state` gives named views into it for inspection.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from collections.abc import Mapping
+
+import numpy as np
+
+from . import kernels as K
+from .params import AxisParams
+
+INPUT_NAMES = ("command", "feedback", "rel_rate", "accel", "hull_rate")
+
+#: options that :meth:`MultiAxisController.set_option` accepts mid-run
+OPTION_NAMES = (
+    "tuner_enabled", "tuner_train", "ident_enabled", "ident_train", "emulator_enabled",
+    "friction_enabled", "friction_train", "ff_enabled", "ff_gain", "unbalance_enabled",
+    "supervisor_enabled", "pid_kp", "pid_ki", "pid_kd", "tuner_eta", "tuner_alpha",
+    "tuner_threshold", "ident_eta", "friction_eta", "friction_gain", "sign_dydu",
+)
+
+
+def _field_sizes(p: AxisParams) -> list[int]:
+    n, h = p.tuner_inputs, p.tuner_hidden
+    r = p.ident_order
+    fn, fh = p.friction_inputs, p.friction_hidden
+    sizes = {
+        "scalars": K.N_SCALARS,
+        "t_x": n, "t_w1": h * n, "t_b1": h, "t_w2": 3 * h, "t_b2": 3,
+        "t_dw1": h * n, "t_db1": h, "t_dw2": 3 * h, "t_db2": 3, "t_h": h, "t_o": 3, "t_d": 3,
+        "i_u": r + 1, "i_y": r, "i_w": 2 * r + 1, "i_dw": 2 * r + 1,
+        "e_u": r + 1, "e_y": r,
+        "f_x": fn, "f_w1": fh * fn, "f_b1": fh, "f_w2": fh, "f_b2": 1,
+        "f_dw1": fh * fn, "f_db1": fh, "f_dw2": fh, "f_db2": 1, "f_h": fh, "f_o": 1,
+        "f_xp": fn, "f_hp": fh, "f_op": 1,
+        "m_last": len(INPUT_NAMES),
+    }
+    return [sizes[name] for name in K.FIELD_NAMES]
+
+
+def param_row(p: AxisParams, dt: float) -> np.ndarray:
+    """The float64 parameter row the kernel reads (order = ``kernels.PARAM_NAMES``)."""
+    values = dataclasses.asdict(p)
+    values["dt"] = dt
+    return np.array([float(values[name]) for name in K.PARAM_NAMES], dtype=np.float64)
+
+
+def signal_names_for(p: AxisParams) -> tuple[str, ...]:
+    r = p.ident_order
+    return (K.SIGNAL_NAMES + tuple(f"arx_a{i}" for i in range(r + 1))
+            + tuple(f"arx_b{i}" for i in range(1, r + 1)))
+
+
+class MultiAxisController:
+    """The controller of Figure 3.1 for any number of axes, stepped by one compiled call.
+
+    Parameters
+    ----------
+    axes : dict[str, AxisParams]
+        Axis name -> parameters, in the order of the rows of ``meas`` in :meth:`step`.
+    dt : float
+        Control period in seconds.
+    seed : int
+        Seed of the initial network weights (uniform in the ranges of Tables 7 and 9).
+    """
+
+    def __init__(self, axes: Mapping[str, AxisParams], dt: float, seed: int = 0):
+        if not axes:
+            raise ValueError("MultiAxisController: at least one axis is required")
+        if not dt > 0:
+            raise ValueError(f"MultiAxisController: dt must be > 0, got {dt!r}")
+        for name, p in axes.items():
+            if not isinstance(p, AxisParams):
+                raise TypeError(f"MultiAxisController: axis {name!r} needs AxisParams, "
+                                f"got {type(p).__name__}")
+        self.dt = float(dt)
+        self.seed = int(seed)
+        self.axis_names: tuple[str, ...] = tuple(axes)
+        self.params: dict[str, AxisParams] = dict(axes)
+        naxes = len(self.axis_names)
+
+        sizes = [_field_sizes(self.params[a]) for a in self.axis_names]
+        offsets = np.zeros((naxes, K.N_FIELDS + 1), dtype=np.int64)
+        pos = 0
+        for i, sz in enumerate(sizes):
+            for f, n in enumerate(sz):
+                offsets[i, f] = pos
+                pos += n
+            offsets[i, K.N_FIELDS] = pos
+        self._offsets = offsets
+        self._buf = np.zeros(pos, dtype=np.float64)
+        self._params = np.stack([param_row(self.params[a], self.dt) for a in self.axis_names])
+        self.signal_names: dict[str, tuple[str, ...]] = {
+            a: signal_names_for(self.params[a]) for a in self.axis_names}
+        nsig = max(len(s) for s in self.signal_names.values())
+        self._sig = np.zeros((naxes, nsig), dtype=np.float64)
+        self.signals: list[np.ndarray] = [
+            self._sig[i, :len(self.signal_names[a])] for i, a in enumerate(self.axis_names)]
+        self.gain_scale = np.ones(naxes, dtype=np.float64)
+        self._u = np.zeros(naxes, dtype=np.float64)
+        self.state: dict[str, dict[str, np.ndarray]] = {
+            a: {name: self._buf[offsets[i, f]:offsets[i, f + 1]]
+                for f, name in enumerate(K.FIELD_NAMES)}
+            for i, a in enumerate(self.axis_names)}
+        self._init_state()
+        self._initial = self._buf.copy()
+        self._supervisors: list = [None] * naxes
+        self._sup_count = np.zeros(naxes, dtype=np.int64)
+        self._nstep = 0
+        self._sup_any = False
+        self._configure_supervisors()
+
+    # ------------------------------------------------------------------------------------
+    def _init_state(self) -> None:
+        self._buf[:] = 0.0
+        for i, a in enumerate(self.axis_names):
+            p = self.params[a]
+            st = self.state[a]
+            rng = np.random.default_rng([self.seed, i])
+            t = p.tuner_init_range
+            for name in ("t_w1", "t_b1", "t_w2", "t_b2"):
+                st[name][:] = rng.uniform(-t, t, st[name].size)
+            fr = p.friction_init_range
+            for name in ("f_w1", "f_b1", "f_w2", "f_b2"):
+                st[name][:] = rng.uniform(-fr, fr, st[name].size)
+            sc = st["scalars"]
+            sc[K.S_KP], sc[K.S_KI], sc[K.S_KD] = (p.tuner_kp_min, p.tuner_ki_min, p.tuner_kd_min) \
+                if p.tuner_enabled else (p.pid_kp, p.pid_ki, p.pid_kd)
+
+    def _configure_supervisors(self) -> None:
+        self._sup_period = np.ones(len(self.axis_names), dtype=np.int64)
+        for i, a in enumerate(self.axis_names):
+            p = self.params[a]
+            self._sup_period[i] = max(1, int(round(1.0 / (p.supervisor_rate_hz * self.dt))))
+            if p.supervisor_enabled and self._supervisors[i] is None:
+                from controller.supervisor import GainSupervisor
+
+                self._supervisors[i] = GainSupervisor(p, self.dt)
+        self._sup_any = any(self.params[a].supervisor_enabled for a in self.axis_names)
+
+    def _axis_index(self, axis: str | int) -> int:
+        if isinstance(axis, int):
+            if not 0 <= axis < len(self.axis_names):
+                raise IndexError(f"axis index {axis} out of range 0..{len(self.axis_names) - 1}")
+            return axis
+        try:
+            return self.axis_names.index(axis)
+        except ValueError:
+            raise KeyError(f"unknown axis {axis!r}; axes are {self.axis_names}") from None
+
+    # ------------------------------------------------------------------------------------
+    def step(self, meas: np.ndarray) -> np.ndarray:
+        """One control period for all axes.
+
+        Parameters
+        ----------
+        meas : ndarray, shape (naxes, 5), float64
+            Rows in axis order, columns :data:`INPUT_NAMES`.
+
+        Returns
+        -------
+        ndarray, shape (naxes,)
+            Actuator commands in [pid_u_min, pid_u_max] (never NaN). ``self.signals[i]``
+            holds the step's internal signals of axis ``i``.
+        """
+        K.step_all(self._buf, self._offsets, self._params, meas, self.gain_scale, self._u,
+                   self._sig)
+        self._nstep += 1
+        if self._sup_any:
+            self._run_supervisors()
+        return self._u.copy()
+
+    def _run_supervisors(self) -> None:
+        for i, a in enumerate(self.axis_names):
+            sup = self._supervisors[i]
+            if sup is None or not self.params[a].supervisor_enabled:
+                continue
+            if (self._nstep - 1) % self._sup_period[i]:
+                continue
+            sc = self.state[a]["scalars"]
+            r = self.params[a].ident_order
+            w = self.state[a]["i_w"]
+            scale = float(sup.check(float(sc[K.S_KP]), float(sc[K.S_KI]), float(sc[K.S_KD]),
+                                    w[:r + 1].copy(), w[r + 1:].copy(),
+                                    bool(sc[K.S_IREADY] > 0.5)))
+            if not np.isfinite(scale) or scale <= 0.0:
+                scale = self.gain_scale[i]  # ignore an invalid answer, keep the last scale
+            scale = min(scale, 1.0)
+            if scale < 1.0:
+                self._sup_count[i] += 1
+            self.gain_scale[i] = scale
+            self.signals[i][K.G_SUPN] = self._sup_count[i]
+
+    # ------------------------------------------------------------------------------------
+    def set_option(self, axis: str | int, name: str, value) -> None:
+        """Change an option of one axis mid-run (events); see :data:`OPTION_NAMES`."""
+        i = self._axis_index(axis)
+        a = self.axis_names[i]
+        if name not in OPTION_NAMES:
+            raise KeyError(f"set_option: unknown option {name!r} for axis {a!r}; "
+                           f"options are {', '.join(OPTION_NAMES)}")
+        p = dataclasses.replace(self.params[a], **{name: type(getattr(self.params[a], name))(
+            value)})
+        self.params[a] = p
+        self._params[i] = param_row(p, self.dt)
+        if name == "tuner_enabled" and not p.tuner_enabled:
+            sc = self.state[a]["scalars"]
+            sc[K.S_KP], sc[K.S_KI], sc[K.S_KD] = p.pid_kp, p.pid_ki, p.pid_kd
+        if name == "supervisor_enabled":
+            if not p.supervisor_enabled:
+                self.gain_scale[i] = 1.0
+            self._configure_supervisors()
+
+    def reset(self) -> None:
+        """Back to the state right after construction (same seed, same initial weights)."""
+        self._buf[:] = self._initial
+        self._sig[:] = 0.0
+        self.gain_scale[:] = 1.0
+        self._u[:] = 0.0
+        self._sup_count[:] = 0
+        self._nstep = 0
+
+    def snapshot(self) -> dict:
+        """Picklable copy of the whole state (weights, histories, momenta, options)."""
+        return {
+            "axis_names": self.axis_names,
+            "buf": self._buf.copy(),
+            "params": dict(self.params),
+            "gain_scale": self.gain_scale.copy(),
+            "sig": self._sig.copy(),
+            "u": self._u.copy(),
+            "nstep": self._nstep,
+            "sup_count": self._sup_count.copy(),
+            "supervisors": copy.deepcopy(self._supervisors),
+        }
+
+    def restore(self, snap: dict) -> None:
+        """Restore a :meth:`snapshot` taken from a controller of the same structure."""
+        if tuple(snap["axis_names"]) != self.axis_names or snap["buf"].shape != self._buf.shape:
+            raise ValueError("restore: snapshot is of a controller with different axes/sizes")
+        self._buf[:] = snap["buf"]
+        for i, a in enumerate(self.axis_names):
+            self.params[a] = snap["params"][a]
+            self._params[i] = param_row(self.params[a], self.dt)
+        self.gain_scale[:] = snap["gain_scale"]
+        self._sig[:] = snap["sig"]
+        self._u[:] = snap["u"]
+        self._nstep = int(snap["nstep"])
+        self._sup_count[:] = snap["sup_count"]
+        self._supervisors = copy.deepcopy(snap["supervisors"])
+        self._configure_supervisors()
+
+    def signal(self, axis: str | int, name: str) -> float:
+        """Current value of one signal (convenience; use ``signals`` in loops)."""
+        i = self._axis_index(axis)
+        return float(self.signals[i][self.signal_names[self.axis_names[i]].index(name)])
+
+
+class TwoAxisController(MultiAxisController):
+    """Elevation + traverse with the thesis defaults of Tables 7-9 (axes in that order)."""
+
+    def __init__(self, dt: float = 1e-3, seed: int = 0, elevation: AxisParams | None = None,
+                 traverse: AxisParams | None = None):
+        super().__init__({"elevation": elevation or AxisParams.elevation(),
+                          "traverse": traverse or AxisParams.traverse()}, dt=dt, seed=seed)

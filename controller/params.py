@@ -1,0 +1,163 @@
+"""Per-axis controller parameters: every entry of thesis Tables 7-9 plus block switches.
+
+Field names are flat, ``<block>_<param>``, with blocks ``pid``, ``unbalance``, ``tuner``,
+``ident``, ``emulator``, ``friction``, ``ff`` (disturbance feed-forward), ``supervisor`` and
+``health``. Each field carries its unit and meaning in ``dataclasses.fields(...)[i].metadata``
+(keys ``unit`` and ``doc``). Rates are in rad/s, torques in N·m, the actuator command ``u`` is
+a normalized torque demand in [-1, 1] (fraction of ``torque_max_nm``).
+
+``AxisParams.elevation()`` and ``AxisParams.traverse()`` return the thesis defaults (Tables 7,
+8, 9); override with ``dataclasses.replace``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+DEG = math.pi / 180.0
+
+
+def _f(default, unit: str, doc: str):
+    return field(default=default, metadata={"unit": unit, "doc": doc})
+
+
+@dataclass(frozen=True)
+class AxisParams:
+    """Parameters of one stabilization axis (thesis Figure 3.1, Tables 7-9).
+
+    See the module docstring for units; each field's ``metadata`` has ``unit`` and ``doc``.
+    """
+
+    # --- plant scaling and sign -------------------------------------------------------------
+    torque_max_nm: float = _f(10000.0, "N·m", "torque that u = 1 commands (actuator range)")
+    sign_dydu: float = _f(1.0, "-", "sign(dy(k+1)/du(k)) of eqs 3.15/3.40; +1 if wired right")
+
+    # --- discrete PID (3.1) -----------------------------------------------------------------
+    pid_kp: float = _f(2.0, "1/(rad/s)", "fixed proportional gain used when the tuner is off")
+    pid_ki: float = _f(0.1, "1/(rad/s)", "fixed integral gain (per sample) when the tuner is off")
+    pid_kd: float = _f(0.0, "1/(rad/s)", "fixed derivative gain (per sample) when tuner is off")
+    pid_u_min: float = _f(-1.0, "-", "lower actuator limit of the command u")
+    pid_u_max: float = _f(1.0, "-", "upper actuator limit of the command u")
+
+    # --- unbalance compensation (3.2) -------------------------------------------------------
+    unbalance_enabled: bool = _f(True, "-", "add u_unb = m*l*a_m/torque_max (eq 3.2)")
+    unbalance_mass_kg: float = _f(2200.0, "kg", "gun mass m of eq 3.2")
+    unbalance_cog_m: float = _f(0.12, "m", "COR-COG distance l along the line of sight, eq 3.2")
+
+    # --- neural PID tuner (3.3-3.25, Table 7) -----------------------------------------------
+    tuner_enabled: bool = _f(True, "-", "gains from the neural tuner (else pid_kp/ki/kd)")
+    tuner_train: bool = _f(True, "-", "back-propagation on; False freezes the weights")
+    tuner_inputs: int = _f(10, "-", "input neurons = taps of the error delay line (Table 7)")
+    tuner_hidden: int = _f(20, "-", "tanh neurons of the single hidden layer (Table 7)")
+    tuner_eta: float = _f(0.025, "-", "learning rate eta of eqs 3.16/3.23 (Table 7)")
+    tuner_alpha: float = _f(0.4, "-", "momentum alpha of eqs 3.16/3.23 (Table 7)")
+    tuner_kp_min: float = _f(0.0, "1/(rad/s)", "proportional gain lower limit (Table 7)")
+    tuner_kp_max: float = _f(5.0, "1/(rad/s)", "proportional gain upper limit (Table 7)")
+    tuner_ki_min: float = _f(0.0, "1/(rad/s)", "integral gain lower limit (Table 7)")
+    tuner_ki_max: float = _f(0.5, "1/(rad/s)", "integral gain upper limit (Table 7)")
+    tuner_kd_min: float = _f(0.0, "1/(rad/s)", "derivative gain lower limit (Table 7)")
+    tuner_kd_max: float = _f(1.0, "1/(rad/s)", "derivative gain upper limit (Table 7)")
+    tuner_init_range: float = _f(0.001, "-", "initial weights/biases uniform in +-this (Table 7)")
+    tuner_error_limit: float = _f(
+        0.05, "rad/s", "maximum allowable error (3.2.2): inputs are e/(2*limit), updates e/limit"
+    )
+    tuner_lambda: float = _f(0.95, "-", "forgetting term of the error sum, eq 3.25")
+    tuner_threshold: float = _f(
+        0.015, "rad/s", "train while |forgetting sum of errors| exceeds this (5.1.1)"
+    )
+
+    # --- neural linear system identifier (3.27-3.31, Table 8) -------------------------------
+    ident_enabled: bool = _f(True, "-", "run the ARX identifier")
+    ident_train: bool = _f(True, "-", "LMS training on (only above the activation speed)")
+    ident_order: int = _f(10, "-", "ARX order r of eq 3.27 (Table 8)")
+    ident_eta: float = _f(0.03, "-", "LMS learning rate eta of eq 3.31 (Table 8)")
+    ident_alpha: float = _f(0.4, "-", "momentum term of the LMS update (Table 8)")
+    ident_activation_speed: float = _f(
+        1.0 * DEG, "rad/s", "train only for |relative rate| above this (Table 8: 1 deg/s)"
+    )
+    ident_y_scale: float = _f(0.05, "rad/s", "rate that the model's output y is divided by")
+    ident_lambda: float = _f(0.99, "-", "forgetting term of the |identification error| sum")
+    ident_ready_threshold: float = _f(
+        1.0, "rad/s", "identifier ready when the forgetting sum of |error| falls below this"
+    )
+    ident_ready_min_train_s: float = _f(
+        5.0, "s", "and when it has trained at least this long (the sum starts at zero)"
+    )
+
+    # --- virtual linear emulator (3.3.1) ----------------------------------------------------
+    emulator_enabled: bool = _f(True, "-", "run the emulator once the identifier is ready")
+    emulator_y_limit: float = _f(
+        2.0, "rad/s", "an emulator output beyond this re-synchronises the emulator (guard)"
+    )
+
+    # --- neural friction compensator (3.32-3.48, Table 9) -----------------------------------
+    friction_enabled: bool = _f(True, "-", "apply the compensation (and allow its training)")
+    friction_train: bool = _f(True, "-", "back-propagation on (only below the activation speed)")
+    friction_inputs: int = _f(15, "-", "taps of the relative-rate delay line (Table 9)")
+    friction_hidden: int = _f(3, "-", "tanh neurons of the hidden layer (Table 9)")
+    friction_eta: float = _f(0.003, "-", "learning rate eta of eq 3.48 (Table 9)")
+    friction_alpha: float = _f(0.4, "-", "momentum alpha of eq 3.48 (Table 9)")
+    friction_gain: float = _f(0.4, "-", "output gain: estimate = gain*tanh(.) (Table 9)")
+    friction_init_range: float = _f(1e-4, "-", "initial weights uniform in +-this (Table 9)")
+    friction_activation_speed: float = _f(
+        1.0 * DEG, "rad/s", "train only for |relative rate| below this (Table 9: 1 deg/s)"
+    )
+    friction_speed_scale: float = _f(
+        1.0 * DEG, "rad/s", "relative rate that the network inputs are divided by"
+    )
+
+    # --- disturbance feed-forward (thesis 2.2, second generation) ---------------------------
+    ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
+    ff_gain: float = _f(1.0, "1/(rad/s)", "u_ff = -ff_gain * hull_rate")
+
+    # --- gain supervisor hook ----------------------------------------------------------------
+    supervisor_enabled: bool = _f(False, "-", "call controller.supervisor.GainSupervisor")
+    supervisor_rate_hz: float = _f(10.0, "Hz", "how often the supervisor checks the gains")
+    supervisor_gain_margin_db: float = _f(6.0, "dB", "required gain margin")
+    supervisor_phase_margin_deg: float = _f(45.0, "deg", "required phase margin")
+
+    # --- health guards ------------------------------------------------------------------------
+    health_weight_max: float = _f(
+        1e6, "-", "a weight beyond this magnitude counts as diverged (network frozen)"
+    )
+
+    def __post_init__(self) -> None:
+        for name, lo in (("tuner_inputs", 1), ("tuner_hidden", 1), ("ident_order", 1),
+                         ("friction_inputs", 1), ("friction_hidden", 1)):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < lo:
+                raise ValueError(f"AxisParams.{name}: expected an integer >= {lo}, got {v!r}")
+        for lo_name, hi_name in (("tuner_kp_min", "tuner_kp_max"), ("tuner_ki_min", "tuner_ki_max"),
+                                 ("tuner_kd_min", "tuner_kd_max"), ("pid_u_min", "pid_u_max")):
+            if not getattr(self, lo_name) <= getattr(self, hi_name):
+                raise ValueError(f"AxisParams.{lo_name} must not exceed {hi_name}")
+        for name in ("torque_max_nm", "tuner_error_limit", "ident_y_scale",
+                     "friction_speed_scale", "supervisor_rate_hz"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
+        if self.sign_dydu not in (1.0, -1.0):
+            raise ValueError(f"AxisParams.sign_dydu: expected +1 or -1, got {self.sign_dydu!r}")
+
+    @classmethod
+    def elevation(cls, **overrides) -> AxisParams:
+        """Thesis defaults for the elevation axis (Tables 7-9: Kp 0-5, friction gain 0.4)."""
+        return dataclasses.replace(cls(), **overrides)
+
+    @classmethod
+    def traverse(cls, **overrides) -> AxisParams:
+        """Thesis defaults for the traverse axis (Kp 0-10, friction gain 0.6, no unbalance)."""
+        base = cls(
+            torque_max_nm=40000.0,
+            tuner_kp_max=10.0,
+            friction_gain=0.6,
+            unbalance_enabled=False,
+            unbalance_mass_kg=0.0,
+            unbalance_cog_m=0.0,
+        )
+        return dataclasses.replace(base, **overrides)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in dataclasses.fields(cls))
