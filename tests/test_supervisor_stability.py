@@ -1,0 +1,156 @@
+"""GainSupervisor: its numpy stability test and margins against python-control."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import control
+import numpy as np
+import pytest
+
+from controller.supervisor import GainSupervisor, schur_stable
+from cosim.analysis.linear import analyze_loop, arx_tf, pid_tf
+
+DT = 1e-3
+Y_SCALE = 0.05
+
+
+def params(**kw):
+    base = dict(
+        supervisor_gain_margin_db=6.0,
+        supervisor_phase_margin_deg=45.0,
+        ident_y_scale=Y_SCALE,
+    )
+    base.update(kw)
+    return SimpleNamespace(**base)
+
+
+def random_model(rng, order=10):
+    """An order-r ARX model near the elevation rate plant (normalised output), 3.27."""
+    tm_j = rng.uniform(1.0, 6.0)  # Tmax/J, rad/s^2 per unit command
+    p = math.exp(-rng.uniform(0.0, 2.0) * DT)
+    extra = rng.uniform(0.0, 0.95, size=2)  # two fast stable poles (actuator-like lag)
+    poles = np.r_[p, extra]
+    den = np.real(np.poly(poles))
+    zeros = rng.uniform(-0.5, 0.5, size=2)
+    num = np.real(np.poly(zeros))
+    # DC gain of the rate plant tm_j / (s + c) sampled, in units of Y_SCALE
+    num = num * (tm_j * DT / Y_SCALE / (1 - p)) * np.polyval(den, 1.0) / np.polyval(num, 1.0)
+    a = np.zeros(order + 1)
+    b = np.zeros(order)
+    a[: len(num)] = num
+    b[: len(den) - 1] = den[1:]
+    # small LMS-like noise on the remaining weights
+    a[len(num):] += rng.normal(0, 1e-4, size=order + 1 - len(num))
+    return a, b
+
+
+def pc_stable(a, b, kp, ki, kd, scale):
+    G = arx_tf(a, b, DT, delay=1, gain=Y_SCALE)
+    C = pid_tf(kp, ki, kd, DT, scale=scale)
+    poles = control.feedback(C * G, 1).poles()
+    return float(np.max(np.abs(poles)))
+
+
+def test_schur_cohn_matches_roots_on_random_stable_and_unstable_polynomials():
+    rng = np.random.default_rng(3)
+    polys, expected = [], []
+    for _ in range(400):
+        n = int(rng.integers(1, 14))
+        r = rng.uniform(0.2, 1.3, size=n)
+        th = rng.uniform(0, np.pi, size=n)
+        roots = r * np.exp(1j * th)
+        roots[n // 2:] = r[n // 2:]  # mix real and complex pairs
+        p = np.real(np.poly(np.r_[roots[: n // 2], np.conj(roots[: n // 2]), roots[n // 2:]]))
+        rho = np.max(np.abs(np.roots(p)))
+        if abs(rho - 1) < 1e-6:
+            continue
+        polys.append(p)
+        expected.append(rho < 1)
+    got = [bool(schur_stable(p[None, :])[0]) for p in polys]
+    assert got == expected
+    assert 50 < sum(expected) < len(expected) - 50  # both kinds present
+    # batched form gives the same answers
+    width = max(len(p) for p in polys)
+    padded = np.array([np.r_[p, np.zeros(width - len(p))] for p in polys])
+    assert schur_stable(padded).tolist() == expected
+
+
+def test_supervisor_never_passes_a_gain_set_python_control_finds_unstable():
+    rng = np.random.default_rng(11)
+    sup = GainSupervisor(params(), DT)
+    unstable_in, intervened = 0, 0
+    for _ in range(120):
+        a, b = random_model(rng)
+        kp = rng.uniform(0, 5) * rng.choice([1, 20, 200])
+        ki = rng.uniform(0, 1) * rng.choice([0.1, 1, 10])
+        kd = rng.uniform(0, 1) * rng.choice([0, 1, 50])
+        rho1 = pc_stable(a, b, kp, ki, kd, 1.0)
+        unstable_in += rho1 >= 1
+        s = sup.check(kp, ki, kd, a, b, True)
+        assert 0 < s <= 1
+        intervened += s < 1
+        rho = pc_stable(a, b, kp, ki, kd, s)
+        if sup.feasible:
+            assert rho < 1, (kp, ki, kd, s, rho)
+        else:
+            assert s == sup.min_scale
+        if rho1 < 1 and s == 1.0:
+            pass  # stable at the tuner's gains and left alone
+    assert unstable_in >= 20 and intervened >= 20
+
+
+def test_supervisor_margins_match_python_control():
+    rng = np.random.default_rng(5)
+    sup = GainSupervisor(params(), DT, n_freq=400)
+    checked = 0
+    for _ in range(60):
+        a, b = random_model(rng)
+        kp, ki, kd = rng.uniform(0, 200), rng.uniform(0.01, 3), rng.uniform(0, 20)
+        r = sup.evaluate(kp, ki, kd, a, b, [1.0])[0]
+        la = analyze_loop(a, b, kp, ki, kd, DT, y_scale=Y_SCALE)
+        assert r["stable"] == la.stable
+        if not la.stable:
+            continue
+        checked += 1
+        m = la.margins
+        if math.isfinite(m.gm_up_db):
+            assert r["gm_db"] == pytest.approx(m.gm_up_db, abs=0.3)
+        if math.isfinite(m.pm_min_deg):
+            assert r["pm_deg"] == pytest.approx(m.pm_min_deg, abs=1.0)
+        # python-control's own phase margin, where it reports the same crossover
+        if np.isfinite(m.pm_deg) and abs(m.pm_deg - m.pm_min_deg) < 1e-3:
+            assert r["pm_deg"] == pytest.approx(m.pm_deg, abs=1.0)
+        if m.ms < 4.0:  # a coarse grid misses the peak of a sharp resonance; stability is exact
+            assert r["ms"] == pytest.approx(m.ms, rel=0.05)
+    assert checked >= 20
+
+
+def test_scaled_gains_meet_the_configured_margins():
+    rng = np.random.default_rng(2)
+    sup = GainSupervisor(params(supervisor_phase_margin_deg=40.0), DT)
+    a, b = random_model(rng)
+    kp, ki, kd = 2000.0, 2.0, 40.0
+    while pc_stable(a, b, kp, ki, kd, 1.0) < 1:  # raise until the loop is unstable
+        kp, ki, kd = 2 * kp, 2 * ki, 2 * kd
+    s = sup.check(kp, ki, kd, a, b, True)
+    assert s < 1 and sup.feasible and sup.interventions == 1
+    la = analyze_loop(a, b, kp, ki, kd, DT, scale=s, y_scale=Y_SCALE)
+    assert la.stable
+    assert la.margins.gm_up_db >= 6.0 - 0.2
+    assert la.margins.pm_min_deg >= 40.0 - 0.5
+    # bisection: a factor 3 % higher no longer meets them
+    r = sup.evaluate(kp, ki, kd, a, b, [s * 1.03])[0]
+    assert not r["ok"]
+
+
+def test_no_model_or_no_gains_means_no_intervention():
+    sup = GainSupervisor(params(), DT)
+    a, b = random_model(np.random.default_rng(0))
+    assert sup.check(1e6, 1e3, 1e3, a, b, False) == 1.0
+    assert sup.check(0.0, 0.0, 0.0, a, b, True) == 1.0
+    assert sup.interventions == 0
+    # non-finite weights: the smallest factor, flagged
+    assert sup.check(1.0, 0.1, 0.0, a * np.nan, b, True) == sup.min_scale
+    assert not sup.feasible
