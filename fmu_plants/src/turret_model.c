@@ -1,0 +1,661 @@
+/*
+ * TurretPlant model core (thesis 4.1). See docs/plant.md for the equations and parameters.
+ *
+ * Integration: fixed sub-steps of at most substep_s (default 0.25 ms) inside every
+ * communication step, semi-implicit (symplectic) Euler: velocities first from the forces at
+ * the start of the sub-step, then positions from the new velocities. It is explicit, cheap,
+ * keeps the undamped suspension's energy bounded (no numerical damping or growth), and is
+ * stable for the stiffest mode (wheel on ground + bump stop, ~165 rad/s: omega*h = 0.04).
+ * Coulomb friction is applied implicitly (velocity-level, as in time-stepping contact
+ * schemes): if the free velocity after the sub-step lies within the friction impulse the
+ * axis sticks with its relative rate exactly zero, else it slips with the full Coulomb
+ * torque. That gives true sticking at any step size without a stiff stick spring.
+ */
+#include "turret_model.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define TM_PI 3.14159265358979323846
+#define TM_G 9.80665
+#define DEG (TM_PI / 180.0)
+
+#define P(id) (s->r[R_##id])
+#define IP(id) (s->iv[I_##id])
+
+static const char *const real_names[] = {
+#define TV_NAME(id, name, caus, var, start, unit, desc) name,
+    TURRET_REALS(TV_NAME)
+};
+static const char *const int_names[] = {
+    TURRET_INTS(TV_NAME)
+#undef TV_NAME
+};
+
+static void logf_(TurretModel *m, int is_error, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+#include <stdarg.h>
+static void logf_(TurretModel *m, int is_error, const char *fmt, ...) {
+    char buf[512];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    if (m->log) m->log(m->log_ctx, is_error, buf);
+}
+
+/* ------------------------------------------------------------------ random numbers */
+
+static uint64_t splitmix64(uint64_t *state) {
+    uint64_t z = (*state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+static double uniform01(uint64_t *state) { /* in (0, 1) */
+    return ((double)(splitmix64(state) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
+}
+
+static double gaussian(uint64_t *state) {
+    double u1 = uniform01(state), u2 = uniform01(state);
+    return sqrt(-2.0 * log(u1)) * cos(2.0 * TM_PI * u2);
+}
+
+/* ------------------------------------------------------------------ terrain */
+
+static void fft_inplace(double *re, double *im, int n) { /* radix-2, e^{+i}, unnormalized */
+    for (int i = 1, j = 0; i < n; i++) {
+        int bit = n >> 1;
+        for (; j & bit; bit >>= 1) j ^= bit;
+        j ^= bit;
+        if (i < j) {
+            double t = re[i]; re[i] = re[j]; re[j] = t;
+            t = im[i]; im[i] = im[j]; im[j] = t;
+        }
+    }
+    for (int len = 2; len <= n; len <<= 1) {
+        double ang = 2.0 * TM_PI / len;
+        double wr = cos(ang), wi = sin(ang);
+        for (int i = 0; i < n; i += len) {
+            double cr = 1.0, ci = 0.0;
+            for (int k = 0; k < len / 2; k++) {
+                int a = i + k, b = i + k + len / 2;
+                double xr = re[b] * cr - im[b] * ci, xi = re[b] * ci + im[b] * cr;
+                re[b] = re[a] - xr; im[b] = im[a] - xi;
+                re[a] += xr; im[a] += xi;
+                double t = cr * wr - ci * wi;
+                ci = cr * wi + ci * wr;
+                cr = t;
+            }
+        }
+    }
+}
+
+static void terrain_key(const TurretState *s, double *key, int32_t *ikey) {
+    key[0] = P(APG_HEIGHT); key[1] = P(APG_LENGTH); key[2] = P(APG_SPACING);
+    key[3] = P(APG_LR_OFFSET); key[4] = P(SINUS_AMPLITUDE); key[5] = P(SINUS_WAVELENGTH);
+    key[6] = P(SINUS_PHASE_LR); key[7] = P(CONTACT_LENGTH); key[8] = 0.0; key[9] = 0.0;
+    key[10] = 0.0; key[11] = 0.0;
+    ikey[0] = IP(TERRAIN); ikey[1] = IP(SEED); ikey[2] = IP(ISO_CLASS);
+}
+
+static void terrain_free(TerrainTables *t) {
+    for (int k = 0; k < 2; k++) {
+        free(t->raw[k]); free(t->smooth[k]);
+        t->raw[k] = t->smooth[k] = NULL;
+    }
+    t->valid = 0;
+}
+
+static int terrain_build(TurretModel *m) {
+    TurretState *s = &m->s;
+    TerrainTables *t = &m->t;
+    double key[12];
+    int32_t ikey[3];
+    terrain_key(s, key, ikey);
+    if (t->valid && memcmp(key, t->key, sizeof key) == 0 && memcmp(ikey, t->ikey, sizeof ikey) == 0)
+        return 0;
+    terrain_free(t);
+    int kind = IP(TERRAIN);
+    double period = 1.0;
+    int n;
+    if (kind == 1) period = P(APG_SPACING);
+    else if (kind == 2) period = P(SINUS_WAVELENGTH);
+    if (kind == 3) {
+        n = TM_ISO_POINTS;
+        t->dx = 0.05;
+    } else if (kind == 0) {
+        n = 16;
+        t->dx = 1.0;
+    } else {
+        n = (int)ceil(period / 0.02);
+        if (n < 16) n = 16;
+        t->dx = period / n;
+    }
+    t->n = n;
+    t->inv_dx = 1.0 / t->dx;
+    for (int k = 0; k < 2; k++) {
+        t->raw[k] = (double *)calloc((size_t)n + 1, sizeof(double));
+        t->smooth[k] = (double *)calloc((size_t)n + 1, sizeof(double));
+        if (!t->raw[k] || !t->smooth[k]) {
+            terrain_free(t);
+            logf_(m, 1, "out of memory building the terrain tables (%d points)", n);
+            return -1;
+        }
+    }
+    if (kind == 1) {
+        double h = P(APG_HEIGHT), len = P(APG_LENGTH), off = P(APG_LR_OFFSET);
+        for (int k = 0; k < 2; k++) {
+            for (int i = 0; i < n; i++) {
+                double xs = i * t->dx - (k == 1 ? off : 0.0);
+                xs -= floor(xs / period) * period; /* bump centred in its period */
+                double u = (xs - 0.5 * (period - len)) / len;
+                t->raw[k][i] = (u >= 0.0 && u <= 1.0) ? h * sin(TM_PI * u) : 0.0;
+            }
+        }
+    } else if (kind == 2) {
+        double a = P(SINUS_AMPLITUDE), ph = P(SINUS_PHASE_LR) * DEG;
+        for (int i = 0; i < n; i++) {
+            double arg = 2.0 * TM_PI * i / n;
+            t->raw[0][i] = a * sin(arg);
+            t->raw[1][i] = a * sin(arg - ph);
+        }
+    } else if (kind == 3) {
+        /* ISO 8608: G_d(n) = G_d(n0) (n/n0)^-2, n0 = 0.1 cycle/m, class k: G_d(n0) =
+           16e-6 * 4^(k-1) m^3 (geometric mean of the class); random-phase synthesis over
+           0.011..2.83 cycle/m with amplitude sqrt(2 G_d dn) per spectral line. */
+        double g0 = 16e-6 * pow(4.0, IP(ISO_CLASS) - 1);
+        double length = n * t->dx, dn = 1.0 / length;
+        double *re = (double *)calloc((size_t)n, sizeof(double));
+        double *im = (double *)calloc((size_t)n, sizeof(double));
+        if (!re || !im) {
+            free(re); free(im); terrain_free(t);
+            logf_(m, 1, "out of memory synthesizing the ISO 8608 profile");
+            return -1;
+        }
+        uint64_t rs = 0x5EEDull ^ ((uint64_t)(uint32_t)IP(SEED) * 0x9E3779B97F4A7C15ull);
+        for (int k = 0; k < 2; k++) {
+            memset(re, 0, (size_t)n * sizeof(double));
+            memset(im, 0, (size_t)n * sizeof(double));
+            for (int j = 1; j < n / 2; j++) {
+                double phase = 2.0 * TM_PI * uniform01(&rs); /* drawn for every line */
+                double nf = j * dn;
+                if (nf < 0.011 || nf > 2.83) continue;
+                double amp = sqrt(2.0 * g0 * pow(nf / 0.1, -2.0) * dn);
+                re[j] = amp * cos(phase);
+                im[j] = amp * sin(phase);
+            }
+            fft_inplace(re, im, n);
+            for (int i = 0; i < n; i++) t->raw[k][i] = re[i];
+        }
+        free(re); free(im);
+    }
+    /* wheel and track bridging: moving average over contact_length_m (periodic) */
+    int w = (int)floor(P(CONTACT_LENGTH) * t->inv_dx + 0.5);
+    for (int k = 0; k < 2; k++) {
+        if (w <= 1 || kind == 0) {
+            memcpy(t->smooth[k], t->raw[k], (size_t)n * sizeof(double));
+        } else {
+            int half = w / 2;
+            double sum = 0.0;
+            for (int j = -half; j < w - half; j++) sum += t->raw[k][((j % n) + n) % n];
+            for (int i = 0; i < n; i++) {
+                t->smooth[k][i] = sum / w;
+                sum += t->raw[k][(i + w - half) % n] - t->raw[k][((i - half) % n + n) % n];
+            }
+        }
+        t->raw[k][n] = t->raw[k][0];
+        t->smooth[k][n] = t->smooth[k][0];
+    }
+    memcpy(t->key, key, sizeof key);
+    memcpy(t->ikey, ikey, sizeof ikey);
+    t->valid = 1;
+    return 0;
+}
+
+/* Height and slope (dh/dx) of both tracks at distance xs; the profile starts at
+   terrain_start_m with a 5 m linear ramp-in. */
+static inline void terrain_at(const TerrainTables *t, const double *const tab[2], double start,
+                              double xs, double *hl, double *hr, double *sl, double *sr) {
+    double d = xs - start;
+    if (d <= 0.0) {
+        *hl = *hr = *sl = *sr = 0.0;
+        return;
+    }
+    double ramp = 1.0, dramp = 0.0;
+    if (d < 5.0) {
+        ramp = d * 0.2;
+        dramp = 0.2;
+    }
+    double q = d * t->inv_dx;
+    double per = floor(q / t->n);
+    q -= per * t->n;
+    int i = (int)q;
+    if (i >= t->n) i = t->n - 1;
+    double f = q - i;
+    double l0 = tab[0][i], l1 = tab[0][i + 1], r0 = tab[1][i], r1 = tab[1][i + 1];
+    double l = l0 + f * (l1 - l0), r = r0 + f * (r1 - r0);
+    *hl = ramp * l;
+    *hr = ramp * r;
+    *sl = ramp * (l1 - l0) * t->inv_dx + dramp * l;
+    *sr = ramp * (r1 - r0) * t->inv_dx + dramp * r;
+}
+
+/* ------------------------------------------------------------------ parameters */
+
+TurretModel *tm_new(tm_logger log, void *log_ctx) {
+    TurretModel *m = (TurretModel *)calloc(1, sizeof(TurretModel));
+    if (!m) return NULL;
+    m->log = log;
+    m->log_ctx = log_ctx;
+    tm_set_defaults(m);
+    return m;
+}
+
+void tm_free(TurretModel *m) {
+    if (!m) return;
+    terrain_free(&m->t);
+    free(m);
+}
+
+void tm_set_defaults(TurretModel *m) {
+    TurretState *s = &m->s;
+    memset(s, 0, sizeof *s);
+    s->magic = TM_STATE_MAGIC;
+    s->size = (uint32_t)sizeof(TurretState);
+#define TV_START_R(id, name, caus, var, start, unit, desc) s->r[R_##id] = (start);
+#define TV_START_I(id, name, caus, var, start, unit, desc) s->iv[I_##id] = (start);
+    TURRET_REALS(TV_START_R)
+    TURRET_INTS(TV_START_I)
+#undef TV_START_R
+#undef TV_START_I
+}
+
+int tm_is_input_real(size_t index) { return index <= R_INERTIA_SCALE_TR; }
+int tm_is_input_int(size_t index) { (void)index; return 0; }
+
+int tm_check_real(TurretModel *m, size_t index, double v) {
+    if (!isfinite(v)) {
+        logf_(m, 1, "%s: value %g is not finite", real_names[index], v);
+        return -1;
+    }
+    switch (index) {
+    case R_FRICTION_SCALE_EL: case R_FRICTION_SCALE_TR:
+        if (v < 0.0) {
+            logf_(m, 1, "%s = %g: must be >= 0", real_names[index], v);
+            return -1;
+        }
+        break;
+    case R_INERTIA_SCALE_EL: case R_INERTIA_SCALE_TR:
+        if (!(v > 0.0)) {
+            logf_(m, 1, "%s = %g: must be > 0", real_names[index], v);
+            return -1;
+        }
+        break;
+    default: break;
+    }
+    return 0;
+}
+
+#define REQUIRE(cond, fmt, ...)                                                  \
+    do {                                                                         \
+        if (!(cond)) {                                                           \
+            logf_(m, 1, "bad parameter: " fmt, __VA_ARGS__);                     \
+            return -1;                                                           \
+        }                                                                        \
+    } while (0)
+
+static int check_parameters(TurretModel *m) {
+    TurretState *s = &m->s;
+    for (size_t i = 0; i < N_REALS; i++)
+        if (tm_check_real(m, i, s->r[i])) return -1;
+#define POS(id) REQUIRE(P(id) > 0.0, "%s = %g must be > 0", real_names[R_##id], P(id))
+#define NONNEG(id) REQUIRE(P(id) >= 0.0, "%s = %g must be >= 0", real_names[R_##id], P(id))
+    POS(J_EL); NONNEG(GUN_MASS); POS(MAX_TORQUE_EL); NONNEG(FRICTION_EL); NONNEG(VISCOUS_EL);
+    NONNEG(EL_STOP_K); NONNEG(EL_STOP_C);
+    POS(J_TR); POS(MAX_TORQUE_TR); NONNEG(FRICTION_TR); NONNEG(VISCOUS_TR); NONNEG(CURRENT_TAU);
+    POS(VEHICLE_MASS); POS(WHEEL_MASS); POS(PITCH_INERTIA); POS(ROLL_INERTIA);
+    POS(WHEEL_SPACING); POS(TRACK_WIDTH); POS(SPRING_RATE); NONNEG(DAMPER_RATE);
+    POS(WHEEL_TRAVEL); NONNEG(BUMP_K); POS(GROUND_K); NONNEG(GROUND_C); NONNEG(CONTACT_LENGTH);
+    NONNEG(TERRAIN_START); NONNEG(APG_HEIGHT); POS(APG_LENGTH); POS(APG_SPACING);
+    NONNEG(SINUS_AMPLITUDE); POS(SINUS_WAVELENGTH); NONNEG(PATH_HEADING_AMP);
+    POS(PATH_WAVELENGTH); NONNEG(GYRO_NOISE_SIGMA); NONNEG(GYRO_NOISE_MAX); NONNEG(GYRO_QUANT);
+    POS(SUBSTEP);
+#undef POS
+#undef NONNEG
+    REQUIRE(P(STICTION_RATIO_EL) >= 1.0, "stiction_ratio_el = %g must be >= 1", P(STICTION_RATIO_EL));
+    REQUIRE(P(STICTION_RATIO_TR) >= 1.0, "stiction_ratio_tr = %g must be >= 1", P(STICTION_RATIO_TR));
+    REQUIRE(P(EL_MIN) < P(EL_MAX), "elevation_min_deg = %g must be below elevation_max_deg = %g",
+            P(EL_MIN), P(EL_MAX));
+    REQUIRE(P(INIT_ELEVATION) >= P(EL_MIN) && P(INIT_ELEVATION) <= P(EL_MAX),
+            "initial_elevation_deg = %g outside the stops [%g, %g]", P(INIT_ELEVATION), P(EL_MIN),
+            P(EL_MAX));
+    REQUIRE(P(APG_LENGTH) <= P(APG_SPACING), "apg_length_m = %g longer than apg_spacing_m = %g",
+            P(APG_LENGTH), P(APG_SPACING));
+    REQUIRE(P(SUBSTEP) <= 0.01, "substep_s = %g must be <= 0.01 s for the stiff contact", P(SUBSTEP));
+    double ms = P(VEHICLE_MASS) - TM_WHEELS * P(WHEEL_MASS);
+    REQUIRE(ms > 0.0, "vehicle_mass_kg = %g must exceed the %d wheel masses", P(VEHICLE_MASS),
+            TM_WHEELS);
+    REQUIRE(IP(TERRAIN) >= 0 && IP(TERRAIN) <= 3, "terrain = %d must be 0 (flat), 1 (apg), "
+            "2 (sinus) or 3 (iso8608)", IP(TERRAIN));
+    REQUIRE(IP(ISO_CLASS) >= 1 && IP(ISO_CLASS) <= 8, "iso_class = %d must be 1..8 (A..H)",
+            IP(ISO_CLASS));
+    REQUIRE(IP(PATH) == 0 || IP(PATH) == 1, "path = %d must be 0 (straight) or 1 (slalom)", IP(PATH));
+    REQUIRE(IP(DAMPER_MASK) >= 0 && IP(DAMPER_MASK) < 128, "damper_mask = %d must be 0..127",
+            IP(DAMPER_MASK));
+    REQUIRE(IP(DAC_BITS) >= 0 && IP(DAC_BITS) <= 30, "dac_bits = %d must be 0..30", IP(DAC_BITS));
+    double sag = ms * TM_G / (TM_WHEELS * P(SPRING_RATE));
+    REQUIRE(sag < P(WHEEL_TRAVEL), "static spring deflection %g m exceeds wheel_travel_m = %g",
+            sag, P(WHEEL_TRAVEL));
+    return 0;
+}
+
+/* ------------------------------------------------------------------ dynamics */
+
+typedef struct {      /* derived constants of one sub-step */
+    double ms, mw, iyy, ixx, k, kb, travel, kg, cg, c[TM_WHEELS];
+    double xs[TM_WHEELS], ys[TM_WHEELS];
+} Hull;
+
+static void hull_constants(const TurretState *s, Hull *h) {
+    h->ms = P(VEHICLE_MASS) - TM_WHEELS * P(WHEEL_MASS);
+    h->mw = P(WHEEL_MASS);
+    h->iyy = P(PITCH_INERTIA);
+    h->ixx = P(ROLL_INERTIA);
+    h->k = P(SPRING_RATE);
+    h->kb = P(BUMP_K);
+    h->travel = P(WHEEL_TRAVEL);
+    h->kg = P(GROUND_K);
+    h->cg = P(GROUND_C);
+    for (int j = 0; j < TM_STATIONS; j++) {
+        double xj = (3 - j) * P(WHEEL_SPACING); /* station 1 (j = 0) is the front */
+        double cj = (IP(DAMPER_MASK) >> j) & 1 ? P(DAMPER_RATE) : 0.0;
+        for (int side = 0; side < 2; side++) {
+            int i = side * TM_STATIONS + j;
+            h->xs[i] = xj;
+            h->ys[i] = side == 0 ? 0.5 * P(TRACK_WIDTH) : -0.5 * P(TRACK_WIDTH);
+            h->c[i] = cj;
+        }
+    }
+}
+
+/* Hull and wheel accelerations at the current state. Returns the number of wheels in contact
+   and, if energy != NULL, the mechanical energy (without the static equilibrium offset). */
+static int hull_accel(const TurretModel *m, const Hull *h, double v, double *zdd, double *thdd,
+                      double *phdd, double *wdd, double *energy) {
+    const TurretState *s = &m->s;
+    const double *const tab[2] = {m->t.smooth[0], m->t.smooth[1]};
+    double fz = 0.0, my = 0.0, mx = 0.0, pe = 0.0;
+    int contacts = 0;
+    for (int j = 0; j < TM_STATIONS; j++) {
+        double gl, gr, sl, sr;
+        terrain_at(&m->t, tab, P(TERRAIN_START), s->x + h->xs[j], &gl, &gr, &sl, &sr);
+        for (int side = 0; side < 2; side++) {
+            int i = side * TM_STATIONS + j;
+            double ground = side == 0 ? gl : gr, gslope = side == 0 ? sl : sr;
+            double zs = s->z + h->xs[i] * s->th + h->ys[i] * s->ph;
+            double zsd = s->zd + h->xs[i] * s->thd + h->ys[i] * s->phd;
+            double d = s->w[i] - zs, dd = s->wd[i] - zsd;
+            double f = h->k * d + h->c[i] * dd;
+            double over = d - h->travel;
+            if (over > 0.0) f += h->kb * over; /* bump stop: pushes wheel and hull apart */
+            double pen = ground - s->w[i], fg = 0.0;
+            if (pen > 0.0) {
+                fg = h->kg * pen + h->cg * (gslope * v - s->wd[i]);
+                if (fg < 0.0) fg = 0.0; /* the ground never pulls */
+                contacts++;
+            }
+            fz += f;
+            my += h->xs[i] * f;
+            mx += h->ys[i] * f;
+            wdd[i] = (fg - f) / h->mw - TM_G;
+            if (energy) {
+                pe += 0.5 * h->k * d * d + h->mw * TM_G * s->w[i];
+                if (over > 0.0) pe += 0.5 * h->kb * over * over;
+                if (pen > 0.0) pe += 0.5 * h->kg * pen * pen;
+                pe += 0.5 * h->mw * s->wd[i] * s->wd[i];
+            }
+        }
+    }
+    *zdd = fz / h->ms - TM_G;
+    *thdd = my / h->iyy;
+    *phdd = mx / h->ixx;
+    if (energy)
+        *energy = pe + h->ms * TM_G * s->z + 0.5 * h->ms * s->zd * s->zd +
+                  0.5 * h->iyy * s->thd * s->thd + 0.5 * h->ixx * s->phd * s->phd;
+    return contacts;
+}
+
+/* Heading of the path and its first two derivatives with respect to distance. */
+static inline void path_heading(const TurretState *s, double *psi_x, double *psi_xx) {
+    if (IP(PATH) == 0) {
+        *psi_x = *psi_xx = 0.0;
+        return;
+    }
+    double kw = 2.0 * TM_PI / P(PATH_WAVELENGTH), a = P(PATH_HEADING_AMP) * DEG;
+    double arg = kw * s->x;
+    *psi_x = a * kw * cos(arg);
+    *psi_xx = -a * kw * kw * sin(arg);
+}
+
+/* Implicit Coulomb friction with sticking for one axis: returns the new relative rate and
+   stores the applied friction torque. */
+static inline double friction_step(double rate, double tnf, double j, double h, double tc,
+                                   double ts, double *tf) {
+    double vfree = rate + h * tnf / j;
+    double limit = (rate == 0.0 ? ts : tc) * h / j;
+    if (fabs(vfree) <= limit) {
+        *tf = -j * vfree / h;
+        return 0.0;
+    }
+    double sgn = vfree > 0.0 ? 1.0 : -1.0;
+    *tf = -sgn * tc;
+    return vfree - sgn * tc * h / j;
+}
+
+/* specific force at the trunnions perpendicular to the bore (hull frame, small angles) */
+static inline double trunnion_accel(const TurretState *s, double zdd, double thdd, double phdd,
+                                    double psid, double psidd, double v) {
+    double ca = cos(s->tr), sa = sin(s->tr), ce = cos(s->el), se = sin(s->el);
+    double xt = P(RING_X) + P(TRUNNION_OFFSET) * ca, yt = P(TRUNNION_OFFSET) * sa;
+    double zt = P(TRUNNION_HEIGHT);
+    double fx = -thdd * zt - psidd * yt + TM_G * sin(s->th);
+    double fy = psidd * xt - phdd * zt + v * psid + TM_G * sin(s->ph);
+    double fz = zdd + thdd * xt + phdd * yt + TM_G * cos(s->th) * cos(s->ph);
+    return -se * ca * fx - se * sa * fy + ce * fz;
+}
+
+static inline double quantize(double x, double q) { return q > 0.0 ? q * floor(x / q + 0.5) : x; }
+
+static void update_outputs(TurretModel *m) {
+    TurretState *s = &m->s;
+    double v = P(SPEED_KMH) / 3.6, psi_x, psi_xx;
+    path_heading(s, &psi_x, &psi_xx);
+    double psid = psi_x * v;
+    double ca = cos(s->tr), sa = sin(s->tr);
+    double hull_el = s->thd * ca + s->phd * sa;
+    double gyro[4] = {hull_el + s->eld, psid + s->trd, hull_el, psid};
+    double sigma = P(GYRO_NOISE_SIGMA) * DEG, bound = P(GYRO_NOISE_MAX) * DEG;
+    double q = P(GYRO_QUANT) * DEG;
+    for (int k = 0; k < 4; k++) {
+        if (sigma > 0.0) {
+            double n = sigma * gaussian(&s->rng);
+            if (bound > 0.0) n = n > bound ? bound : (n < -bound ? -bound : n);
+            gyro[k] += n;
+        }
+        gyro[k] = quantize(gyro[k], q);
+    }
+    P(GYRO_EL) = gyro[0];
+    P(GYRO_TR) = gyro[1];
+    P(HULL_RATE_EL) = gyro[2];
+    P(HULL_RATE_TR) = gyro[3];
+    P(REL_RATE_EL) = s->eld;
+    P(REL_RATE_TR) = s->trd;
+    P(REL_ANGLE_EL) = s->el;
+    P(REL_ANGLE_TR) = s->tr;
+    P(ACCEL_EL) = s->accel_el;
+    P(FRICTION_TORQUE_EL) = s->tf_el - P(VISCOUS_EL) * s->eld;
+    P(FRICTION_TORQUE_TR) = s->tf_tr - P(VISCOUS_TR) * s->trd;
+    P(UNBALANCE_TORQUE_EL) = s->tunb;
+    P(MOTOR_TORQUE_EL) = s->tm_el;
+    P(MOTOR_TORQUE_TR) = s->tm_tr;
+    P(HULL_BOUNCE) = s->z - s->z_eq;
+    P(HULL_PITCH) = s->th;
+    P(HULL_ROLL) = s->ph;
+    P(HULL_BOUNCE_RATE) = s->zd;
+    P(HULL_PITCH_RATE) = s->thd;
+    P(HULL_ROLL_RATE) = s->phd;
+    P(HULL_YAW_RATE) = psid;
+    P(DISTANCE) = s->x;
+    P(HULL_SAG) = -s->z;
+    s->lazy_valid = 0;
+    double gl, gr, sl, sr;
+    const double *const raw[2] = {m->t.raw[0], m->t.raw[1]};
+    terrain_at(&m->t, raw, P(TERRAIN_START), s->x, &gl, &gr, &sl, &sr);
+    P(TERRAIN_LEFT) = gl;
+    P(TERRAIN_RIGHT) = gr;
+}
+
+void tm_lazy_outputs(TurretModel *m) {
+    TurretState *s = &m->s;
+    if (s->lazy_valid || !s->initialized) return;
+    Hull h;
+    hull_constants(s, &h);
+    double wdd[TM_WHEELS], zdd, thdd, phdd, e;
+    int contacts = hull_accel(m, &h, P(SPEED_KMH) / 3.6, &zdd, &thdd, &phdd, wdd, &e);
+    P(HULL_ENERGY) = e - s->e_eq;
+    P(WHEELS_IN_CONTACT) = contacts;
+    s->lazy_valid = 1;
+}
+
+int tm_initialize(TurretModel *m) {
+    TurretState *s = &m->s;
+    if (check_parameters(m)) return -1;
+    if (terrain_build(m)) return -1;
+    Hull h;
+    hull_constants(s, &h);
+    /* static equilibrium on flat ground (the course starts flat) */
+    double pen0 = (h.ms / TM_WHEELS + h.mw) * TM_G / h.kg;
+    double d0 = h.ms * TM_G / (TM_WHEELS * h.k);
+    s->time = 0.0;
+    s->x = 0.0;
+    s->z_eq = -pen0 - d0;
+    s->z = s->z_eq;
+    s->zd = s->th = s->thd = s->ph = s->phd = 0.0;
+    for (int i = 0; i < TM_WHEELS; i++) {
+        s->w[i] = -pen0;
+        s->wd[i] = 0.0;
+    }
+    double wdd[TM_WHEELS], zdd, thdd, phdd, e;
+    hull_accel(m, &h, 0.0, &zdd, &thdd, &phdd, wdd, &e);
+    s->e_eq = e;
+    s->z += P(INIT_BOUNCE);
+    s->th = P(INIT_PITCH) * DEG;
+    s->ph = P(INIT_ROLL) * DEG;
+    s->el = P(INIT_ELEVATION) * DEG;
+    s->tr = P(INIT_TRAVERSE) * DEG;
+    s->eld = s->trd = 0.0;
+    s->tm_el = s->tm_tr = s->tf_el = s->tf_tr = 0.0;
+    s->zdd = s->thdd = s->phdd = 0.0;
+    s->accel_el = trunnion_accel(s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    s->tunb = -P(GUN_MASS) * P(GUN_COG) * s->accel_el;
+    s->rng = 0xA5A5ull ^ ((uint64_t)(uint32_t)IP(SEED) * 0xD1B54A32D192ED03ull);
+    s->initialized = 1;
+    update_outputs(m);
+    return 0;
+}
+
+int tm_state_restored(TurretModel *m) {
+    if (!m->s.initialized) return 0;
+    return terrain_build(m);
+}
+
+static inline double command(double u, int bits) {
+    if (u > 1.0) u = 1.0;
+    if (u < -1.0) u = -1.0;
+    if (bits > 0) {
+        double q = 2.0 / (double)(1 << bits);
+        u = q * floor(u / q + 0.5);
+        if (u > 1.0) u = 1.0;
+    }
+    return u;
+}
+
+int tm_do_step(TurretModel *m, double H) {
+    TurretState *s = &m->s;
+    if (!(H > 0.0) || !isfinite(H)) {
+        logf_(m, 1, "doStep: communication step size %g must be finite and > 0", H);
+        return -1;
+    }
+    for (size_t i = 0; i <= R_INERTIA_SCALE_TR; i++)
+        if (tm_check_real(m, i, s->r[i])) return -1;
+    int n = (int)ceil(H / P(SUBSTEP) - 1e-9);
+    if (n < 1) n = 1;
+    double h = H / n;
+    Hull hc;
+    hull_constants(s, &hc);
+    double v = P(SPEED_KMH) / 3.6;
+    double jel = P(J_EL) * P(INERTIA_SCALE_EL), jtr = P(J_TR) * P(INERTIA_SCALE_TR);
+    double tcel = P(FRICTION_EL) * P(FRICTION_SCALE_EL), tctr = P(FRICTION_TR) * P(FRICTION_SCALE_TR);
+    double tsel = tcel * P(STICTION_RATIO_EL), tstr = tctr * P(STICTION_RATIO_TR);
+    double tcmd_el = command(P(U_EL), IP(DAC_BITS)) * P(MAX_TORQUE_EL);
+    double tcmd_tr = command(P(U_TR), IP(DAC_BITS)) * P(MAX_TORQUE_TR);
+    double lag = P(CURRENT_TAU) > 0.0 ? 1.0 - exp(-h / P(CURRENT_TAU)) : 1.0;
+    double ml = P(GUN_MASS) * P(GUN_COG);
+    double elmin = P(EL_MIN) * DEG, elmax = P(EL_MAX) * DEG;
+    double wdd[TM_WHEELS], zdd, thdd, phdd;
+    for (int k = 0; k < n; k++) {
+        hull_accel(m, &hc, v, &zdd, &thdd, &phdd, wdd, NULL);
+        double psi_x, psi_xx;
+        path_heading(s, &psi_x, &psi_xx);
+        double psid = psi_x * v, psidd = psi_xx * v * v;
+        /* drives */
+        s->tm_el += lag * (tcmd_el - s->tm_el);
+        s->tm_tr += lag * (tcmd_tr - s->tm_tr);
+        /* elevation: J (w_a + eld)' = Tm + Tunb + Tstop - b eld + Tf, one-way coupled */
+        double ca = cos(s->tr), sa = sin(s->tr);
+        double wa_dot = thdd * ca + phdd * sa + s->trd * (s->phd * ca - s->thd * sa);
+        s->accel_el = trunnion_accel(s, zdd, thdd, phdd, psid, psidd, v);
+        s->tunb = -ml * s->accel_el;
+        double tstop = 0.0;
+        if (s->el > elmax) {
+            tstop = -P(EL_STOP_K) * (s->el - elmax) - P(EL_STOP_C) * s->eld;
+            if (tstop > 0.0) tstop = 0.0;
+        } else if (s->el < elmin) {
+            tstop = -P(EL_STOP_K) * (s->el - elmin) - P(EL_STOP_C) * s->eld;
+            if (tstop < 0.0) tstop = 0.0;
+        }
+        double tnf = s->tm_el + s->tunb + tstop - P(VISCOUS_EL) * s->eld - jel * wa_dot;
+        s->eld = friction_step(s->eld, tnf, jel, h, tcel, tsel, &s->tf_el);
+        s->el += h * s->eld;
+        /* traverse: J (psid + trd)' = Tm - b trd + Tf */
+        tnf = s->tm_tr - P(VISCOUS_TR) * s->trd - jtr * psidd;
+        s->trd = friction_step(s->trd, tnf, jtr, h, tctr, tstr, &s->tf_tr);
+        s->tr += h * s->trd;
+        /* hull and wheels: symplectic Euler */
+        s->zd += h * zdd;
+        s->thd += h * thdd;
+        s->phd += h * phdd;
+        s->z += h * s->zd;
+        s->th += h * s->thd;
+        s->ph += h * s->phd;
+        for (int i = 0; i < TM_WHEELS; i++) {
+            s->wd[i] += h * wdd[i];
+            s->w[i] += h * s->wd[i];
+        }
+        s->x += h * v;
+    }
+    s->zdd = zdd;
+    s->thdd = thdd;
+    s->phdd = phdd;
+    s->time += H;
+    update_outputs(m);
+    return 0;
+}
+
+const char *tm_real_name(size_t index) { return index < N_REALS ? real_names[index] : "?"; }
+const char *tm_int_name(size_t index) { return index < N_INTS ? int_names[index] : "?"; }
