@@ -1,0 +1,41 @@
+"""``python -m hil``: bench utilities.
+
+``python -m hil reset BOARD_ID`` clears a latched fault (the explicit reset a restart needs
+after a safety trip; the id is printed with the fault, e.g. ``virtual-local``).
+``python -m hil status`` lists latched boards.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from hil.safety import FaultLatch, state_dir
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hil", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("reset", help="clear the latched fault of a board")
+    r.add_argument("board_id", help="board id printed with the fault, e.g. virtual-local")
+    sub.add_parser("status", help="list boards latched after a fault")
+    args = parser.parse_args(argv)
+    if args.cmd == "reset":
+        latch = FaultLatch(args.board_id)
+        info = latch.get()
+        if latch.clear():
+            print(f"reset {args.board_id}: cleared fault: {info.get('message') if info else ''}")
+        else:
+            print(f"{args.board_id}: no latched fault")
+        return 0
+    files = sorted(state_dir().glob("*.fault.json"))
+    for f in files:
+        info = FaultLatch(f.name[: -len(".fault.json")]).get() or {}
+        print(f"{f.name[: -len('.fault.json')]}: {info.get('message')}")
+    if not files:
+        print("no latched boards")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

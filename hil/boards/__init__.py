@@ -1,0 +1,1 @@
+"""Analog I/O backends: NI-DAQmx, Comedi, LabJack LJM and the virtual board."""

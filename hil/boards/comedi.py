@@ -1,0 +1,162 @@
+"""Comedi backend: Linux Comedi drivers (the family that covers PC/104 boards like the thesis').
+
+Uses Debian's ``python3-comedilib`` bindings (``from comedi import comedi as c``): the
+channels' ranges are chosen with ``comedi_find_range`` for each channel's volt range,
+conversion goes through ``comedi_to_phys`` / ``comedi_from_phys`` with the channel's range and
+``maxdata``, and I/O is synchronous ``comedi_data_read`` / ``comedi_data_write`` per channel
+(each a single short system call; for the few channels of a turret bench this costs a few
+microseconds per period). The loop is paced by the host clock.
+
+Options (``[hil.comedi]``): ``aref`` (ground/common/diff/other, default ground),
+``ai_subdevice`` / ``ao_subdevice`` (default: the first of their type).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.errors import ConfigError, PlantConfigError, PlantError
+from hil.boards.base import Board
+
+INSTALL_HINT = ("the comedi board needs the Comedi library bindings: "
+                "apt-get install python3-comedilib (and the kernel driver for the board)")
+_KEYS = ("aref", "ai_subdevice", "ao_subdevice")
+AREFS = {"ground": "AREF_GROUND", "common": "AREF_COMMON", "diff": "AREF_DIFF",
+         "other": "AREF_OTHER"}
+
+
+def import_comedi():
+    """The comedilib module, or ConfigError with the install hint."""
+    try:
+        from comedi import comedi as c  # Debian's python3-comedilib
+    except ImportError:
+        try:
+            import comedi as c
+            c.comedi_open  # noqa: B018 - the SWIG module itself
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError("hil.board", f"{INSTALL_HINT} ({exc})") from None
+    return c
+
+
+def _channel_index(name: str) -> int | None:
+    s = name.lower()
+    for prefix in ("ai", "ao", "ch"):
+        if s.startswith(prefix):
+            s = s[len(prefix):]
+            break
+    return int(s) if s.isdigit() else None
+
+
+class ComediBoard(Board):
+    """A Comedi device (``/dev/comediN``)."""
+
+    kind = "comedi"
+
+    def __init__(self, device: str, options: dict, *, path: str = "hil",
+                 rate_hz: float = 1000.0):
+        super().__init__(device, options, path=path)
+        from hil.config import _int, _str, _unknown_keys
+
+        p = f"{path}.comedi"
+        _unknown_keys(options, _KEYS, p)
+        self.aref_name = _str(options, "aref", p, "ground", choices=tuple(AREFS))
+        self.ai_subdevice = _int(options, "ai_subdevice", p, -1, lo=-1, hi=255)
+        self.ao_subdevice = _int(options, "ao_subdevice", p, -1, lo=-1, hi=255)
+        self.c = import_comedi()
+        self.dev = None
+        self._ai: list[tuple[int, int, object, int]] = []  # (chan, range index, range, maxdata)
+        self._ao: list[tuple[int, int, object, int]] = []
+
+    def _error(self, what: str) -> PlantError:
+        c = self.c
+        try:
+            msg = c.comedi_strerror(c.comedi_errno())
+        except Exception:  # noqa: BLE001
+            msg = "unknown error"
+        return PlantError(f"comedi {self.device}: {what} failed: {msg}")
+
+    def open(self) -> None:
+        self.dev = self.c.comedi_open(self.device)
+        if not self.dev:
+            self.dev = None
+            raise PlantConfigError(f"{self.path}.device",
+                                   f"cannot open Comedi device {self.device!r} (is the driver "
+                                   f"loaded and the device readable?)")
+
+    def _subdevice(self, given: int, kind: str) -> int:
+        c = self.c
+        stype = getattr(c, f"COMEDI_SUBD_{kind.upper()}")
+        if given >= 0:
+            if c.comedi_get_subdevice_type(self.dev, given) != stype:
+                raise PlantConfigError(f"{self.path}.comedi.{kind}_subdevice",
+                                       f"subdevice {given} of {self.device} is not an "
+                                       f"analog {'input' if kind == 'ai' else 'output'}")
+            return given
+        sub = c.comedi_find_subdevice_by_type(self.dev, stype, 0)
+        if sub < 0:
+            raise PlantConfigError(f"{self.path}.board", f"{self.device} has no analog "
+                                   f"{'input' if kind == 'ai' else 'output'} subdevice")
+        return sub
+
+    def _setup(self, channels, kind: str, sub: int):
+        c = self.c
+        n = c.comedi_get_n_channels(self.dev, sub)
+        avail = [f"{kind}{i}" for i in range(n)]
+        out = []
+        for ch in channels:
+            idx = _channel_index(ch.physical)
+            if idx is None or not 0 <= idx < n:
+                raise self.unknown_channel(ch, avail)
+            lo, hi = ch.volt_range
+            r = c.comedi_find_range(self.dev, sub, idx, c.UNIT_volt, lo, hi)
+            if r < 0:
+                raise PlantConfigError(f"{ch.path}.volt_range",
+                                       f"{self.device} {kind}{idx} has no range covering "
+                                       f"[{lo:g}, {hi:g}] V")
+            out.append((idx, r, c.comedi_get_range(self.dev, sub, idx, r),
+                        c.comedi_get_maxdata(self.dev, sub, idx)))
+        return out
+
+    def configure(self, inputs, outputs, rate_hz, safe_volts) -> None:
+        super().configure(inputs, outputs, rate_hz, safe_volts)
+        self.aref = getattr(self.c, AREFS[self.aref_name])
+        self.ai_sub = self._subdevice(self.ai_subdevice, "ai") if self.inputs else -1
+        self.ao_sub = self._subdevice(self.ao_subdevice, "ao") if self.outputs else -1
+        self._ai = self._setup(self.inputs, "ai", self.ai_sub)
+        self._ao = self._setup(self.outputs, "ao", self.ao_sub)
+
+    def read(self, volts: np.ndarray) -> None:
+        c, dev, sub, aref = self.c, self.dev, self.ai_sub, self.aref
+        for i, (chan, r, rng, maxdata) in enumerate(self._ai):
+            res = c.comedi_data_read(dev, sub, chan, r, aref)
+            ret, data = res if isinstance(res, list | tuple) else (0, res)
+            if ret < 0:
+                raise self._error(f"reading ai{chan}")
+            volts[i] = c.comedi_to_phys(data, rng, maxdata)
+
+    def write(self, volts: np.ndarray) -> None:
+        c, dev, sub, aref = self.c, self.dev, self.ao_sub, self.aref
+        for v, (chan, r, rng, maxdata) in zip(volts, self._ao, strict=True):
+            data = c.comedi_from_phys(float(v), rng, maxdata)
+            ret = c.comedi_data_write(dev, sub, chan, r, aref, data)
+            if isinstance(ret, list | tuple):
+                ret = ret[0]
+            if ret < 0:
+                raise self._error(f"writing ao{chan}")
+
+    def write_safe(self) -> None:
+        if self.dev is None or not self._ao:
+            return
+        try:
+            self.write(self.safe_volts)
+        except Exception:  # noqa: BLE001 - best effort
+            pass
+
+    def close(self) -> None:
+        if self.dev is None:
+            return
+        self.write_safe()
+        try:
+            self.c.comedi_close(self.dev)
+        finally:
+            self.dev = None

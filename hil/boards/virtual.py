@@ -1,0 +1,391 @@
+"""The virtual board: the plant FMU in a separate process behind simulated converters.
+
+The controller process never calls the plant: it spawns ``python -m hil.virtual_server`` and
+talks to it through a shared-memory block (converter codes, sequence counters) plus a pipe for
+control messages (enable, set parameter, exit). The server steps the plant FMU in real time at
+the board rate and models what sits between a bench computer and a turret (thesis 4.2, 6.1):
+
+- 16-bit ADCs (``adc_bits``) over each input's volt range, with ``adc_noise_lsb`` of converter
+  noise, so no live input ever reads the same code for long;
+- 12-bit DACs over ±10 V (``dac_bits``; thesis 6.1: ``20 / 2**13 = 0.0025`` V maximum error);
+- gyro noise of the thesis' bench on the gyro signals: normal with σ 0.14 deg/s, bounded to
+  ±0.95 deg/s (6.1);
+- a transport delay (``transport_delay_s``, whole periods) between DAC and amplifier;
+- an amplifier watchdog: if no new command arrives for ``watchdog_timeout_s`` the amplifier
+  is disabled (torque zero) until the controller enables it again at its next activation.
+
+Sensors and amplifier are wired as the channel table says: an input channel with
+``signal = "gyro_tr"`` and ``scale = 0.1745`` (rad/s per volt) is a gyro on the FMU output
+``gyro_tr`` producing ``(gyro_tr - offset) / scale`` volts; an output channel with
+``signal = "u_tr"`` and ``scale = 10`` (volts per unit) drives the FMU input ``u_tr`` with
+``(volts - offset) / scale``. ``[hil.virtual.wiring]`` can wire a physical channel to another
+FMU variable.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import select
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.errors import ConfigError, PlantConfigError, PlantError
+from hil.boards.base import Board, dequantize, quantize
+from hil.config import BenchConfig
+
+N_AI, N_AO = 16, 4
+AI_NAMES = tuple(f"ai{i}" for i in range(N_AI))
+AO_NAMES = tuple(f"ao{i}" for i in range(N_AO))
+
+# shared-memory header (float64 slots)
+H_MAGIC, H_CMD_SEQ, H_STATE_SEQ, H_K, H_TIME, H_TRIPPED, H_ENABLED, H_OVERRUNS, H_LAST_CMD_K = (
+    range(9)
+)
+HEADER = 16
+MAGIC = 20260501.0
+
+DEFAULT_NOISY = ("gyro_el", "gyro_tr", "hull_rate_el", "hull_rate_tr")
+
+_OPTION_KEYS = (
+    "fmu", "fmi_version", "parameters", "inputs", "wiring", "transport_delay_s",
+    "watchdog_timeout_s", "adc_bits", "dac_bits", "adc_noise_lsb", "gyro_noise_sigma_dps",
+    "gyro_noise_max_dps", "noisy_signals", "spin_us", "startup_timeout_s",
+)
+
+
+def layout(n_ai: int, n_ao: int) -> dict[str, slice]:
+    """Slices of the shared block: commanded DAC codes, ADC codes, applied volts, monitors."""
+    a = HEADER
+    return {
+        "ao": slice(a, a + n_ao),
+        "ai": slice(a + n_ao, a + n_ao + n_ai),
+        "applied": slice(a + n_ao + n_ai, a + 2 * n_ao + n_ai),
+        "size": slice(0, a + 2 * n_ao + n_ai),
+    }
+
+
+def parse_virtual_options(opts: dict, cfg: BenchConfig) -> dict[str, Any]:
+    """Validate ``[hil.virtual]`` (pure: no FMU access)."""
+    from hil.config import _int, _number, _str, _unknown_keys
+
+    p = f"{cfg.path}.virtual"
+    _unknown_keys(opts, _OPTION_KEYS, p)
+    period = 1.0 / cfg.rate_hz
+    out: dict[str, Any] = {
+        "fmu": _str(opts, "fmu", p, default="builtin"),
+        "fmi_version": _int(opts, "fmi_version", p, 2, lo=2, hi=3),
+        "transport_delay_s": _number(opts, "transport_delay_s", p, period, lo=0.0, hi=1.0),
+        "watchdog_timeout_s": _number(opts, "watchdog_timeout_s", p, 0.05, lo=period,
+                                      hi=60.0),
+        "adc_bits": _int(opts, "adc_bits", p, 16, lo=8, hi=24),
+        "dac_bits": _int(opts, "dac_bits", p, 12, lo=8, hi=24),
+        "adc_noise_lsb": _number(opts, "adc_noise_lsb", p, 0.5, lo=0.0),
+        "gyro_noise_sigma_dps": _number(opts, "gyro_noise_sigma_dps", p, 0.14, lo=0.0),
+        "gyro_noise_max_dps": _number(opts, "gyro_noise_max_dps", p, 0.95, lo=0.0),
+        "spin_us": _number(opts, "spin_us", p, min(100.0, 0.2e6 * period), lo=0.0,
+                           hi=period * 1e6),
+        "startup_timeout_s": _number(opts, "startup_timeout_s", p, 120.0, lo=1.0),
+    }
+    for key in ("parameters", "inputs", "wiring"):
+        t = opts.get(key, {})
+        if not isinstance(t, dict):
+            raise ConfigError(f"{p}.{key}", f"expected a table, got {type(t).__name__}")
+        for k, v in t.items():
+            if key == "wiring":
+                if k not in AI_NAMES + AO_NAMES:
+                    raise ConfigError(f"{p}.wiring.{k}", f"no such channel on the virtual "
+                                                         f"board; it has ai0..ai{N_AI - 1}, "
+                                                         f"ao0..ao{N_AO - 1}")
+                if not isinstance(v, str):
+                    raise ConfigError(f"{p}.wiring.{k}", f"expected an FMU variable name, "
+                                                         f"got {v!r}")
+            elif isinstance(v, bool) or not isinstance(v, int | float):
+                raise ConfigError(f"{p}.{key}.{k}", f"expected a number, got {v!r}")
+        out[key] = dict(t)
+    noisy = opts.get("noisy_signals", list(DEFAULT_NOISY))
+    if not isinstance(noisy, list) or not all(isinstance(x, str) for x in noisy):
+        raise ConfigError(f"{p}.noisy_signals", f"expected a list of FMU output names, got "
+                                                f"{noisy!r}")
+    out["noisy_signals"] = list(noisy)
+    if out["fmu"] != "builtin" and not Path(out["fmu"]).is_file():
+        raise ConfigError(f"{p}.fmu", f"no FMU file {out['fmu']!r}")
+    return out
+
+
+def _fmu_path(opts: dict) -> str:
+    if opts["fmu"] != "builtin":
+        return str(Path(opts["fmu"]).resolve())
+    try:
+        from fmu_plants.build import ensure_built
+    except ImportError as exc:
+        raise PlantError(f"the built-in plant FMU is not available ({exc})") from exc
+    return str(ensure_built(opts["fmi_version"]))
+
+
+class VirtualBoard(Board):
+    """Client side of the virtual board (lives in the controller process)."""
+
+    kind = "virtual"
+
+    def __init__(self, cfg: BenchConfig, *, seed: int = 0, out_dir: Path | None = None):
+        super().__init__(cfg.device, cfg.backend, path=cfg.path)
+        self.cfg = cfg
+        self.opts = parse_virtual_options(cfg.backend, cfg)
+        self.seed = int(seed)
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.proc: subprocess.Popen | None = None
+        self.shm = None
+        self.buf: np.ndarray | None = None
+        self._lay: dict[str, slice] = {}
+        self._ai_lo = self._ai_hi = self._ao_lo = self._ao_hi = np.zeros(0)
+        self._fmu_vars: dict[str, dict] = {}
+        self._cmd_seq = 0.0
+        self.events_file: Path | None = None
+        self.server_info: dict = {}
+
+    # ---------------------------------------------------------------- configure
+    def _model_variables(self, fmu: str) -> dict[str, dict]:
+        from fmpy import read_model_description
+
+        md = read_model_description(fmu)
+        return {
+            v.name: {"causality": v.causality, "variability": v.variability, "type": v.type}
+            for v in md.modelVariables
+        }
+
+    def configure(self, inputs, outputs, rate_hz, safe_volts) -> None:
+        super().configure(inputs, outputs, rate_hz, safe_volts)
+        for ch in self.inputs:
+            if ch.physical not in AI_NAMES:
+                raise self.unknown_channel(ch, AI_NAMES)
+        for ch in self.outputs:
+            if ch.physical not in AO_NAMES:
+                raise self.unknown_channel(ch, AO_NAMES)
+        fmu = _fmu_path(self.opts)
+        self._fmu_vars = variables = self._model_variables(fmu)
+        p = f"{self.path}.virtual"
+        wiring = self.opts["wiring"]
+        by_name = {c.name: c for c in self.cfg.channels}
+
+        def check_var(name: str, want: tuple[str, ...], where: str) -> None:
+            v = variables.get(name)
+            if v is None or v["causality"] not in want or v["type"] != "Real":
+                from difflib import get_close_matches
+
+                cands = [n for n, x in variables.items() if x["causality"] in want
+                         and x["type"] == "Real"]
+                close = get_close_matches(name, cands, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise PlantConfigError(
+                    where, f"the plant FMU has no Real {'/'.join(want)} {name!r}{hint}"
+                )
+
+        ai_spec, ao_spec = [], []
+        for ch in self.inputs:
+            c = by_name[ch.name]
+            var = wiring.get(ch.physical, c.signal)
+            check_var(var, ("output",), f"{p}.wiring.{ch.physical}" if ch.physical in wiring
+                      else f"{c.path}.signal")
+            ai_spec.append({"var": var, "scale": c.scale, "offset": c.offset,
+                            "lo": c.volt_range[0], "hi": c.volt_range[1],
+                            "noisy": var in self.opts["noisy_signals"]})
+        for ch in self.outputs:
+            c = by_name[ch.name]
+            var = wiring.get(ch.physical, c.signal)
+            check_var(var, ("input",), f"{p}.wiring.{ch.physical}" if ch.physical in wiring
+                      else f"{c.path}.signal")
+            ao_spec.append({"var": var, "scale": c.scale, "offset": c.offset,
+                            "lo": c.volt_range[0], "hi": c.volt_range[1]})
+        for key in ("parameters", "inputs"):
+            for name in self.opts[key]:
+                v = variables.get(name)
+                want = ("parameter",) if key == "parameters" else ("input",)
+                if v is None or v["causality"] not in want:
+                    raise PlantConfigError(f"{p}.{key}.{name}",
+                                           f"the plant FMU has no {want[0]} {name!r}")
+        self._ai_lo = np.array([s["lo"] for s in ai_spec])
+        self._ai_hi = np.array([s["hi"] for s in ai_spec])
+        self._ao_lo = np.array([s["lo"] for s in ao_spec])
+        self._ao_hi = np.array([s["hi"] for s in ao_spec])
+        self._start_server(fmu, rate_hz, ai_spec, ao_spec)
+
+    def _start_server(self, fmu, rate_hz, ai_spec, ao_spec) -> None:
+        from multiprocessing import shared_memory
+
+        self._lay = lay = layout(len(ai_spec), len(ao_spec))
+        nbytes = 8 * lay["size"].stop
+        self.shm = shared_memory.SharedMemory(create=True, size=nbytes)
+        self.buf = np.ndarray((lay["size"].stop,), dtype=np.float64, buffer=self.shm.buf)
+        self.buf[:] = 0.0
+        self.buf[lay["ao"]] = quantize(self.safe_volts, self.opts["dac_bits"], self._ao_lo,
+                                       self._ao_hi)
+        self.buf[H_MAGIC] = MAGIC
+        if self.out_dir is not None:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            self.events_file = self.out_dir / "virtual_board_events.jsonl"
+        spec = {
+            "shm": self.shm.name,
+            "fmu": fmu,
+            "rate_hz": rate_hz,
+            "seed": self.seed,
+            "ai": ai_spec,
+            "ao": ao_spec,
+            "safe_volts": [float(v) for v in self.safe_volts],
+            "events_file": str(self.events_file) if self.events_file else None,
+            **{k: v for k, v in self.opts.items() if k not in ("fmu", "wiring")},
+        }
+        env = dict(os.environ)
+        # the server must find this package even when run from elsewhere
+        root = str(Path(__file__).resolve().parents[2])
+        env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "hil.virtual_server"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None, env=env, text=True,
+            bufsize=1,
+        )
+        self._send(spec)
+        deadline = time.monotonic() + self.opts["startup_timeout_s"]
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                self.close()
+                raise PlantError(f"virtual board server did not start within "
+                                 f"{self.opts['startup_timeout_s']:g} s")
+            r, _, _ = select.select([self.proc.stdout], [], [], min(left, 0.5))
+            if r:
+                line = self.proc.stdout.readline()
+                if not line:
+                    code = self.proc.wait(timeout=5)
+                    self.close()
+                    raise PlantError(f"virtual board server exited during start-up "
+                                     f"(exit code {code})")
+                msg = json.loads(line)
+                if msg.get("error"):
+                    self.close()
+                    raise PlantConfigError(msg.get("path", f"{self.path}.virtual"),
+                                           msg["error"])
+                if msg.get("ready"):
+                    self.server_info = msg
+                    return
+            elif self.proc.poll() is not None:
+                code = self.proc.returncode
+                self.close()
+                raise PlantError(f"virtual board server exited during start-up "
+                                 f"(exit code {code})")
+
+    def _send(self, msg: dict) -> None:
+        if self.proc is None or self.proc.stdin is None or self.proc.stdin.closed:
+            return
+        try:
+            self.proc.stdin.write(json.dumps(msg) + "\n")
+            self.proc.stdin.flush()
+        except (BrokenPipeError, OSError, ValueError):
+            pass
+
+    # ---------------------------------------------------------------- run
+    def start(self) -> None:
+        self._send({"cmd": "enable"})
+
+    def stop(self) -> None:
+        self._send({"cmd": "disable"})
+
+    def read(self, volts: np.ndarray) -> None:
+        buf, sl = self.buf, self._lay["ai"]
+        for _ in range(1000):
+            s1 = buf[H_STATE_SEQ]
+            if s1 % 2 == 0:
+                codes = buf[sl].copy()
+                if buf[H_STATE_SEQ] == s1:
+                    break
+        else:
+            raise PlantError("virtual board: shared memory never consistent (server stuck?)")
+        volts[:] = dequantize(codes, self.opts["adc_bits"], self._ai_lo, self._ai_hi)
+
+    def write(self, volts: np.ndarray) -> None:
+        if self.buf is None:
+            return
+        self.buf[self._lay["ao"]] = quantize(volts, self.opts["dac_bits"], self._ao_lo,
+                                             self._ao_hi)
+        self._cmd_seq += 1.0
+        self.buf[H_CMD_SEQ] = self._cmd_seq
+        if self.proc is not None and self.proc.poll() is not None:
+            raise PlantError(f"virtual board server died (exit code {self.proc.returncode})")
+
+    def write_safe(self) -> None:
+        try:
+            if self.buf is not None and self.outputs:
+                self.write(self.safe_volts)
+        except PlantError:
+            pass
+
+    def applied_volts(self) -> np.ndarray | None:
+        if self.buf is None:
+            return None
+        return self.buf[self._lay["applied"]].copy()
+
+    def status(self) -> dict:
+        b = self.buf
+        if b is None:
+            return {}
+        return {"server_periods": int(b[H_K]), "server_time_s": float(b[H_TIME]),
+                "watchdog_tripped": bool(b[H_TRIPPED]), "enabled": bool(b[H_ENABLED]),
+                "server_overruns": int(b[H_OVERRUNS])}
+
+    def set_value(self, name: str, value: float) -> bool:
+        v = self._fmu_vars.get(name)
+        if v is None or v["causality"] not in ("input", "parameter"):
+            return False
+        self._send({"cmd": "set", "name": name, "value": float(value)})
+        return True
+
+    def summary(self) -> dict:
+        return {"virtual_board": {**self.status(), "transport_delay_s":
+                                  self.opts["transport_delay_s"],
+                                  "watchdog_timeout_s": self.opts["watchdog_timeout_s"],
+                                  "adc_bits": self.opts["adc_bits"],
+                                  "dac_bits": self.opts["dac_bits"],
+                                  "gyro_noise_sigma_dps": self.opts["gyro_noise_sigma_dps"],
+                                  "gyro_noise_max_dps": self.opts["gyro_noise_max_dps"]}}
+
+    def close(self) -> None:
+        proc, self.proc = self.proc, None
+        if proc is not None:
+            try:
+                if proc.poll() is None:
+                    try:
+                        proc.stdin.write(json.dumps({"cmd": "exit"}) + "\n")
+                        proc.stdin.flush()
+                    except (BrokenPipeError, OSError, ValueError):
+                        pass
+                try:
+                    proc.stdin.close()
+                except (BrokenPipeError, OSError):
+                    pass
+                try:
+                    proc.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait(timeout=5)
+            finally:
+                if proc.stdout is not None:
+                    proc.stdout.close()
+        if self.shm is not None:
+            self.buf = None
+            try:
+                self.shm.close()
+                self.shm.unlink()
+            except (FileNotFoundError, BufferError):
+                pass
+            self.shm = None
+
+
+def wd_periods(timeout_s: float, rate_hz: float) -> int:
+    """Watchdog timeout in server periods."""
+    return max(1, int(math.ceil(timeout_s * rate_hz - 1e-9)))

@@ -1,0 +1,422 @@
+"""Validation of the ``[hil]`` table of a scenario config.
+
+The cosim config passes the ``[hil]`` table to the board factory unvalidated; everything
+is checked here, before a board is opened, so that a wrong channel, scale or rate is
+reported with its key path (``hil.channels.feedback_tr.scale``) and nothing has been
+written to any output.
+
+Layout (see docs/bench.md for the full reference)::
+
+    [hil]
+    board = "virtual"            # virtual | nidaqmx | comedi | labjack
+    device = "Dev1"              # backend specific (NI device, /dev/comedi0, LJM identifier)
+    overrun_policy = "count"     # count | warn | stop
+    overrun_stop_after = 5       # consecutive overruns that stop the run (policy "stop")
+
+    [hil.realtime]               # all optional; each degrades with a warning if not permitted
+    sched_fifo_priority = 0      # 1..99 = SCHED_FIFO with that priority, 0 = normal scheduling
+    mlockall = false
+    cpu_affinity = []            # e.g. [1]
+    spin_us = 250                # sleep until deadline - spin_us, then busy-wait
+    gc = "freeze"                # freeze | keep
+
+    [hil.safety]
+    fault_check = true           # the thesis' FAULT CHECK (5.2)
+    fault_threshold = 0.9        # |u| above this ...
+    fault_time_s = 2.0           # ... for longer than this -> fault -> safe state
+
+    [hil.channels.feedback_tr]   # one table per channel, the key is the channel's name
+    direction = "in"             # in | out | difference
+    physical = "ai0"             # the board's channel
+    signal = "gyro_tr"           # plant variable it stands for (default: the channel name)
+    scale = 0.1745               # in: units per volt; out: volts per unit
+    offset = 0.0                 # in: units at 0 V; out: volts at 0 units
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from difflib import get_close_matches
+from typing import Any
+
+from cosim.errors import ConfigError
+
+BOARDS = ("virtual", "nidaqmx", "comedi", "labjack")
+OVERRUN_POLICIES = ("count", "warn", "stop")
+GC_MODES = ("freeze", "keep")
+DIRECTIONS = ("in", "out", "difference")
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _unknown_keys(table: dict, allowed: tuple[str, ...], path: str) -> None:
+    for key in table:
+        if key not in allowed:
+            close = get_close_matches(key, allowed, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise ConfigError(
+                f"{path}.{key}", f"unknown key{hint}; allowed: {', '.join(allowed)}"
+            )
+
+
+def _table(section: dict, key: str, path: str) -> dict:
+    value = section.get(key, {})
+    if not isinstance(value, dict):
+        raise ConfigError(f"{path}.{key}", f"expected a table, got {type(value).__name__}")
+    return value
+
+
+def _number(
+    table: dict,
+    key: str,
+    path: str,
+    default: float | None = None,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    nonzero: bool = False,
+) -> float:
+    p = f"{path}.{key}"
+    if key not in table:
+        if default is None:
+            raise ConfigError(p, "missing required number")
+        return float(default)
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(p, f"expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(p, f"expected a finite number, got {value!r}")
+    if nonzero and value == 0.0:
+        raise ConfigError(p, "must not be zero")
+    if lo is not None and (value <= lo if lo_open else value < lo):
+        raise ConfigError(p, f"must be {'>' if lo_open else '>='} {lo:g}, got {value:g}")
+    if hi is not None and value > hi:
+        raise ConfigError(p, f"must be <= {hi:g}, got {value:g}")
+    return value
+
+
+def _int(table: dict, key: str, path: str, default: int, *, lo: int, hi: int) -> int:
+    p = f"{path}.{key}"
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ConfigError(p, f"expected an integer, got {value!r}")
+    if not lo <= value <= hi:
+        raise ConfigError(p, f"must be in [{lo}, {hi}], got {value}")
+    return value
+
+
+def _bool(table: dict, key: str, path: str, default: bool) -> bool:
+    value = table.get(key, default)
+    if not isinstance(value, bool):
+        raise ConfigError(f"{path}.{key}", f"expected true or false, got {value!r}")
+    return value
+
+
+def _str(table: dict, key: str, path: str, default: str | None = None, choices=None) -> str:
+    p = f"{path}.{key}"
+    if key not in table:
+        if default is None:
+            raise ConfigError(p, "missing required string")
+        return default
+    value = table[key]
+    if not isinstance(value, str):
+        raise ConfigError(p, f"expected a string, got {value!r}")
+    if choices is not None and value not in choices:
+        close = get_close_matches(value, choices, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(p, f"{value!r} is not one of {', '.join(choices)}{hint}")
+    return value
+
+
+def _pair(table: dict, key: str, path: str, default: tuple[float, float] | None):
+    p = f"{path}.{key}"
+    if key not in table:
+        return default
+    value = table[key]
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    ):
+        raise ConfigError(p, f"expected [min, max], got {value!r}")
+    lo, hi = float(value[0]), float(value[1])
+    if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
+        raise ConfigError(p, f"expected finite min < max, got {value!r}")
+    return lo, hi
+
+
+# ----------------------------------------------------------------------------- schema
+
+
+@dataclass(frozen=True)
+class RealtimeConfig:
+    """Real-time options of the loop (each degrades with a warning when not permitted)."""
+
+    sched_fifo_priority: int = 0
+    mlockall: bool = False
+    cpu_affinity: tuple[int, ...] = ()
+    spin_us: float = 250.0
+    gc: str = "freeze"
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """The bench's safety functions (thesis 5.2, FAULT CHECK)."""
+
+    fault_check: bool = True
+    fault_threshold: float = 0.9
+    fault_time_s: float = 2.0
+
+
+@dataclass(frozen=True)
+class ChannelConfig:
+    """One analog channel, in engineering units on the plant side and volts on the board side.
+
+    Inputs: ``value = scale * volts + offset``. Outputs: ``volts = scale * value + offset``.
+    """
+
+    name: str
+    direction: str  # "in" | "out" | "difference"
+    signal: str
+    physical: str = ""
+    scale: float = 1.0
+    offset: float = 0.0
+    volt_range: tuple[float, float] = (-10.0, 10.0)
+    # inputs: plausible engineering range (sanity), outputs: clamp limits
+    limits: tuple[float, float] | None = None
+    stuck_time_s: float = 0.5
+    # outputs
+    slew_per_s: float = math.inf
+    safe_value: float = 0.0
+    # difference channels
+    of: tuple[str, str] = ("", "")
+
+    def to_engineering(self, volts: float) -> float:
+        return self.scale * volts + self.offset
+
+    def to_volts(self, value: float) -> float:
+        return self.scale * value + self.offset
+
+    @property
+    def path(self) -> str:
+        return f"hil.channels.{self.name}"
+
+
+@dataclass(frozen=True)
+class BenchConfig:
+    """The validated ``[hil]`` table."""
+
+    board: str
+    device: str
+    rate_hz: float
+    channels: tuple[ChannelConfig, ...]
+    overrun_policy: str = "count"
+    overrun_stop_after: int = 5
+    realtime: RealtimeConfig = field(default_factory=RealtimeConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    #: backend-specific table (``[hil.virtual]``, ``[hil.nidaqmx]``, ...), validated by the backend
+    backend: dict[str, Any] = field(default_factory=dict)
+    path: str = "hil"
+
+    @property
+    def inputs(self) -> tuple[ChannelConfig, ...]:
+        """Analog inputs of the board (plant outputs)."""
+        return tuple(c for c in self.channels if c.direction == "in")
+
+    @property
+    def outputs(self) -> tuple[ChannelConfig, ...]:
+        """Analog outputs of the board (plant inputs)."""
+        return tuple(c for c in self.channels if c.direction == "out")
+
+    @property
+    def differences(self) -> tuple[ChannelConfig, ...]:
+        return tuple(c for c in self.channels if c.direction == "difference")
+
+    def board_id(self) -> str:
+        """A name for this board used by the fault latch."""
+        dev = "".join(ch if ch.isalnum() else "_" for ch in self.device).strip("_") or "default"
+        return f"{self.board}-{dev}"
+
+
+_TOP_KEYS = (
+    "board",
+    "device",
+    "overrun_policy",
+    "overrun_stop_after",
+    "realtime",
+    "safety",
+    "channels",
+    *BOARDS,
+)
+_RT_KEYS = ("sched_fifo_priority", "mlockall", "cpu_affinity", "spin_us", "gc")
+_SAFETY_KEYS = ("fault_check", "fault_threshold", "fault_time_s")
+_IN_KEYS = (
+    "direction", "physical", "signal", "scale", "offset", "volt_range", "range", "stuck_time_s",
+)
+_OUT_KEYS = (
+    "direction", "physical", "signal", "scale", "offset", "volt_range", "min", "max",
+    "slew_per_s", "safe",
+)
+_DIFF_KEYS = ("direction", "signal", "of")
+
+DEFAULT_DEVICES = {"virtual": "local", "nidaqmx": "Dev1", "comedi": "/dev/comedi0",
+                   "labjack": "ANY"}
+
+
+def _channel(name: str, table: Any, path: str) -> ChannelConfig:
+    p = f"{path}.channels.{name}"
+    if not isinstance(table, dict):
+        raise ConfigError(p, f"expected a table, got {type(table).__name__}")
+    direction = _str(table, "direction", p, choices=DIRECTIONS)
+    signal = _str(table, "signal", p, default=name)
+    if direction == "difference":
+        _unknown_keys(table, _DIFF_KEYS, p)
+        of = table.get("of")
+        if (
+            not isinstance(of, list)
+            or len(of) != 2
+            or not all(isinstance(x, str) for x in of)
+        ):
+            raise ConfigError(f"{p}.of", f"expected two channel names [a, b] (a - b), got {of!r}")
+        return ChannelConfig(name=name, direction=direction, signal=signal, of=(of[0], of[1]))
+    _unknown_keys(table, _IN_KEYS if direction == "in" else _OUT_KEYS, p)
+    physical = _str(table, "physical", p)
+    if not physical:
+        raise ConfigError(f"{p}.physical", "must name the board's channel, got ''")
+    scale = _number(table, "scale", p, nonzero=True)
+    offset = _number(table, "offset", p, 0.0)
+    volt_range = _pair(table, "volt_range", p, (-10.0, 10.0))
+    if direction == "in":
+        limits = _pair(table, "range", p, None)
+        stuck = _number(table, "stuck_time_s", p, 0.5, lo=0.0)
+        return ChannelConfig(
+            name=name, direction=direction, signal=signal, physical=physical, scale=scale,
+            offset=offset, volt_range=volt_range, limits=limits, stuck_time_s=stuck,
+        )
+    # output: engineering limits default to what the volt range allows
+    v_lo, v_hi = volt_range
+    e1, e2 = (v_lo - offset) / scale, (v_hi - offset) / scale
+    lo = _number(table, "min", p, min(e1, e2))
+    hi = _number(table, "max", p, max(e1, e2))
+    if lo >= hi:
+        raise ConfigError(f"{p}.min", f"min ({lo:g}) must be below max ({hi:g})")
+    for key, val in (("min", lo), ("max", hi)):
+        volts = scale * val + offset
+        if not v_lo - 1e-9 <= volts <= v_hi + 1e-9:
+            raise ConfigError(
+                f"{p}.{key}",
+                f"{val:g} maps to {volts:g} V, outside volt_range [{v_lo:g}, {v_hi:g}] "
+                f"(scale {scale:g} V per unit, offset {offset:g} V)",
+            )
+    slew = _number(table, "slew_per_s", p, math.inf, lo=0.0, lo_open=True)
+    safe = _number(table, "safe", p, 0.0)
+    if not lo <= safe <= hi:
+        raise ConfigError(f"{p}.safe", f"safe value {safe:g} is outside [min, max] = "
+                                       f"[{lo:g}, {hi:g}]")
+    return ChannelConfig(
+        name=name, direction=direction, signal=signal, physical=physical, scale=scale,
+        offset=offset, volt_range=volt_range, limits=(lo, hi), slew_per_s=slew, safe_value=safe,
+    )
+
+
+def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 1000.0,
+                       board: str | None = None) -> BenchConfig:
+    """Validate a ``[hil]`` table; raise :class:`ConfigError` naming the key path.
+
+    Parameters
+    ----------
+    section : dict
+        The raw ``[hil]`` table.
+    path : str
+        Key path of the table in the config (for error messages).
+    rate_hz : float
+        The loop rate (``simulation.rate_hz``).
+    board : str, optional
+        The board the factory expects; ``hil.board`` must agree when given.
+    """
+    if not isinstance(section, dict):
+        raise ConfigError(path, f"expected a table, got {type(section).__name__}")
+    _unknown_keys(section, _TOP_KEYS, path)
+    name = _str(section, "board", path, default=board, choices=BOARDS)
+    if board is not None and name != board:
+        raise ConfigError(f"{path}.board", f"{name!r} given to the {board!r} board factory")
+    if isinstance(rate_hz, bool) or not isinstance(rate_hz, int | float) or not (
+        math.isfinite(rate_hz) and rate_hz > 0
+    ):
+        raise ConfigError("simulation.rate_hz", f"expected a positive rate, got {rate_hz!r}")
+    device = _str(section, "device", path, default=DEFAULT_DEVICES[name])
+    policy = _str(section, "overrun_policy", path, default="count", choices=OVERRUN_POLICIES)
+    stop_after = _int(section, "overrun_stop_after", path, 5, lo=1, hi=10**9)
+
+    rt = _table(section, "realtime", path)
+    rp = f"{path}.realtime"
+    _unknown_keys(rt, _RT_KEYS, rp)
+    aff = rt.get("cpu_affinity", [])
+    if not isinstance(aff, list) or not all(
+        isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in aff
+    ):
+        raise ConfigError(f"{rp}.cpu_affinity", f"expected a list of CPU numbers, got {aff!r}")
+    period_us = 1e6 / rate_hz
+    realtime = RealtimeConfig(
+        sched_fifo_priority=_int(rt, "sched_fifo_priority", rp, 0, lo=0, hi=99),
+        mlockall=_bool(rt, "mlockall", rp, False),
+        cpu_affinity=tuple(aff),
+        spin_us=_number(rt, "spin_us", rp, min(250.0, 0.5 * period_us), lo=0.0,
+                        hi=period_us),
+        gc=_str(rt, "gc", rp, default="freeze", choices=GC_MODES),
+    )
+
+    sf = _table(section, "safety", path)
+    sp = f"{path}.safety"
+    _unknown_keys(sf, _SAFETY_KEYS, sp)
+    safety = SafetyConfig(
+        fault_check=_bool(sf, "fault_check", sp, True),
+        fault_threshold=_number(sf, "fault_threshold", sp, 0.9, lo=0.0, lo_open=True),
+        fault_time_s=_number(sf, "fault_time_s", sp, 2.0, lo=0.0, lo_open=True),
+    )
+
+    ch = section.get("channels")
+    if not isinstance(ch, dict) or not ch:
+        raise ConfigError(f"{path}.channels", "expected at least one [hil.channels.<name>] table")
+    channels = tuple(_channel(k, v, path) for k, v in ch.items())
+    seen_signal: dict[str, str] = {}
+    seen_phys: dict[tuple[str, str], str] = {}
+    for c in channels:
+        p = f"{path}.channels.{c.name}"
+        other = seen_signal.get(c.signal)
+        if other is not None:
+            raise ConfigError(f"{p}.signal", f"signal {c.signal!r} is also given by channel "
+                                             f"{other!r}")
+        seen_signal[c.signal] = c.name
+        if c.direction in ("in", "out"):
+            key = (c.direction, c.physical)
+            if key in seen_phys:
+                raise ConfigError(f"{p}.physical", f"{c.physical!r} is also used by channel "
+                                                   f"{seen_phys[key]!r}")
+            seen_phys[key] = c.name
+    inputs = {c.name for c in channels if c.direction == "in"}
+    for c in channels:
+        if c.direction == "difference":
+            for n in c.of:
+                if n not in inputs:
+                    close = get_close_matches(n, sorted(inputs), n=1)
+                    hint = f" (did you mean {close[0]!r}?)" if close else ""
+                    raise ConfigError(f"{path}.channels.{c.name}.of",
+                                      f"{n!r} is not an input channel{hint}")
+    if not any(c.direction == "out" for c in channels):
+        raise ConfigError(f"{path}.channels", "no output channel (direction = \"out\")")
+
+    backend = _table(section, name, path)
+    for other in BOARDS:
+        if other != name and other in section:
+            raise ConfigError(f"{path}.{other}", f"table for board {other!r}, but hil.board is "
+                                                 f"{name!r}")
+    return BenchConfig(
+        board=name, device=device, rate_hz=float(rate_hz), channels=channels,
+        overrun_policy=policy, overrun_stop_after=stop_after, realtime=realtime, safety=safety,
+        backend=dict(backend), path=path,
+    )

@@ -1,0 +1,473 @@
+"""A board as a plant: scaling, safety and real-time pacing around any :class:`Board`.
+
+This is the seam's board side (cosim/plant.py): the master calls ``read`` -> controller ->
+``write`` -> ``advance`` every period, exactly as with an FMU; ``advance`` waits for the next
+absolute deadline (or the board's own sample clock), so the master never knows it drives a
+bench. Per period the plant records wake-up latency, period, compute time (between the board
+read and the board write, i.e. the controller) and I/O time, exposed through
+``diagnostic_names``/``diagnostics`` and summarized by ``summary``/``report``.
+
+Safety (thesis 5.2 and what a bench needs): every output is clamped and slew limited; the
+FAULT CHECK trips when ``|u|`` stays above its threshold too long; every input is checked for
+NaN, range and a stuck value. A trip writes the safe outputs at once, latches the board on
+disk and raises :class:`cosim.errors.PlantFault` (exit code 4). Ctrl-C and SIGTERM write the
+safe outputs inside the signal handler before anything else happens, then raise
+KeyboardInterrupt so the master can flush its data and close the board; ``deactivate`` and
+``close`` write them again, so the outputs are safe on every exit path.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import threading
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.errors import ConfigError, CosimError, PlantConfigError, PlantError, PlantFault
+from cosim.plant import PlantBase
+from hil.boards.base import Board, PhysicalChannel
+from hil.config import BenchConfig, parse_bench_config
+from hil.rt import Pacer, RealtimeState, TimingLog, enter_realtime, leave_realtime
+from hil.safety import FaultCheck, FaultLatch, OutputLimiter, SensorSanity
+from hil.timing import format_report, plot_histogram, timing_summary
+
+TIMING_NAMES = ("hil.period_us", "hil.latency_us", "hil.compute_us", "hil.io_us",
+                "hil.overrun")
+
+
+class BoardPlant(PlantBase):
+    """A :class:`Board` behind the Plant protocol.
+
+    Parameters
+    ----------
+    cfg : BenchConfig
+        The validated ``[hil]`` table.
+    board : Board
+        The backend.
+    out_dir : Path, optional
+        Run directory: the timing log (``timing.npz``) and histogram (``timing_histogram.png``)
+        are written there on close.
+    latch_dir : Path, optional
+        Where the fault latch lives (default :func:`hil.safety.state_dir`).
+    """
+
+    realtime = True
+
+    def __init__(self, cfg: BenchConfig, board: Board, *, out_dir: Path | None = None,
+                 latch_dir: Path | None = None):
+        self.cfg = cfg
+        self.board = board
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        self.period = 1.0 / cfg.rate_hz
+        self.latch = FaultLatch(cfg.board_id(), latch_dir)
+        ins, outs = cfg.inputs, cfg.outputs
+        self._ins, self._outs, self._diffs = ins, outs, cfg.differences
+        self.diagnostic_names = TIMING_NAMES + tuple(f"hil.{c.name}_volts" for c in outs)
+        # scaling vectors
+        self._in_scale = np.array([c.scale for c in ins])
+        self._in_off = np.array([c.offset for c in ins])
+        self._out_scale = np.array([c.scale for c in outs])
+        self._out_off = np.array([c.offset for c in outs])
+        self._safe = np.array([c.safe_value for c in outs])
+        self._safe_volts = self._out_scale * self._safe + self._out_off
+        idx = {c.name: i for i, c in enumerate(ins)}
+        self._diff_idx = [(idx[c.of[0]], idx[c.of[1]]) for c in self._diffs]
+        # buffers
+        self._volts_in = np.zeros(len(ins))
+        self._values = np.zeros(len(ins) + len(self._diffs))
+        self._cmd = self._safe.copy()
+        self._lim = self._safe.copy()
+        self._volts_out = self._safe_volts.copy()
+        self._out_map: np.ndarray = np.zeros(0, dtype=np.intp)
+        self._in_map: np.ndarray = np.zeros(0, dtype=np.intp)
+        # safety
+        dt = self.period
+        self.limiter = OutputLimiter([c.limits[0] for c in outs], [c.limits[1] for c in outs],
+                                     [c.slew_per_s for c in outs], dt, self._safe)
+        self.fault_check = (FaultCheck([c.name for c in outs], cfg.safety.fault_threshold,
+                                       cfg.safety.fault_time_s, dt)
+                            if cfg.safety.fault_check else None)
+        lo, hi = [], []
+        for c in ins:
+            if c.limits is not None:
+                lo.append(c.limits[0])
+                hi.append(c.limits[1])
+            else:  # a saturated converter is not a measurement
+                v_lo, v_hi = c.volt_range
+                margin = 1e-4 * (v_hi - v_lo)
+                e = sorted((c.to_engineering(v_lo + margin), c.to_engineering(v_hi - margin)))
+                lo.append(e[0])
+                hi.append(e[1])
+        self.sanity = SensorSanity([c.name for c in ins], lo, hi,
+                                   [c.stuck_time_s for c in ins], dt)
+        # timing
+        self.pacer = Pacer(self.period, cfg.realtime.spin_us * 1e-6)
+        self.log = TimingLog()
+        self._t_read0 = self._t_read1 = self._t_write0 = self._t_write1 = 0
+        self._last_wake = 0
+        self._last_row = np.full(len(TIMING_NAMES), np.nan)
+        self._streak = 0
+        self._warned = 0
+        # state
+        self.t = 0.0
+        self.configured = self.active = self.closed = False
+        self.fault: str | None = None
+        self.stop_reason: str | None = None
+        self.rt_state: RealtimeState | None = None
+        self._old_handlers: dict[int, Any] = {}
+        self._written_files = False
+        self._summary_cache: dict | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+    def configure(self, inputs, outputs) -> None:
+        """Resolve the master's signal names against the channels, then open the board."""
+        by_out = {}
+        for i, c in enumerate(self._outs):
+            by_out[c.signal] = i
+            by_out.setdefault(c.name, i)
+        by_in = {}
+        for i, c in enumerate((*self._ins, *self._diffs)):
+            by_in[c.signal] = i
+            by_in.setdefault(c.name, i)
+        path = f"{self.cfg.path}.channels"
+        missing_in = [n for n in inputs if n not in by_out]
+        if missing_in:
+            raise PlantConfigError(
+                path, f"no output channel (direction = \"out\") for plant input(s) "
+                      f"{', '.join(map(repr, missing_in))}; output channels give: "
+                      f"{', '.join(sorted(c.signal for c in self._outs))}")
+        missing_out = [n for n in outputs if n not in by_in]
+        if missing_out:
+            raise PlantConfigError(
+                path, f"no input channel for plant output(s) "
+                      f"{', '.join(map(repr, missing_out))}; input channels give: "
+                      f"{', '.join(sorted(c.signal for c in (*self._ins, *self._diffs)))}")
+        self._out_map = np.array([by_out[n] for n in inputs], dtype=np.intp)
+        self._in_map = np.array([by_in[n] for n in outputs], dtype=np.intp)
+        self.input_names, self.output_names = tuple(inputs), tuple(outputs)
+        phys_in = [PhysicalChannel(c.name, c.physical, c.volt_range, c.path) for c in self._ins]
+        phys_out = [PhysicalChannel(c.name, c.physical, c.volt_range, c.path)
+                    for c in self._outs]
+        try:
+            self.board.open()
+            self.board.configure(phys_in, phys_out, self.cfg.rate_hz, self._safe_volts)
+        except BaseException:
+            self.board.close()
+            raise
+        self.configured = True
+
+    def activate(self, start_time: float) -> None:
+        """Check the fault latch, write the safe outputs, enter real time, start the clock."""
+        if not self.configured:
+            raise PlantError("board plant activated before configure")
+        self.latch.check()
+        self.t = float(start_time)
+        self.fault = None
+        self.stop_reason = None
+        self.limiter.reset()
+        self.sanity.reset()
+        if self.fault_check is not None:
+            self.fault_check.reset()
+        self._cmd[:] = self._safe
+        self.board.write_safe()
+        self.board.start()
+        self.rt_state = enter_realtime(self.cfg.realtime)
+        self._install_signal_handlers()
+        self.active = True
+        now = time.monotonic_ns()
+        self.pacer.start(now)
+        self._last_wake = now
+        self._t_read0 = self._t_read1 = self._t_write0 = self._t_write1 = now
+
+    def read(self, out: np.ndarray) -> None:
+        t0 = time.monotonic_ns()
+        try:
+            self.board.read(self._volts_in)
+        except CosimError:
+            self._safe_now()
+            raise
+        except Exception as exc:
+            self._safe_now()
+            raise PlantError(f"{self.board.kind} board read failed: {exc}", self.t) from exc
+        v = self._values
+        n = len(self._ins)
+        np.multiply(self._in_scale, self._volts_in, out=v[:n])
+        v[:n] += self._in_off
+        try:
+            self.sanity.check(self._volts_in, v[:n], self.t)
+        except PlantFault as exc:
+            self._trip(exc)
+            raise
+        for j, (a, b) in enumerate(self._diff_idx):
+            v[n + j] = v[a] - v[b]
+        out[:] = v[self._in_map]
+        self._t_read0 = t0
+        self._t_read1 = time.monotonic_ns()
+
+    def write(self, values: np.ndarray) -> None:
+        t0 = time.monotonic_ns()
+        self._cmd[self._out_map] = values
+        lim = self.limiter.apply(self._cmd, self._lim)
+        if self.fault_check is not None:
+            try:
+                self.fault_check.check(lim, self.t)
+            except PlantFault as exc:
+                self._trip(exc)
+                raise
+        np.multiply(self._out_scale, lim, out=self._volts_out)
+        self._volts_out += self._out_off
+        try:
+            self.board.write(self._volts_out)
+        except CosimError:
+            self._safe_now()
+            raise
+        except Exception as exc:
+            self._safe_now()
+            raise PlantError(f"{self.board.kind} board write failed: {exc}", self.t) from exc
+        self._t_write0 = t0
+        self._t_write1 = time.monotonic_ns()
+
+    def advance(self, t: float, h: float) -> None:
+        """Wait for the next period; record its timing; apply the overrun policy."""
+        if self.board.hw_timed:
+            try:
+                late = self.board.wait_for_next_period(max(10 * self.period, 0.1))
+            except CosimError:
+                self._safe_now()
+                raise
+            wake = time.monotonic_ns()
+            self.pacer.k += 1
+            deadline = self.pacer.t0_ns + self.pacer.k * self.pacer.period_ns
+            overrun = bool(late)
+        else:
+            deadline, wake, overrun = self.pacer.wait()
+        row = self._last_row
+        row[0] = (wake - self._last_wake) * 1e-3
+        row[1] = (wake - deadline) * 1e-3
+        row[2] = (self._t_write0 - self._t_read1) * 1e-3
+        row[3] = ((self._t_read1 - self._t_read0) + (self._t_write1 - self._t_write0)) * 1e-3
+        row[4] = float(overrun)
+        self.log.append((wake - self.pacer.t0_ns) * 1e-9, row[1], row[0], row[2], row[3],
+                        row[4])
+        self._last_wake = wake
+        self.t = t + h
+        if overrun:
+            self._streak += 1
+            policy = self.cfg.overrun_policy
+            if policy == "warn" and (self._warned < 10 or self._warned % 1000 == 0):
+                print(f"hil: overrun at t = {self.t:.4f} s (period {row[0]:.0f} us, "
+                      f"streak {self._streak})", file=sys.stderr)
+            if policy == "warn":
+                self._warned += 1
+            if policy == "stop" and self._streak >= self.cfg.overrun_stop_after:
+                self.stop_reason = f"{self._streak} consecutive overruns"
+                self._safe_now()
+                raise PlantFault(
+                    f"{self._streak} consecutive overruns (hil.overrun_stop_after = "
+                    f"{self.cfg.overrun_stop_after}); the loop cannot hold "
+                    f"{self.cfg.rate_hz:g} Hz; outputs set to their safe values", self.t)
+        else:
+            self._streak = 0
+
+    def set_value(self, name: str, value: float) -> None:
+        if not self.board.set_value(name, value):
+            raise PlantError(f"the {self.board.kind} board cannot set {name!r} (a bench has "
+                             f"no such parameter; only the virtual board forwards plant "
+                             f"inputs and parameters)", self.t)
+
+    def deactivate(self) -> None:
+        """Safe outputs first, then leave real time and restore the signal handlers."""
+        self._safe_now()
+        try:
+            self.board.stop()
+        except Exception:  # noqa: BLE001 - the safe values are written already
+            pass
+        if self.rt_state is not None:
+            leave_realtime(self.rt_state)
+        self._restore_signal_handlers()
+        self.active = False
+
+    def close(self) -> None:
+        if self.closed:
+            return
+        try:
+            if self.active:
+                self.deactivate()
+            else:
+                self._safe_now()
+        finally:
+            self.closed = True
+            try:
+                self._summary_cache = self._build_summary()
+            finally:
+                try:
+                    self.board.close()
+                finally:
+                    self._write_files()
+
+    def reset(self) -> bool:
+        """Clear a latched fault of this board (the explicit reset). True if one was set."""
+        self.fault = None
+        return self.latch.clear()
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics(self, out: np.ndarray) -> None:
+        n = len(TIMING_NAMES)
+        out[:n] = self._last_row
+        applied = self.board.applied_volts()
+        out[n:] = self._volts_out if applied is None else applied
+
+    def timing(self) -> dict[str, Any]:
+        return timing_summary(self.log.array(), self.period, self.pacer.skipped)
+
+    def _build_summary(self) -> dict[str, Any]:
+        rt = self.rt_state
+        lim = self.limiter
+        return {
+            "hil": {
+                "board": self.cfg.board,
+                "device": self.cfg.device,
+                "rate_hz": self.cfg.rate_hz,
+                "overrun_policy": self.cfg.overrun_policy,
+                "realtime_applied": list(rt.applied) if rt else [],
+                "realtime_degraded": list(rt.degraded) if rt else [],
+                "fault": self.fault,
+                "stop_reason": self.stop_reason,
+                "clamped_periods": {c.name: int(n) for c, n in zip(self._outs, lim.clamped,
+                                                                   strict=True)},
+                "slew_limited_periods": {c.name: int(n) for c, n in zip(self._outs,
+                                                                        lim.slewed,
+                                                                        strict=True)},
+                "timing": self.timing(),
+                **self.board.summary(),
+            }
+        }
+
+    def summary(self) -> dict[str, Any]:
+        if self.closed and self._summary_cache is not None:
+            return self._summary_cache
+        return self._build_summary()
+
+    def report(self) -> str:
+        s = self.summary()["hil"]
+        lines = [f"bench: {s['board']} board {s['device']!r} at {s['rate_hz']:g} Hz"]
+        if s["realtime_applied"]:
+            lines.append(f"  real-time: {', '.join(s['realtime_applied'])}")
+        for d in s["realtime_degraded"]:
+            lines.append(f"  real-time degraded: {d}")
+        lines.append(format_report(s["timing"]))
+        if s["fault"]:
+            lines.append(f"  FAULT: {s['fault']} (latched; reset with: python -m hil reset "
+                         f"{self.cfg.board_id()})")
+        if s["stop_reason"]:
+            lines.append(f"  stopped: {s['stop_reason']}")
+        return "\n".join(lines)
+
+    def _write_files(self) -> None:
+        if self._written_files or self.out_dir is None or len(self.log) == 0:
+            return
+        self._written_files = True
+        try:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+            arr = self.log.array()
+            np.savez_compressed(self.out_dir / "timing.npz", timing=arr,
+                                columns=np.array(TimingLog.COLUMNS), period_s=self.period)
+            s = self._summary_cache or self._build_summary()
+            (self.out_dir / "timing.json").write_text(json.dumps(s["hil"]["timing"], indent=1))
+            plot_histogram(arr, self.period, self.out_dir / "timing_histogram.png")
+        except OSError as exc:
+            warnings.warn(f"hil: could not write the timing files: {exc}", RuntimeWarning,
+                          stacklevel=2)
+
+    # ------------------------------------------------------------------ safety helpers
+    def _safe_now(self) -> None:
+        """Write the safe outputs; never raises."""
+        self._cmd[:] = self._safe
+        self._volts_out[:] = self._safe_volts
+        self.limiter.reset()
+        try:
+            self.board.write_safe()
+        except Exception:  # noqa: BLE001 - best effort, nothing else can be done here
+            pass
+
+    def _trip(self, exc: PlantFault) -> None:
+        self._safe_now()
+        self.fault = str(exc)
+        self.latch.set(self.fault, self.t)
+
+    def _on_signal(self, signum, frame) -> None:
+        self._safe_now()
+        self.stop_reason = f"signal {signal.Signals(signum).name}"
+        raise KeyboardInterrupt(self.stop_reason)
+
+    def _install_signal_handlers(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old_handlers[sig] = signal.signal(sig, self._on_signal)
+            except (ValueError, OSError):
+                pass
+
+    def _restore_signal_handlers(self) -> None:
+        for sig, old in self._old_handlers.items():
+            try:
+                signal.signal(sig, old)
+            except (ValueError, OSError, TypeError):
+                pass
+        self._old_handlers.clear()
+
+
+# ---------------------------------------------------------------------- factories
+def _hint_import(module: str, hint: str, path: str):
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise ConfigError(f"{path}.board", f"{hint} ({exc})") from None
+
+
+def virtual(section: dict, *, path: str = "hil", rate_hz: float = 1000.0, seed: int = 0,
+            out_dir: Path | None = None) -> BoardPlant:
+    """Entry point ``virtual``: the plant FMU behind simulated converters in its own process."""
+    from hil.boards.virtual import VirtualBoard
+
+    cfg = parse_bench_config(section, path=path, rate_hz=rate_hz, board="virtual")
+    return BoardPlant(cfg, VirtualBoard(cfg, seed=seed, out_dir=out_dir), out_dir=out_dir)
+
+
+def nidaqmx(section: dict, *, path: str = "hil", rate_hz: float = 1000.0, seed: int = 0,
+            out_dir: Path | None = None) -> BoardPlant:
+    """Entry point ``nidaqmx``: NI-DAQmx, hardware-timed single point."""
+    from hil.boards.ni import NidaqmxBoard
+
+    cfg = parse_bench_config(section, path=path, rate_hz=rate_hz, board="nidaqmx")
+    board = NidaqmxBoard(cfg.device, cfg.backend, path=cfg.path, rate_hz=cfg.rate_hz)
+    return BoardPlant(cfg, board, out_dir=out_dir)
+
+
+def comedi(section: dict, *, path: str = "hil", rate_hz: float = 1000.0, seed: int = 0,
+           out_dir: Path | None = None) -> BoardPlant:
+    """Entry point ``comedi``: Linux Comedi boards (PC/104 and others)."""
+    from hil.boards.comedi import ComediBoard
+
+    cfg = parse_bench_config(section, path=path, rate_hz=rate_hz, board="comedi")
+    board = ComediBoard(cfg.device, cfg.backend, path=cfg.path, rate_hz=cfg.rate_hz)
+    return BoardPlant(cfg, board, out_dir=out_dir)
+
+
+def labjack(section: dict, *, path: str = "hil", rate_hz: float = 1000.0, seed: int = 0,
+            out_dir: Path | None = None) -> BoardPlant:
+    """Entry point ``labjack``: LabJack T-series through LJM (command-response)."""
+    from hil.boards.labjack import LabJackBoard
+
+    cfg = parse_bench_config(section, path=path, rate_hz=rate_hz, board="labjack")
+    board = LabJackBoard(cfg.device, cfg.backend, path=cfg.path, rate_hz=cfg.rate_hz)
+    return BoardPlant(cfg, board, out_dir=out_dir)
