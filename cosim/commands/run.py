@@ -1,0 +1,66 @@
+"""``cosim run CONFIG``: run a scenario, show progress and the summary table.
+
+Exit codes: 0 completed, 1 unexpected error, 2 config error (nothing ran), 3 plant error during
+the run (data up to the failing step kept), 4 safety fault (bench), 130 interrupted by Ctrl-C or
+SIGTERM (data and the summary of what ran kept).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("config", help="scenario config (TOML), see docs/config.md")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY.PATH=VALUE",
+                        help="override a config value (TOML syntax; repeatable), e.g. "
+                        "--set controller.elevation.tuner.eta=0.01")
+    parser.add_argument("--stop-time", type=float, default=None, metavar="S",
+                        help="override simulation.stop_time_s")
+    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
+                        help="run directory (default runs/<config stem>-<timestamp>)")
+    parser.add_argument("--force", action="store_true",
+                        help="allow --out to point at a directory that holds a previous run")
+    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    parser.add_argument("--quiet", "-q", action="store_true",
+                        help="no progress bar and no summary table")
+    parser.epilog = ("Exit codes: 0 ok, 1 error, 2 config error, 3 plant error, "
+                     "4 safety fault, 130 interrupted (data and summary kept).")
+
+
+def main(args: argparse.Namespace) -> int:
+    from cosim import config as C
+    from cosim import scenario
+    from cosim.errors import ConfigError
+    from cosim.recording import HEADER_FILE
+    from cosim.summary import format_table
+
+    cfg = C.load(args.config, args.overrides, args.stop_time)
+    if args.out is not None:
+        run_dir = args.out
+        if (run_dir / HEADER_FILE).exists() and not args.force:
+            raise ConfigError("--out", f"{run_dir} already holds a run; choose another "
+                              "directory or pass --force")
+        if args.force:
+            for f in run_dir.glob("timeseries.*"):
+                f.unlink()
+    else:
+        run_dir = scenario.default_run_dir(cfg)
+    outcome = scenario.run(cfg, run_dir, progress=not args.quiet,
+                           plots=False if args.no_plots else None)
+    s = outcome.summary
+    if not args.quiet:
+        print(format_table(s))
+        if s.get("plant_report"):
+            print(s["plant_report"])
+        print(f"run directory: {outcome.run_dir}")
+    if s.get("status") == "failed":
+        print(f"cosim run: plant error: {s.get('error')}", file=sys.stderr)
+    elif s.get("status") == "interrupted":
+        print(f"cosim run: interrupted ({s.get('interrupted_by')}) at "
+              f"{s.get('simulated_s', 0):.3f} s; data and summary kept in {outcome.run_dir}",
+              file=sys.stderr)
+    return outcome.exit_code

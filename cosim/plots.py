@@ -1,0 +1,196 @@
+"""The thesis' figure set for one run (matplotlib, PNG, headless).
+
+Per axis (file names ``<axis>_<figure>.png`` in ``plots/``):
+
+- ``gyro``: feedback gyro rate and command over the run, with close-ups of the first and the
+  last five seconds (thesis Figures 5.7-5.9, 5.11-5.13);
+- ``stab_error``: integrated stabilization error (pointing error, mrad) with the eq. 3.26
+  accuracy of the run and of its windows (Figures 5.16, 5.18, 6.5-6.8);
+- ``gains``: Kp, Ki, Kd of the neural PID tuner (Figures 5.10, 5.14, 5.15, 5.17);
+- ``friction``: friction estimate of the compensator vs the plant's true friction, both in
+  command units (Figures 3.24, 5.21, 6.9, 6.10);
+- ``identifier``: identification error of the LMS identifier (Figures 5.19, 5.20);
+- ``pid_outputs``: PID output of the real loop and of the emulated linear loop (Figures 5.29,
+  5.30).
+
+Figures whose signals were not recorded are skipped.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+MAX_POINTS = 20000  # long series are decimated for drawing (envelope kept by min/max pairs)
+
+
+def _mpl():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _thin(t: np.ndarray, *ys: np.ndarray):
+    """Min/max-envelope decimation to about MAX_POINTS points."""
+    n = t.size
+    if n <= MAX_POINTS:
+        return (t, *ys)
+    b = int(np.ceil(n / (MAX_POINTS / 2)))
+    m = n // b
+    tt = np.repeat(t[: m * b].reshape(m, b)[:, 0], 2)
+    out = [tt]
+    for y in ys:
+        r = y[: m * b].reshape(m, b)
+        mm = np.empty(2 * m)
+        mm[0::2] = r.min(axis=1)
+        mm[1::2] = r.max(axis=1)
+        out.append(mm)
+    return tuple(out)
+
+
+def _save(fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return path
+
+
+def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
+    """Draw the figure set of a run directory; returns the PNG paths."""
+    from cosim.recording import load_run
+
+    run = load_run(run_dir)
+    out_dir = Path(out_dir) if out_dir is not None else run.path / "plots"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    plt = _mpl()
+    s = run.signals
+    t = run.time
+    if t.size < 2:
+        return []
+    axes = run.axes or sorted({n.split(".")[0] for n in s if n.endswith(".command")})
+    mapping = run.config.get("plant", {}).get("mapping", {})
+    summ_axes = run.summary.get("axes", {})
+    title = run.config.get("title") or run.config.get("source", {}).get("file", run.path.name)
+    paths: list[Path] = []
+    for axis in axes:
+        m = mapping.get(axis, {})
+        gname = m.get("gyro") if isinstance(m.get("gyro"), str) else None
+        gyro = s.get(f"plant.{gname}") if gname else None
+        cmd = s.get(f"{axis}.command")
+        sa = summ_axes.get(axis, {})
+        lab = f"{title} — {axis}"
+
+        if gyro is not None:
+            fig, ax = plt.subplots(3, 1, figsize=(9, 8))
+            tt, gg = _thin(t, gyro)
+            ax[0].plot(tt, gg, lw=0.5, label=f"feedback gyro ({gname})")
+            if cmd is not None and np.any(cmd != 0):
+                tc, cc = _thin(t, cmd)
+                ax[0].plot(tc, cc, lw=0.8, label="command")
+            ax[0].set_title(f"{lab}: feedback gyro rate")
+            for a_, (lo, hi) in zip(ax[1:], [(t[0], t[0] + 5), (t[-1] - 5, t[-1])],
+                                    strict=True):
+                sel = (t >= lo) & (t <= hi)
+                a_.plot(t[sel], gyro[sel], lw=0.7, label="feedback gyro")
+                if cmd is not None and np.any(cmd != 0):
+                    a_.plot(t[sel], cmd[sel], lw=0.7, label="command")
+                a_.set_title(f"{lo:.0f}-{hi:.0f} s")
+            for a_ in ax:
+                a_.set_xlabel("time [s]")
+                a_.set_ylabel("rate [rad/s]")
+                a_.grid(True, alpha=0.3)
+                a_.legend(loc="upper right", fontsize=8)
+            paths.append(_save(fig, out_dir / f"{axis}_gyro.png"))
+
+            if cmd is not None:
+                err = cmd - gyro
+                pointing = np.cumsum(err) * run.sample_dt * 1e3
+                pointing -= pointing.mean()
+                fig, ax = plt.subplots(figsize=(9, 4))
+                tt, pp = _thin(t, pointing)
+                acc = sa.get("accuracy_mrad")
+                ax.plot(tt, pp, lw=0.5, label="integrated rate error")
+                txt = [f"whole run {acc:.4f} mrad"] if acc is not None else []
+                for wn, w in sa.get("windows", {}).items():
+                    if wn != "whole" and w.get("accuracy_mrad") is not None:
+                        txt.append(f"{wn} {w['accuracy_mrad']:.4f} mrad")
+                fs = sa.get("friction_start_s")
+                if fs is not None:
+                    ax.axvline(fs, color="k", ls="--", lw=0.8,
+                               label="friction compensator on")
+                for e in run.summary.get("events", []):
+                    if e.get("kind") == "plant" and e.get("time_s") is not None:
+                        ax.axvline(e["time_s"], color="r", ls=":", lw=0.8)
+                ax.set_title(f"{lab}: stabilization error (eq 3.26)\n" + "; ".join(txt),
+                             fontsize=9)
+                ax.set_xlabel("time [s]")
+                ax.set_ylabel("pointing error [mrad]")
+                ax.grid(True, alpha=0.3)
+                ax.legend(loc="upper right", fontsize=8)
+                paths.append(_save(fig, out_dir / f"{axis}_stab_error.png"))
+
+        if all(f"{axis}.{g}" in s for g in ("kp", "ki", "kd")):
+            fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+            for a_, g, name in zip(ax, ("kp", "ki", "kd"), ("K_p", "K_i", "K_d"), strict=True):
+                tt, gg = _thin(t, s[f"{axis}.{g}"])
+                a_.plot(tt, gg, lw=0.8, label=f"${name}$")
+                a_.set_ylabel(f"${name}$ [1/(rad/s)]")
+                a_.grid(True, alpha=0.3)
+                a_.legend(loc="lower right", fontsize=8)
+            ax[0].set_title(f"{lab}: PID gains from the neural tuner")
+            ax[-1].set_xlabel("time [s]")
+            paths.append(_save(fig, out_dir / f"{axis}_gains.png"))
+
+        fe = s.get(f"{axis}.friction_estimate")
+        if fe is not None and np.any(fe != 0):
+            fig, ax = plt.subplots(figsize=(9, 4))
+            tt, ff = _thin(t, fe)
+            ax.plot(tt, ff, lw=0.5, color="tab:red", label="estimated friction (compensator)")
+            ft = m.get("friction_torque")
+            tmax = run.config.get("controller", {}).get(axis, {}).get("torque_max_nm")
+            if ft and f"plant.{ft}" in s and tmax:
+                tt2, tr = _thin(t, -s[f"plant.{ft}"] / float(tmax))
+                ax.plot(tt2, tr, lw=0.5, color="tab:blue", alpha=0.7,
+                        label=f"true friction (-{ft} / torque_max)")
+            ax.set_title(f"{lab}: Coulomb friction, estimate vs truth")
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel("friction [command units, -]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right", fontsize=8)
+            paths.append(_save(fig, out_dir / f"{axis}_friction.png"))
+
+        ie = s.get(f"{axis}.ident_error")
+        if ie is not None and np.any(ie != 0):
+            fig, ax = plt.subplots(figsize=(9, 4))
+            tt, ee = _thin(t, ie * 180 / np.pi)
+            ax.plot(tt, ee, lw=0.5, label="identification error")
+            rd = s.get(f"{axis}.ident_ready")
+            if rd is not None and np.any(rd > 0.5):
+                ax.axvline(t[np.argmax(rd > 0.5)], color="k", ls="--", lw=0.8,
+                           label="identifier ready (emulator starts)")
+            ax.set_title(f"{lab}: neural linear system identifier error")
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel("error [deg/s]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right", fontsize=8)
+            paths.append(_save(fig, out_dir / f"{axis}_identifier.png"))
+
+        up, ue = s.get(f"{axis}.u_pid"), s.get(f"{axis}.u_emulator")
+        if up is not None and ue is not None and np.any(ue != 0):
+            fig, ax = plt.subplots(figsize=(9, 4))
+            tt, a1, a2 = _thin(t, up, ue)
+            ax.plot(tt, a1, lw=0.5, label="PID output, real system")
+            ax.plot(tt, a2, lw=0.5, label="PID output, emulated linear system")
+            ax.set_title(f"{lab}: PID outputs of the real and the emulated loop")
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel("command u [-]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right", fontsize=8)
+            paths.append(_save(fig, out_dir / f"{axis}_pid_outputs.png"))
+    return paths

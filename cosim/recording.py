@@ -1,0 +1,306 @@
+"""Run directories: incremental time-series recording, exports and :func:`load_run`.
+
+Layout of a run directory::
+
+    config.resolved.toml   the scenario with every default filled in (controller parameters too)
+    timeseries.json        column names, dtype, sample period (written before the first sample)
+    timeseries.f64         the samples: float64 rows, appended about once per simulated second
+    timeseries.csv         export at the end of the run (header = column names)
+    timeseries.mat         export at the end (MATLAB structs: time, plant.*, elevation.*, ...)
+    summary.json           accuracies, gains, friction, identifier, timing (also after Ctrl-C)
+    plots/*.png            the figure set of :mod:`cosim.plots`
+
+Column names: ``time``, ``plant.<variable>`` (plant outputs, inputs and diagnostics),
+``<axis>.command`` and ``<axis>.<signal>`` (controller signals).
+
+The recorder keeps a small pool of preallocated chunk buffers. The master writes each sample
+into the current chunk; a full chunk is handed to a writer thread that appends it to
+``timeseries.f64`` (the file is only ever appended to, so a SIGKILL leaves every flushed chunk
+readable) while the master fills the next one. Per sample the master's cost is one row copy.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+DATA_FILE = "timeseries.f64"
+HEADER_FILE = "timeseries.json"
+CSV_FILE = "timeseries.csv"
+MAT_FILE = "timeseries.mat"
+SUMMARY_FILE = "summary.json"
+CONFIG_FILE = "config.resolved.toml"
+
+
+class Recorder:
+    """Append-only chunked recorder with a writer thread.
+
+    Parameters
+    ----------
+    run_dir : Path
+        Directory to write into (created).
+    names : sequence of str
+        Column names; the first must be ``time``.
+    chunk_rows : int
+        Rows per chunk (one flush each); about one simulated second of samples.
+    sample_dt : float
+        Time between recorded samples (controller period times the decimation).
+    meta : dict
+        Extra header entries.
+    n_buffers : int
+        Chunks in the pool; the master waits for the writer only if all are in flight.
+    """
+
+    def __init__(self, run_dir: Path, names: list[str], *, chunk_rows: int, sample_dt: float,
+                 meta: dict | None = None, n_buffers: int = 4):
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        if names[0] != "time":
+            raise ValueError("the first column must be 'time'")
+        if len(set(names)) != len(names):
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise ValueError(f"duplicate column names: {dup}")
+        self.names = list(names)
+        self.ncols = len(names)
+        self.chunk_rows = max(1, int(chunk_rows))
+        header = {"columns": self.names, "dtype": "<f8", "sample_dt": sample_dt,
+                  "chunk_rows": self.chunk_rows, **(meta or {})}
+        (self.run_dir / HEADER_FILE).write_text(json.dumps(header, indent=1))
+        self._file = open(self.run_dir / DATA_FILE, "wb", buffering=0)  # noqa: SIM115
+        self._free: queue.Queue = queue.Queue()
+        for _ in range(max(2, n_buffers)):
+            self._free.put(np.zeros((self.chunk_rows, self.ncols)))
+        self._todo: queue.Queue = queue.Queue()
+        self._error: BaseException | None = None
+        self.rows_written = 0
+        self.wait_s = 0.0  # time the master waited for a free chunk
+        self._thread = threading.Thread(target=self._writer, name="recorder", daemon=True)
+        self._thread.start()
+        #: current chunk and the next free row in it (the master writes ``buf[row]``)
+        self.buf: np.ndarray = self._free.get()
+        self.row = 0
+        self.closed = False
+
+    def _writer(self) -> None:
+        while True:
+            item = self._todo.get()
+            if item is None:
+                return
+            buf, n = item
+            try:
+                if self._error is None:
+                    self._file.write(memoryview(buf[:n]).cast("B"))
+                    self.rows_written += n
+            except BaseException as exc:  # noqa: BLE001 - reported by flush()/close()
+                self._error = exc
+            finally:
+                self._free.put(buf)
+
+    def flush(self) -> None:
+        """Hand the current chunk to the writer and continue in a fresh one."""
+        if self._error is not None:
+            raise OSError(f"recording to {self.run_dir} failed: {self._error}")
+        if self.row == 0:
+            return
+        self._todo.put((self.buf, self.row))
+        try:
+            self.buf = self._free.get_nowait()
+        except queue.Empty:
+            import time
+
+            t0 = time.perf_counter()
+            self.buf = self._free.get()
+            self.wait_s += time.perf_counter() - t0
+        self.row = 0
+
+    def append(self, values: np.ndarray) -> None:
+        """Append one sample (slow path; the master writes into ``buf[row]`` itself)."""
+        self.buf[self.row] = values
+        self.row += 1
+        if self.row == self.chunk_rows:
+            self.flush()
+
+    def close(self) -> None:
+        """Flush what is left and stop the writer. Safe to call more than once."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            if self.row:
+                self._todo.put((self.buf, self.row))
+                self.row = 0
+        finally:
+            self._todo.put(None)
+            self._thread.join()
+            self._file.close()
+        if self._error is not None:
+            raise OSError(f"recording to {self.run_dir} failed: {self._error}")
+
+
+# --------------------------------------------------------------------------------------------
+# reading
+
+
+def read_header(run_dir: Path) -> dict:
+    p = Path(run_dir) / HEADER_FILE
+    return json.loads(p.read_text())
+
+
+def read_data(run_dir: Path, mmap: bool = False) -> np.ndarray:
+    """The recorded samples as an (n, ncols) array; a partly written last row is dropped."""
+    run_dir = Path(run_dir)
+    header = read_header(run_dir)
+    ncols = len(header["columns"])
+    path = run_dir / DATA_FILE
+    size = path.stat().st_size if path.exists() else 0
+    nrows = size // (8 * ncols)
+    if nrows == 0:
+        return np.zeros((0, ncols))
+    if mmap:
+        return np.memmap(path, dtype="<f8", mode="r", shape=(nrows, ncols))
+    return np.fromfile(path, dtype="<f8", count=nrows * ncols).reshape(nrows, ncols)
+
+
+@dataclass
+class Run:
+    """One run directory, as read by :func:`load_run`."""
+
+    path: Path
+    time: np.ndarray
+    signals: dict[str, np.ndarray]
+    config: dict
+    summary: dict
+    dt: float
+    sample_dt: float
+    header: dict = field(default_factory=dict)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.signals)
+
+    @property
+    def axes(self) -> list[str]:
+        return list(self.config.get("axes", []))
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+
+def load_run(run_dir: str | Path) -> Run:
+    """Read a run directory (complete, interrupted or killed).
+
+    Returns
+    -------
+    Run
+        ``.time`` (s), ``.signals`` (column name -> ndarray, including ``time``), ``.config``
+        (resolved scenario), ``.summary`` (``{}`` if the run was killed before writing it),
+        ``.dt`` (controller period, s) and ``.sample_dt`` (time between recorded samples).
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise FileNotFoundError(f"no run directory {run_dir}")
+    config: dict[str, Any] = {}
+    cp = run_dir / CONFIG_FILE
+    if cp.exists():
+        config = tomllib.loads(cp.read_text())
+    elif (run_dir / "config.resolved.json").exists():
+        config = json.loads((run_dir / "config.resolved.json").read_text())
+    summary = {}
+    sp = run_dir / SUMMARY_FILE
+    if sp.exists():
+        try:
+            summary = json.loads(sp.read_text())
+        except json.JSONDecodeError:
+            summary = {}
+    if (run_dir / HEADER_FILE).exists() and (run_dir / DATA_FILE).exists():
+        header = read_header(run_dir)
+        data = read_data(run_dir)
+        names = header["columns"]
+    elif (run_dir / CSV_FILE).exists():
+        with open(run_dir / CSV_FILE) as f:
+            names = f.readline().strip().split(",")
+        data = np.loadtxt(run_dir / CSV_FILE, delimiter=",", skiprows=1, ndmin=2)
+        header = {"columns": names}
+    else:
+        raise FileNotFoundError(f"{run_dir} holds no time series ({DATA_FILE} or {CSV_FILE})")
+    signals = {n: data[:, i] for i, n in enumerate(names)}
+    rate = float(config.get("simulation", {}).get("rate_hz", header.get("rate_hz", 1000.0)))
+    dt = 1.0 / rate
+    sample_dt = float(header.get("sample_dt", dt))
+    return Run(path=run_dir, time=signals["time"], signals=signals, config=config,
+               summary=summary, dt=dt, sample_dt=sample_dt, header=header)
+
+
+# --------------------------------------------------------------------------------------------
+# exports
+
+
+def export_csv(run_dir: Path, rows_per_block: int = 20000) -> Path:
+    """Write ``timeseries.csv`` from the recorded samples (streamed, block by block)."""
+    run_dir = Path(run_dir)
+    header = read_header(run_dir)
+    data = read_data(run_dir, mmap=True)
+    out = run_dir / CSV_FILE
+    with open(out, "w") as f:
+        f.write(",".join(header["columns"]) + "\n")
+        for i in range(0, data.shape[0], rows_per_block):
+            np.savetxt(f, np.asarray(data[i:i + rows_per_block]), fmt="%.10g", delimiter=",")
+    return out
+
+
+def _mat_name(s: str) -> str:
+    out = "".join(c if c.isalnum() or c == "_" else "_" for c in s)
+    if not out or not out[0].isalpha():
+        out = "x" + out
+    return out[:63]
+
+
+def export_mat(run_dir: Path) -> Path:
+    """Write ``timeseries.mat``: ``time`` plus one struct per prefix (``plant``, axes)."""
+    from scipy.io import savemat
+
+    run_dir = Path(run_dir)
+    header = read_header(run_dir)
+    data = read_data(run_dir, mmap=True)
+    mdict: dict[str, Any] = {}
+    for i, name in enumerate(header["columns"]):
+        col = np.ascontiguousarray(data[:, i]).reshape(-1, 1)
+        prefix, _, rest = name.partition(".")
+        if rest:
+            mdict.setdefault(_mat_name(prefix), {})[_mat_name(rest)] = col
+        else:
+            mdict[_mat_name(name)] = col
+    mdict["column_names"] = np.array(header["columns"], dtype=object)
+    out = run_dir / MAT_FILE
+    savemat(out, mdict, do_compression=False, long_field_names=True)
+    return out
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    return x
+
+
+def write_summary(run_dir: Path, summary: dict) -> Path:
+    """Write ``summary.json`` atomically (a kill never leaves half a file)."""
+    run_dir = Path(run_dir)
+    tmp = run_dir / (SUMMARY_FILE + ".tmp")
+    tmp.write_text(json.dumps(_jsonable(summary), indent=2))
+    tmp.replace(run_dir / SUMMARY_FILE)
+    return run_dir / SUMMARY_FILE

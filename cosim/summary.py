@@ -1,0 +1,220 @@
+"""Run summary: stabilization accuracy per axis and window, gains, friction, identifier, timing.
+
+The stabilization accuracy is thesis eq. 3.26: the standard deviation of the integral of the
+rate error ``command - feedback gyro``, in mrad (:func:`controller.metrics.stabilization_
+accuracy_mrad`). It is computed on the full-rate (controller period) error even when the
+recording is decimated. Windows:
+
+- ``whole``: the run;
+- ``last_quarter``: the last ``metrics.last_fraction`` of the run (0.25 by default);
+- ``before_friction`` / ``after_friction``: before and after the friction compensator starts
+  acting — the first period in which its training is on (the emulator runs and the axis is below
+  the activation speed), or the time a ``friction_enabled = true`` event switches it on;
+- one ``segments`` entry per interval between plant events (e.g. each vehicle speed of 6.2.1);
+- the ``[[metrics.windows]]`` of the config.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def accuracy_mrad(rate_error: np.ndarray, dt: float) -> float:
+    """Eq. 3.26: std of the integrated rate error (rad/s samples at period dt), in mrad."""
+    e = np.asarray(rate_error, dtype=np.float64)
+    if e.size < 2:
+        return float("nan")
+    try:
+        from controller.metrics import stabilization_accuracy_mrad
+    except ImportError:  # pragma: no cover - the controller package always ships metrics
+        return float(np.std(np.cumsum(e) * dt) * 1e3)
+    return float(stabilization_accuracy_mrad(e, dt))
+
+
+def _window(err: np.ndarray, dt: float, t0: float, start: float, stop: float) -> dict:
+    i0 = max(0, int(round((start - t0) / dt)))
+    i1 = min(err.shape[0], int(round((stop - t0) / dt)))
+    acc = accuracy_mrad(err[i0:i1], dt) if i1 - i0 >= 2 else float("nan")
+    return {"start_s": t0 + i0 * dt, "stop_s": t0 + i1 * dt, "accuracy_mrad": acc}
+
+
+def _first_time(t: np.ndarray, x: np.ndarray | None) -> float | None:
+    if x is None or x.size == 0:
+        return None
+    idx = np.flatnonzero(x > 0.5)
+    return float(t[idx[0]]) if idx.size else None
+
+
+def _stats_last(x: np.ndarray | None, frac: float) -> float | None:
+    if x is None or x.size == 0:
+        return None
+    n0 = int(x.size * (1 - frac))
+    return float(np.sqrt(np.mean(x[n0:] ** 2)))
+
+
+def axis_summary(axis: str, *, err: np.ndarray, dt: float, t0: float, stop: float,
+                 signals: dict[str, np.ndarray], time: np.ndarray, params: dict[str, Any],
+                 friction_truth: np.ndarray | None, metrics_cfg: dict,
+                 events: list[dict]) -> dict[str, Any]:
+    """Summary entries of one axis.
+
+    Parameters
+    ----------
+    err : ndarray
+        Full-rate rate error ``command - gyro`` (rad/s).
+    signals : dict
+        Recorded (possibly decimated) signals, ``"<axis>.<signal>"`` -> array, on ``time``.
+    friction_truth : ndarray or None
+        Recorded true friction torque of the axis (N·m), on ``time``.
+    events : list of dict
+        Fired events (``time_s``, ``kind``, ``target``, ``value``).
+    """
+    end = t0 + err.shape[0] * dt
+    out: dict[str, Any] = {"accuracy_mrad": accuracy_mrad(err, dt)}
+    wins: dict[str, Any] = {"whole": _window(err, dt, t0, t0, end)}
+    lf = float(metrics_cfg.get("last_fraction", 0.25))
+    wins["last_quarter" if lf == 0.25 else f"last_{lf:g}"] = _window(
+        err, dt, t0, end - lf * (end - t0), end)
+
+    def sig(name: str) -> np.ndarray | None:
+        return signals.get(f"{axis}.{name}")
+
+    # friction compensator start
+    f_on_events = [e["time_s"] for e in events if e.get("target") == f"{axis}.friction_enabled"
+                   and e.get("value") is True]
+    f_train = _first_time(time, sig("friction_training"))
+    f_start = None
+    if params.get("friction_enabled", False):
+        f_start = f_train
+    elif f_on_events:
+        f_start = max(f_on_events[0], f_train or f_on_events[0])
+    out["friction_start_s"] = f_start
+    if f_start is not None and t0 < f_start < end:
+        wins["before_friction"] = _window(err, dt, t0, t0, f_start)
+        wins["after_friction"] = _window(err, dt, t0, f_start, end)
+    for w in metrics_cfg.get("windows", []):
+        wins[w["name"]] = _window(err, dt, t0, w["start_s"], min(w["stop_s"], end))
+    out["windows"] = wins
+
+    # segments between plant events
+    cuts = sorted({e["time_s"] for e in events if e.get("kind") == "plant"
+                   and t0 < e["time_s"] < end})
+    if cuts:
+        bounds = [t0, *cuts, end]
+        segs = []
+        for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+            lab = ", ".join(f"{e['target']}={e['value']:g}" for e in events
+                            if e.get("kind") == "plant" and abs(e["time_s"] - a) < dt / 2)
+            s = _window(err, dt, t0, a, b)
+            s["label"] = lab or "start"
+            segs.append(s)
+        out["segments"] = segs
+
+    # gains
+    gains = {}
+    for g in ("kp", "ki", "kd"):
+        x = sig(g)
+        if x is not None and x.size:
+            gains[g] = float(x[-1])
+    out["final_gains"] = gains
+    gs = sig("gain_scale")
+    if gs is not None and gs.size:
+        out["final_gain_scale"] = float(gs[-1])
+    sn = sig("supervisor_interventions")
+    if sn is not None and sn.size:
+        out["supervisor_interventions"] = float(sn[-1])
+
+    # identifier
+    ie = sig("ident_error")
+    ident: dict[str, Any] = {}
+    if ie is not None and ie.size:
+        ident["error_rms_last_quarter_dps"] = (_stats_last(ie, 0.25) or 0.0) * 180 / np.pi
+        ident["ready_s"] = _first_time(time, sig("ident_ready"))
+        ar = sorted(k for k in signals if k.startswith(f"{axis}.arx_"))
+        if ar:
+            ident["final_arx"] = {k.split(".", 1)[1]: float(signals[k][-1]) for k in ar}
+    if ident:
+        out["identifier"] = ident
+
+    # friction estimate vs truth (estimate is in command units: compare with -F/torque_max)
+    fe = sig("friction_estimate")
+    if fe is not None and fe.size:
+        fr: dict[str, Any] = {"estimate_rms_last_quarter": _stats_last(fe, 0.25)}
+        tmax = float(params.get("torque_max_nm", 0) or 0)
+        if friction_truth is not None and tmax > 0:
+            truth_u = -friction_truth / tmax
+            n0 = int(fe.size * 0.75)
+            x, yv = truth_u[n0:], fe[n0:]
+            fr["truth_rms_last_quarter"] = float(np.sqrt(np.mean(x ** 2)))
+            if np.std(x) > 0 and np.std(yv) > 0:
+                fr["correlation_last_quarter"] = float(np.corrcoef(x, yv)[0, 1])
+                fr["slope_last_quarter"] = float(np.dot(x - x.mean(), yv - yv.mean())
+                                                 / np.dot(x - x.mean(), x - x.mean()))
+            fr["truth_convention"] = "-friction_torque / torque_max_nm (command that cancels it)"
+        out["friction"] = fr
+    hf = sig("health_flags")
+    if hf is not None and hf.size:
+        out["health_flags"] = int(np.max(hf)) if np.all(np.isfinite(hf)) else -1
+    return out
+
+
+def format_table(summary: dict) -> str:
+    """The end-of-run table printed by ``cosim run``."""
+    lines = []
+    st = summary.get("status", "?")
+    sim = summary.get("simulated_s", 0.0)
+    wall = summary.get("wall_s", 0.0)
+    rtf = summary.get("real_time_factor")
+    lines.append(f"status {st}: {sim:.3f} s simulated in {wall:.2f} s wall"
+                 + (f" (real-time factor {rtf:.1f})" if rtf else ""))
+    if summary.get("error"):
+        lines.append(f"error: {summary['error']}")
+    axes = summary.get("axes", {})
+    if axes:
+        win_names: list[str] = []
+        for a in axes.values():
+            for w in a.get("windows", {}):
+                if w not in win_names:
+                    win_names.append(w)
+        head = ["axis", *[f"{w} [mrad]" for w in win_names], "Kp", "Ki", "Kd"]
+        rows = []
+        for name, a in axes.items():
+            w = a.get("windows", {})
+            g = a.get("final_gains", {})
+            rows.append([name, *[_f(w.get(n, {}).get("accuracy_mrad")) for n in win_names],
+                         _f(g.get("kp")), _f(g.get("ki")), _f(g.get("kd"))])
+        widths = [max(len(str(r[i])) for r in [head, *rows]) for i in range(len(head))]
+        lines.append("  ".join(h.ljust(wd) for h, wd in zip(head, widths, strict=True)))
+        for r in rows:
+            lines.append("  ".join(str(c).ljust(wd) for c, wd in zip(r, widths, strict=True)))
+        for name, a in axes.items():
+            for s in a.get("segments", []):
+                lines.append(f"  {name} {s['start_s']:8.2f}-{s['stop_s']:8.2f} s "
+                             f"{s['label']:<32} {_f(s['accuracy_mrad'])} mrad")
+            fr = a.get("friction")
+            if fr and fr.get("slope_last_quarter") is not None:
+                lines.append(f"  {name} friction estimate vs truth (last quarter): slope "
+                             f"{fr['slope_last_quarter']:.2f}, correlation "
+                             f"{fr.get('correlation_last_quarter', float('nan')):.2f}")
+            if a.get("friction_start_s") is not None:
+                lines.append(f"  {name} friction compensator active from "
+                             f"{a['friction_start_s']:.2f} s")
+    t = summary.get("timing", {})
+    if t:
+        lines.append("time split: " + ", ".join(
+            f"{k[:-2]} {v:.2f} s" for k, v in t.items() if k.endswith("_s") and k != "wall_s"))
+    return "\n".join(lines)
+
+
+def _f(x: Any) -> str:
+    if x is None:
+        return "-"
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return str(x)
+    if x != x:
+        return "-"
+    return f"{x:.4f}" if abs(x) < 100 else f"{x:.1f}"
