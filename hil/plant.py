@@ -19,6 +19,7 @@ KeyboardInterrupt so the master can flush its data and close the board; ``deacti
 from __future__ import annotations
 
 import json
+import math
 import signal
 import sys
 import threading
@@ -33,6 +34,7 @@ from cosim.errors import ConfigError, CosimError, PlantConfigError, PlantError, 
 from cosim.plant import PlantBase
 from hil.boards.base import Board, PhysicalChannel
 from hil.config import BenchConfig, parse_bench_config
+from hil.kernels import read_kernel, warm_up, write_kernel
 from hil.rt import Pacer, RealtimeState, TimingLog, enter_realtime, leave_realtime
 from hil.safety import FaultCheck, FaultLatch, OutputLimiter, SensorSanity
 from hil.timing import format_report, plot_histogram, timing_summary
@@ -77,7 +79,8 @@ class BoardPlant(PlantBase):
         self._safe = np.array([c.safe_value for c in outs])
         self._safe_volts = self._out_scale * self._safe + self._out_off
         idx = {c.name: i for i, c in enumerate(ins)}
-        self._diff_idx = [(idx[c.of[0]], idx[c.of[1]]) for c in self._diffs]
+        self._diff_a = np.array([idx[c.of[0]] for c in self._diffs], dtype=np.intp)
+        self._diff_b = np.array([idx[c.of[1]] for c in self._diffs], dtype=np.intp)
         # buffers
         self._volts_in = np.zeros(len(ins))
         self._values = np.zeros(len(ins) + len(self._diffs))
@@ -93,6 +96,10 @@ class BoardPlant(PlantBase):
         self.fault_check = (FaultCheck([c.name for c in outs], cfg.safety.fault_threshold,
                                        cfg.safety.fault_time_s, dt)
                             if cfg.safety.fault_check else None)
+        fcc = self.fault_check
+        self._fc_threshold = fcc.threshold if fcc else math.inf
+        self._fc_limit = fcc.limit if fcc else 1 << 62
+        self._fc_count = fcc.count if fcc else np.zeros(len(outs), dtype=np.int64)
         lo, hi = [], []
         for c in ins:
             if c.limits is not None:
@@ -174,12 +181,14 @@ class BoardPlant(PlantBase):
         self.sanity.reset()
         if self.fault_check is not None:
             self.fault_check.reset()
+        self._fc_count[:] = 0
         self._cmd[:] = self._safe
+        warm_up()
         self.board.write_safe()
-        self.board.start()
         self.rt_state = enter_realtime(self.cfg.realtime)
         self._install_signal_handlers()
         self.active = True
+        self.board.start()  # last: a board with a watchdog expects commands from now on
         now = time.monotonic_ns()
         self.pacer.start(now)
         self._last_wake = now
@@ -195,33 +204,32 @@ class BoardPlant(PlantBase):
         except Exception as exc:
             self._safe_now()
             raise PlantError(f"{self.board.kind} board read failed: {exc}", self.t) from exc
-        v = self._values
-        n = len(self._ins)
-        np.multiply(self._in_scale, self._volts_in, out=v[:n])
-        v[:n] += self._in_off
-        try:
-            self.sanity.check(self._volts_in, v[:n], self.t)
-        except PlantFault as exc:
-            self._trip(exc)
-            raise
-        for j, (a, b) in enumerate(self._diff_idx):
-            v[n + j] = v[a] - v[b]
-        out[:] = v[self._in_map]
+        sn = self.sanity
+        code, i = read_kernel(self._volts_in, self._in_scale, self._in_off, sn.lo, sn.hi,
+                              sn.last, sn.same, sn.stuck_limit, self._diff_a, self._diff_b,
+                              self._values, self._in_map, out)
+        if code:
+            fault = PlantFault(self._sanity_message(code, i), self.t)
+            self._trip(fault)
+            raise fault
         self._t_read0 = t0
         self._t_read1 = time.monotonic_ns()
 
     def write(self, values: np.ndarray) -> None:
         t0 = time.monotonic_ns()
         self._cmd[self._out_map] = values
-        lim = self.limiter.apply(self._cmd, self._lim)
-        if self.fault_check is not None:
-            try:
-                self.fault_check.check(lim, self.t)
-            except PlantFault as exc:
-                self._trip(exc)
-                raise
-        np.multiply(self._out_scale, lim, out=self._volts_out)
-        self._volts_out += self._out_off
+        lm, fc = self.limiter, self.fault_check
+        code, i = write_kernel(self._cmd, lm.lo, lm.hi, lm.step_max, lm.safe, lm.last,
+                               lm.clamped, lm.slewed, fc is not None, self._fc_threshold,
+                               self._fc_count, self._fc_limit, self._out_scale, self._out_off,
+                               self._lim, self._volts_out)
+        if code:
+            msg = (f"FAULT CHECK: output {self._outs[i].name!r} |u| = {abs(self._lim[i]):.3g} "
+                   f"above {self.cfg.safety.fault_threshold:g} for "
+                   f"{self.cfg.safety.fault_time_s:g} s; outputs set to their safe values")
+            fault = PlantFault(msg, self.t)
+            self._trip(fault)
+            raise fault
         try:
             self.board.write(self._volts_out)
         except CosimError:
@@ -395,6 +403,17 @@ class BoardPlant(PlantBase):
             self.board.write_safe()
         except Exception:  # noqa: BLE001 - best effort, nothing else can be done here
             pass
+
+    def _sanity_message(self, code: int, i: int) -> str:
+        c, v = self._ins[i], self._values[i]
+        sn = self.sanity
+        if code == 1:
+            return f"sensor sanity: input {c.name!r} is {v!r}; outputs set to their safe values"
+        if code == 2:
+            return (f"sensor sanity: input {c.name!r} = {v:.6g} outside its range "
+                    f"[{sn.lo[i]:g}, {sn.hi[i]:g}]; outputs set to their safe values")
+        return (f"sensor sanity: input {c.name!r} stuck at {self._volts_in[i]:.6g} V for "
+                f"{int(sn.same[i])} periods; outputs set to their safe values")
 
     def _trip(self, exc: PlantFault) -> None:
         self._safe_now()

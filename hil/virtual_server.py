@@ -19,8 +19,10 @@ and motor torque) go to a JSON-lines file when the spec names one.
 
 from __future__ import annotations
 
+import gc
 import json
 import math
+import os
 import queue
 import sys
 import threading
@@ -182,7 +184,7 @@ def serve(spec: dict) -> int:
     ao_lo, ao_hi = np.array([s["lo"] for s in ao]), np.array([s["hi"] for s in ao])
     noisy = np.array([bool(s["noisy"]) for s in ai])
     adc_bits, dac_bits = int(spec["adc_bits"]), int(spec["dac_bits"])
-    adc_lsb = (ai_hi - ai_lo) / ((1 << adc_bits) - 1)
+    adc_lsb = (ai_hi - ai_lo) / (1 << adc_bits)
     adc_noise = float(spec["adc_noise_lsb"]) * adc_lsb
     sigma = math.radians(float(spec["gyro_noise_sigma_dps"]))
     bound = math.radians(float(spec["gyro_noise_max_dps"]))
@@ -191,6 +193,17 @@ def serve(spec: dict) -> int:
     line = np.tile(safe_volts, (delay + 1, 1))  # ring buffer of DAC volts
     wd = wd_periods(float(spec["watchdog_timeout_s"]), rate)
     torque_vr = [model.vr(n) for n in ("motor_torque_el", "motor_torque_tr") if n in model.vars]
+
+    prio = int(spec.get("sched_fifo_priority", 0))
+    if prio > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            events.log("sched_fifo", priority=prio)
+        except (OSError, AttributeError) as exc:
+            events.log("sched_fifo_not_permitted", priority=prio, error=str(exc))
+    gc.collect()
+    gc.freeze()
+    gc.disable()
 
     q: queue.SimpleQueue = queue.SimpleQueue()
     threading.Thread(target=_stdin_reader, args=(q,), daemon=True).start()

@@ -111,13 +111,17 @@ class Board:
 
 
 def quantize(volts: np.ndarray, bits: int, lo: float, hi: float) -> np.ndarray:
-    """Integer converter codes ``0 .. 2**bits - 1`` for ``volts`` over ``[lo, hi]``."""
-    n = (1 << bits) - 1
-    code = np.rint((np.asarray(volts, dtype=float) - lo) / (hi - lo) * n)
-    return np.clip(code, 0, n)
+    """Converter codes ``0 .. 2**bits - 1`` for ``volts`` over ``[lo, hi)``.
+
+    Bipolar convention of real converters: the step is ``(hi - lo) / 2**bits``, so 0 V is a code
+    (``2**(bits - 1)`` for a symmetric range) and the top code is ``hi - step``. For a 12-bit
+    ±10 V DAC the step is 4.88 mV and the largest rounding error 2.44 mV (thesis 6.1).
+    """
+    n = 1 << bits
+    code = np.rint((np.asarray(volts, dtype=float) - lo) * (n / (hi - lo)))
+    return np.clip(code, 0, n - 1)
 
 
 def dequantize(code: np.ndarray, bits: int, lo: float, hi: float) -> np.ndarray:
     """Volts of converter codes (inverse of :func:`quantize`)."""
-    n = (1 << bits) - 1
-    return lo + np.asarray(code, dtype=float) * ((hi - lo) / n)
+    return lo + np.asarray(code, dtype=float) * ((hi - lo) / (1 << bits))

@@ -7,7 +7,8 @@ the board rate and models what sits between a bench computer and a turret (thesi
 
 - 16-bit ADCs (``adc_bits``) over each input's volt range, with ``adc_noise_lsb`` of converter
   noise, so no live input ever reads the same code for long;
-- 12-bit DACs over ±10 V (``dac_bits``; thesis 6.1: ``20 / 2**13 = 0.0025`` V maximum error);
+- 12-bit DACs over ±10 V (``dac_bits``; step 20 / 2**12 V, so the largest rounding error is
+  ``20 / 2**13 = 0.0025`` V as in thesis 6.1);
 - gyro noise of the thesis' bench on the gyro signals: normal with σ 0.14 deg/s, bounded to
   ±0.95 deg/s (6.1);
 - a transport delay (``transport_delay_s``, whole periods) between DAC and amplifier;
@@ -36,9 +37,10 @@ from typing import Any
 
 import numpy as np
 
-from cosim.errors import ConfigError, PlantConfigError, PlantError
-from hil.boards.base import Board, dequantize, quantize
+from cosim.errors import ConfigError, PlantConfigError, PlantError, PlantFault
+from hil.boards.base import Board, quantize
 from hil.config import BenchConfig
+from hil.kernels import dequantize_into, quantize_into
 
 N_AI, N_AO = 16, 4
 AI_NAMES = tuple(f"ai{i}" for i in range(N_AI))
@@ -56,7 +58,7 @@ DEFAULT_NOISY = ("gyro_el", "gyro_tr", "hull_rate_el", "hull_rate_tr")
 _OPTION_KEYS = (
     "fmu", "fmi_version", "parameters", "inputs", "wiring", "transport_delay_s",
     "watchdog_timeout_s", "adc_bits", "dac_bits", "adc_noise_lsb", "gyro_noise_sigma_dps",
-    "gyro_noise_max_dps", "noisy_signals", "spin_us", "startup_timeout_s",
+    "gyro_noise_max_dps", "noisy_signals", "spin_us", "startup_timeout_s", "sched_fifo_priority",
 )
 
 
@@ -92,6 +94,7 @@ def parse_virtual_options(opts: dict, cfg: BenchConfig) -> dict[str, Any]:
         "spin_us": _number(opts, "spin_us", p, min(100.0, 0.2e6 * period), lo=0.0,
                            hi=period * 1e6),
         "startup_timeout_s": _number(opts, "startup_timeout_s", p, 120.0, lo=1.0),
+        "sched_fifo_priority": _int(opts, "sched_fifo_priority", p, 0, lo=0, hi=99),
     }
     for key in ("parameters", "inputs", "wiring"):
         t = opts.get(key, {})
@@ -214,12 +217,20 @@ class VirtualBoard(Board):
         self._ai_hi = np.array([s["hi"] for s in ai_spec])
         self._ao_lo = np.array([s["lo"] for s in ao_spec])
         self._ao_hi = np.array([s["hi"] for s in ao_spec])
+        self._ai_step = (self._ai_hi - self._ai_lo) / (1 << self.opts["adc_bits"])
+        self._ao_nmax = float((1 << self.opts["dac_bits"]) - 1)
+        self._ao_inv = (1 << self.opts["dac_bits"]) / (self._ao_hi - self._ao_lo)
+        self._ai_codes = np.zeros(len(ai_spec))
+        self._ao_codes = np.zeros(len(ao_spec))
         self._start_server(fmu, rate_hz, ai_spec, ao_spec)
 
     def _start_server(self, fmu, rate_hz, ai_spec, ao_spec) -> None:
         from multiprocessing import shared_memory
 
         self._lay = lay = layout(len(ai_spec), len(ao_spec))
+        self._ai_slice = (lay["ai"].start, lay["ai"].stop)
+        self._ao_slice = (lay["ao"].start, lay["ao"].stop)
+        self._n_writes = 0
         nbytes = 8 * lay["size"].stop
         self.shm = shared_memory.SharedMemory(create=True, size=nbytes)
         self.buf = np.ndarray((lay["size"].stop,), dtype=np.float64, buffer=self.shm.buf)
@@ -297,25 +308,32 @@ class VirtualBoard(Board):
         self._send({"cmd": "disable"})
 
     def read(self, volts: np.ndarray) -> None:
-        buf, sl = self.buf, self._lay["ai"]
-        for _ in range(1000):
+        buf, codes = self.buf, self._ai_codes
+        a, b = self._ai_slice
+        for _ in range(100000):
             s1 = buf[H_STATE_SEQ]
             if s1 % 2 == 0:
-                codes = buf[sl].copy()
+                codes[:] = buf[a:b]
                 if buf[H_STATE_SEQ] == s1:
                     break
         else:
             raise PlantError("virtual board: shared memory never consistent (server stuck?)")
-        volts[:] = dequantize(codes, self.opts["adc_bits"], self._ai_lo, self._ai_hi)
+        dequantize_into(codes, self._ai_lo, self._ai_step, volts)
+        if buf[H_TRIPPED]:
+            raise PlantFault(
+                f"virtual board: the amplifier watchdog tripped (no command for "
+                f"{self.opts['watchdog_timeout_s'] * 1e3:g} ms); torque is zero")
 
     def write(self, volts: np.ndarray) -> None:
         if self.buf is None:
             return
-        self.buf[self._lay["ao"]] = quantize(volts, self.opts["dac_bits"], self._ao_lo,
-                                             self._ao_hi)
+        quantize_into(volts, self._ao_lo, self._ao_inv, self._ao_nmax, self._ao_codes)
+        a, b = self._ao_slice
+        self.buf[a:b] = self._ao_codes
         self._cmd_seq += 1.0
         self.buf[H_CMD_SEQ] = self._cmd_seq
-        if self.proc is not None and self.proc.poll() is not None:
+        self._n_writes += 1
+        if self._n_writes % 64 == 0 and self.proc is not None and self.proc.poll() is not None:
             raise PlantError(f"virtual board server died (exit code {self.proc.returncode})")
 
     def write_safe(self) -> None:
