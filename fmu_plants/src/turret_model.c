@@ -610,15 +610,31 @@ int tm_do_step(TurretModel *m, double H) {
     double wdd[TM_WHEELS], zdd, thdd, phdd;
     for (int k = 0; k < n; k++) {
         hull_accel(m, &hc, v, &zdd, &thdd, &phdd, wdd, NULL);
-        double psi_x, psi_xx;
-        path_heading(s, &psi_x, &psi_xx);
-        double psid = psi_x * v, psidd = psi_xx * v * v;
+        /* hull and wheels: symplectic Euler (velocities, then positions) */
+        double thd0 = s->thd, phd0 = s->phd, psi_x0, psi_x1, psi_xx;
+        path_heading(s, &psi_x0, &psi_xx);
+        s->zd += h * zdd;
+        s->thd += h * thdd;
+        s->phd += h * phdd;
+        s->z += h * s->zd;
+        s->th += h * s->thd;
+        s->ph += h * s->phd;
+        for (int i = 0; i < TM_WHEELS; i++) {
+            s->wd[i] += h * wdd[i];
+            s->w[i] += h * s->wd[i];
+        }
+        s->x += h * v;
+        path_heading(s, &psi_x1, &psi_xx);
+        /* the frame's angular accelerations as exact differences over the sub-step, so that
+           a free axis keeps its inertial rate to rounding */
+        double psid = psi_x1 * v, psidd = (psi_x1 - psi_x0) * v / h;
         /* drives */
         s->tm_el += lag * (tcmd_el - s->tm_el);
         s->tm_tr += lag * (tcmd_tr - s->tm_tr);
         /* elevation: J (w_a + eld)' = Tm + Tunb + Tstop - b eld + Tf, one-way coupled */
         double ca = cos(s->tr), sa = sin(s->tr);
-        double wa_dot = thdd * ca + phdd * sa + s->trd * (s->phd * ca - s->thd * sa);
+        double wa_dot = ((s->thd - thd0) * ca + (s->phd - phd0) * sa) / h +
+                        s->trd * (s->phd * ca - s->thd * sa);
         s->accel_el = trunnion_accel(s, zdd, thdd, phdd, psid, psidd, v);
         s->tunb = -ml * s->accel_el;
         double tstop = 0.0;
@@ -636,18 +652,6 @@ int tm_do_step(TurretModel *m, double H) {
         tnf = s->tm_tr - P(VISCOUS_TR) * s->trd - jtr * psidd;
         s->trd = friction_step(s->trd, tnf, jtr, h, tctr, tstr, &s->tf_tr);
         s->tr += h * s->trd;
-        /* hull and wheels: symplectic Euler */
-        s->zd += h * zdd;
-        s->thd += h * thdd;
-        s->phd += h * phdd;
-        s->z += h * s->zd;
-        s->th += h * s->thd;
-        s->ph += h * s->phd;
-        for (int i = 0; i < TM_WHEELS; i++) {
-            s->wd[i] += h * wdd[i];
-            s->w[i] += h * s->wd[i];
-        }
-        s->x += h * v;
     }
     s->zdd = zdd;
     s->thdd = thdd;

@@ -51,7 +51,7 @@
   X(ROLL_INERTIA, "hull_roll_inertia_kgm2", parameter, fixed, 5.2e4, "kg.m2", "Sprung mass roll inertia about its COG") \
   X(WHEEL_SPACING, "wheel_spacing_m", parameter, fixed, 0.7, "m", "Road wheel spacing (7 stations per side, centred on the COG)") \
   X(TRACK_WIDTH, "track_width_m", parameter, fixed, 2.7, "m", "Track centre distance") \
-  X(SPRING_RATE, "spring_rate_npm", parameter, fixed, 1.293e5, "N/m", "Torsion bar rate at the wheel, per station") \
+  X(SPRING_RATE, "spring_rate_npm", parameter, fixed, 1.38e5, "N/m", "Torsion bar rate at the wheel, per station") \
   X(DAMPER_RATE, "damper_nspm", parameter, fixed, 1.3e4, "N.s/m", "Hydraulic damper rate at the wheel, per damped station") \
   X(WHEEL_TRAVEL, "wheel_travel_m", parameter, fixed, 0.37, "m", "Wheel travel from spring free length to the bump stop") \
   X(BUMP_K, "bump_stop_stiffness_npm", parameter, fixed, 2.0e6, "N/m", "Bump stop stiffness beyond wheel_travel_m") \
