@@ -39,7 +39,7 @@ PARAM_NAMES = (
     "emulator_enabled", "emulator_y_limit",
     "friction_enabled", "friction_train", "friction_inputs", "friction_hidden", "friction_eta",
     "friction_alpha", "friction_gain", "friction_activation_speed", "friction_speed_scale",
-    "ff_enabled", "ff_gain", "health_weight_max", "dt",
+    "ff_enabled", "ff_gain", "health_weight_max", "pid_gain_unit", "dt",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -49,7 +49,7 @@ PARAM_NAMES = (
  P_I_MINTRAIN,
  P_E_ON, P_E_YLIM,
  P_F_ON, P_F_TRAIN, P_F_N, P_F_H, P_F_ETA, P_F_ALPHA, P_F_GAIN, P_F_VACT, P_F_VSCALE,
- P_FF_ON, P_FF_GAIN, P_WMAX, P_DT) = range(len(PARAM_NAMES))
+ P_FF_ON, P_FF_GAIN, P_WMAX, P_GUNIT, P_DT) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------
@@ -236,10 +236,21 @@ def arx_predict(w, uh, yh, r):
 def lms_update(w, dw, uh, yh, r, err, eta, alpha, wmax):
     """LMS step of eq 3.31 with momentum (Table 8): ``w += 2 eta q err + alpha dw_prev``.
 
+    When ``2 eta |q|^2 > 1`` the step ``2 eta`` is replaced by ``1 / |q|^2`` (a normalized-LMS
+    bound) so that a large regressor cannot make the update diverge.
+
     ``q`` is the regressor of :func:`arx_predict` (``uh`` then ``-yh``). Committed only if every
     new weight is finite and within ``wmax``; returns False (weights untouched) otherwise.
     """
-    g = 2.0 * eta * err
+    qq = 0.0
+    for i in range(r + 1):
+        qq += uh[i] * uh[i]
+    for i in range(r):
+        qq += yh[i] * yh[i]
+    mu = 2.0 * eta
+    if mu * qq > 1.0:  # step bounded for stability on large regressors (documented deviation)
+        mu = 1.0 / qq
+    g = mu * err
     ok = True
     for i in range(r + 1):
         d = g * uh[i] + alpha * dw[i]
@@ -351,9 +362,10 @@ def axis_step(buf, off, p, meas, gscale, sig):
         sc[S_KI] = p[P_KI]
         sc[S_KD] = p[P_KD]
         sc[S_TPREV] = 0.0
-    kpa = sc[S_KP] * gscale
-    kia = sc[S_KI] * gscale
-    kda = sc[S_KD] * gscale
+    gunit = gscale * p[P_GUNIT]
+    kpa = sc[S_KP] * gunit
+    kia = sc[S_KI] * gunit
+    kda = sc[S_KD] * gunit
 
     # 3. unbalance, feed-forward, friction forward pass --------------------------------------
     u_unb = 0.0

@@ -38,6 +38,10 @@ class AxisParams:
     pid_kp: float = _f(2.0, "1/(rad/s)", "fixed proportional gain used when the tuner is off")
     pid_ki: float = _f(0.1, "1/(rad/s)", "fixed integral gain (per sample) when the tuner is off")
     pid_kd: float = _f(0.0, "1/(rad/s)", "fixed derivative gain (per sample) when tuner is off")
+    pid_gain_unit: float = _f(
+        1.0, "1/(rad/s)", "command per (rad/s of error x unit gain): the gains of Table 7 are "
+        "applied as K * pid_gain_unit (1: error in rad/s, command normalized)"
+    )
     pid_u_min: float = _f(-1.0, "-", "lower actuator limit of the command u")
     pid_u_max: float = _f(1.0, "-", "upper actuator limit of the command u")
 
@@ -105,7 +109,7 @@ class AxisParams:
         1.0 * DEG, "rad/s", "train only for |relative rate| below this (Table 9: 1 deg/s)"
     )
     friction_speed_scale: float = _f(
-        1.0 * DEG, "rad/s", "relative rate that the network inputs are divided by"
+        0.5 * DEG, "rad/s", "relative rate that the network inputs are divided by"
     )
 
     # --- disturbance feed-forward (thesis 2.2, second generation) ---------------------------
