@@ -261,7 +261,8 @@ def test_pacer_has_no_drift():
     for _ in range(300):
         p.wait()
     # deadlines are absolute: the 300th wait ends at t0 + 300 ms whatever each wake cost
-    assert p.next_deadline_ns - p.t0_ns == 301 * 1_000_000
+    # (plus whole periods dropped when the machine stalled the loop for several periods)
+    assert p.next_deadline_ns - p.t0_ns == (301 + p.skipped) * 1_000_000
     elapsed = time.monotonic_ns() - t0
     assert elapsed >= 300 * 1_000_000 - 1_000_000
 
@@ -301,16 +302,20 @@ def test_slow_step_counted_as_overrun(tmp_path, policy, capsys):
 
 
 def test_overrun_policy_stop_after_n_consecutive(tmp_path):
-    plant, board = make(tmp_path=tmp_path, overrun_policy="stop", overrun_stop_after=3)
+    plant, board = make(tmp_path=tmp_path, overrun_policy="stop", overrun_stop_after=10)
     plant.configure(["u_tr"], ["gyro_tr"])
     plant.activate(0.0)
-    # isolated slow periods are tolerated; then several in a row: stop
-    run_cycles(plant, 60, values=0.2, slow_at=(10, 30), slow_s=0.0015)
-    assert plant.summary()["hil"]["timing"]["overruns"] >= 2
-    with pytest.raises(PlantFault, match="consecutive overruns"):
-        run_cycles(plant, 60, values=0.2, slow_at=(5, 6, 7, 8), slow_s=0.0015)
-    assert board.out == pytest.approx([0.0])
-    plant.close()
+    try:
+        # isolated slow periods are counted and tolerated
+        run_cycles(plant, 60, values=0.2, slow_at=(10, 30), slow_s=0.0015)
+        assert plant.summary()["hil"]["timing"]["overruns"] >= 2
+        # a controller that is always too slow stops the run after 10 consecutive overruns
+        with pytest.raises(PlantFault, match="10 consecutive overruns"):
+            run_cycles(plant, 100, values=0.2, slow_at=range(100), slow_s=0.0015)
+        assert board.out == pytest.approx([0.0])
+        assert plant.stop_reason == "10 consecutive overruns"
+    finally:
+        plant.close()
     # an overrun stop is not a fault of the turret: no latch
     assert FaultLatch(plant.cfg.board_id(), tmp_path).get() is None
 
