@@ -327,6 +327,7 @@ def _simulation(cfg: dict) -> dict:
 
 
 def _plant(cfg: dict, axes: list[str], modes: dict[str, str], base_dir: Path | None) -> dict:
+    uses_fmu = "hil" not in cfg
     t = get_table(cfg, "plant", "")
     check_keys(t, ("kind", "fmu", "fmi_version", "parameters", "mapping", "instance_name"),
                "plant")
@@ -336,6 +337,9 @@ def _plant(cfg: dict, axes: list[str], modes: dict[str, str], base_dir: Path | N
         p = Path(fmu).expanduser()
         if not p.is_absolute() and base_dir is not None:
             p = (base_dir / p).resolve()
+        if uses_fmu and out_kind_is_fmu(t) and not p.is_file():
+            raise ConfigError("plant.fmu", f"expected 'builtin' or the path of an .fmu file, "
+                              f"found {t['fmu']!r}: no such file")
         fmu = str(p)
     out["fmu"] = fmu
     out["fmi_version"] = get_number(t, "fmi_version", "plant", 2, integer=True)
@@ -372,6 +376,10 @@ def _plant(cfg: dict, axes: list[str], modes: dict[str, str], base_dir: Path | N
         resolved[axis] = r
     out["mapping"] = resolved
     return out
+
+
+def out_kind_is_fmu(t: dict) -> bool:
+    return t.get("kind", "fmu") == "fmu"
 
 
 def _controller(cfg: dict) -> tuple[dict, list[str], dict[str, str]]:
@@ -449,10 +457,7 @@ def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
         if not isinstance(e, dict):
             raise ConfigError(p, f"expected a table, found {_type_name(e)}")
         check_keys(e, _EVENT_KEYS, p)
-        time_s = get_number(e, "time_s", p, minimum=0)
-        if time_s > stop:
-            raise ConfigError(f"{p}.time_s", f"expected a time <= stop_time_s ({stop:g} s), "
-                              f"found {time_s:g}")
+        time_s = get_number(e, "time_s", p, minimum=0)  # events after the stop never fire
         has_plant, has_ctrl = "plant" in e, "controller" in e
         if has_plant == has_ctrl:
             raise ConfigError(p, "expected exactly one of 'plant' (an FMU input or tunable "

@@ -155,9 +155,9 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
             ft = m.get("friction_torque")
             tmax = run.config.get("controller", {}).get(axis, {}).get("torque_max_nm")
             if ft and f"plant.{ft}" in s and tmax:
-                tt2, tr = _thin(t, -s[f"plant.{ft}"] / float(tmax))
+                tt2, tr = _thin(t, s[f"plant.{ft}"] / float(tmax))
                 ax.plot(tt2, tr, lw=0.5, color="tab:blue", alpha=0.7,
-                        label=f"true friction (-{ft} / torque_max)")
+                        label=f"true friction ({ft} / torque_max)")
             ax.set_title(f"{lab}: Coulomb friction, estimate vs truth")
             ax.set_xlabel("time [s]")
             ax.set_ylabel("friction [command units, -]")

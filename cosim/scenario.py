@@ -146,6 +146,8 @@ def _prepare(cfg: dict, plant) -> Prepared:
     for i, e in enumerate(src_events):
         p = f"events[{i}]"
         step = int(round((e["time_s"] - sim["start_time_s"]) / h))
+        if step >= n_steps:
+            continue  # after the stop time: never fires
         if "plant" in e:
             name = e["plant"]
             if name in inputs:
@@ -255,15 +257,15 @@ def run(cfg: dict, run_dir: Path, *, progress: bool = True, plots: bool | None =
     """Run a resolved scenario into ``run_dir``; returns the summary and the exit code.
 
     Exit codes as in :mod:`cosim.cli`: 0 completed, 3 plant error (4 safety fault), 130
-    interrupted. Config errors are raised before anything is written except the directory.
+    interrupted. Config errors are raised before anything is written.
     """
     from cosim.progress import Progress
 
     stream = stream if stream is not None else sys.stderr
     run_dir = Path(run_dir)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    prep = prepare(cfg, run_dir)
+    prep = prepare(cfg, run_dir)  # every check before the run directory is created
     try:
+        run_dir.mkdir(parents=True, exist_ok=True)
         ctrl = controller_obj if controller_obj is not None else make_controller(prep)
         sim = cfg["simulation"]
         rec_cfg = cfg["recording"]

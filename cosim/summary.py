@@ -7,6 +7,8 @@ recording is decimated. Windows:
 
 - ``whole``: the run;
 - ``last_quarter``: the last ``metrics.last_fraction`` of the run (0.25 by default);
+- ``settled``: from ``metrics.settle_s`` to the end (when ``settle_s`` > 0: leaves out the
+  start-up transient of gains that begin at zero);
 - ``before_friction`` / ``after_friction``: before and after the friction compensator starts
   acting — the first period in which its training is on (the emulator runs and the axis is below
   the activation speed), or the time a ``friction_enabled = true`` event switches it on;
@@ -78,6 +80,10 @@ def axis_summary(axis: str, *, err: np.ndarray, dt: float, t0: float, stop: floa
     wins["last_quarter" if lf == 0.25 else f"last_{lf:g}"] = _window(
         err, dt, t0, end - lf * (end - t0), end)
 
+    settle = float(metrics_cfg.get("settle_s", 0.0) or 0.0)
+    if 0 < settle < end - t0:
+        wins["settled"] = _window(err, dt, t0, t0 + settle, end)
+
     def sig(name: str) -> np.ndarray | None:
         return signals.get(f"{axis}.{name}")
 
@@ -138,13 +144,13 @@ def axis_summary(axis: str, *, err: np.ndarray, dt: float, t0: float, stop: floa
     if ident:
         out["identifier"] = ident
 
-    # friction estimate vs truth (estimate is in command units: compare with -F/torque_max)
+    # friction estimate vs truth (both in command units: estimate ~ F / torque_max)
     fe = sig("friction_estimate")
     if fe is not None and fe.size:
         fr: dict[str, Any] = {"estimate_rms_last_quarter": _stats_last(fe, 0.25)}
         tmax = float(params.get("torque_max_nm", 0) or 0)
         if friction_truth is not None and tmax > 0:
-            truth_u = -friction_truth / tmax
+            truth_u = friction_truth / tmax
             n0 = int(fe.size * 0.75)
             x, yv = truth_u[n0:], fe[n0:]
             fr["truth_rms_last_quarter"] = float(np.sqrt(np.mean(x ** 2)))
@@ -152,7 +158,7 @@ def axis_summary(axis: str, *, err: np.ndarray, dt: float, t0: float, stop: floa
                 fr["correlation_last_quarter"] = float(np.corrcoef(x, yv)[0, 1])
                 fr["slope_last_quarter"] = float(np.dot(x - x.mean(), yv - yv.mean())
                                                  / np.dot(x - x.mean(), x - x.mean()))
-            fr["truth_convention"] = "-friction_torque / torque_max_nm (command that cancels it)"
+            fr["truth_convention"] = "friction_torque / torque_max_nm (u_friction = -estimate)"
         out["friction"] = fr
     hf = sig("health_flags")
     if hf is not None and hf.size:

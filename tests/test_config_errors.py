@@ -1,0 +1,175 @@
+"""Malformed scenario configs: each gives its specific message and exit code 2, and no run."""
+
+from __future__ import annotations
+
+import textwrap
+
+import pytest
+
+from cosim import config as C
+from cosim.cli import main
+from cosim.errors import ConfigError
+
+BASE = """
+[simulation]
+stop_time_s = 0.05
+
+[controller.elevation]
+"""
+
+# (id, config text, key path in the message, words the message must contain)
+CASES = [
+    ("bad_toml", "[simulation\nstop_time_s = 1\n", "", ["invalid TOML", "line 1"]),
+    ("missing_simulation", "[controller.elevation]\n", "simulation", ["missing table"]),
+    ("missing_stop_time", "[simulation]\nrate_hz = 1000.0\n[controller.elevation]\n",
+     "simulation.stop_time_s", ["missing key", "expected a number"]),
+    ("unknown_key", "[simulation]\nstop_tme_s = 1.0\n[controller.elevation]\n",
+     "simulation.stop_tme_s", ["unknown key", "did you mean 'stop_time_s'"]),
+    ("unknown_section", BASE + "[simulaton]\nseed = 1\n", "simulaton",
+     ["did you mean 'simulation'"]),
+    ("wrong_type", "[simulation]\nstop_time_s = \"ten\"\n[controller.elevation]\n",
+     "simulation.stop_time_s", ["expected a number", "found string 'ten'"]),
+    ("negative_stop_time", "[simulation]\nstop_time_s = -1.0\n[controller.elevation]\n",
+     "simulation.stop_time_s", ["expected a number > 0", "found -1"]),
+    ("seed_float", "[simulation]\nstop_time_s = 1.0\nseed = 1.5\n[controller.elevation]\n",
+     "simulation.seed", ["expected an integer", "1.5"]),
+    ("no_axis", "[simulation]\nstop_time_s = 1.0\n", "controller", ["no axis enabled"]),
+    ("unknown_axis", BASE + "[controller.elevaton]\n", "controller.elevaton",
+     ["did you mean 'elevation'"]),
+    ("unknown_param", BASE + "[controller.elevation.tuner]\netta = 0.1\n",
+     "controller.elevation.tuner.etta", ["did you mean 'eta'"]),
+    ("param_type", BASE + "[controller.elevation.tuner]\ninputs = 1.5\n",
+     "controller.elevation.tuner.inputs", ["expected an integer", "1.5"]),
+    ("param_bool", BASE + "[controller.elevation.friction]\nenabled = 1\n",
+     "controller.elevation.friction.enabled", ["expected a boolean", "integer 1"]),
+    ("bad_mode", BASE.replace("[controller.elevation]", "[controller.elevation]\nmode = 'stabb'"),
+     "controller.elevation.mode", ["expected one of 'stab', 'nonstab'", "did you mean 'stab'"]),
+    ("bad_shape", BASE + "[command.elevation]\nshape = 'sine'\n", "command.elevation.shape",
+     ["expected one of", "did you mean 'sinus'"]),
+    ("command_axis_off", BASE + "[command.traverse]\nshape = 'zero'\n", "command.traverse",
+     ["not enabled"]),
+    ("event_negative_time", BASE + "[[events]]\ntime_s = -5.0\nplant = 'speed_kmh'\n"
+     "value = 3.0\n", "events[0].time_s", ["expected a number >= 0", "found -5"]),
+    ("event_no_target", BASE + "[[events]]\ntime_s = 0.01\nvalue = 3.0\n", "events[0]",
+     ["exactly one of 'plant'", "'controller'"]),
+    ("event_bad_option", BASE + "[[events]]\ntime_s = 0.01\ncontroller = 'elevation.tuner_trian'"
+     "\nvalue = false\n", "events[0].controller", ["did you mean 'tuner_train'"]),
+    ("event_value_type", BASE + "[[events]]\ntime_s = 0.01\nplant = 'speed_kmh'\nvalue = 'x'\n",
+     "events[0].value", ["expected a number", "string 'x'"]),
+    ("record_every_zero", BASE + "[recording]\nevery = 0\n", "recording.every",
+     ["expected an integer >= 1", "found 0"]),
+    ("mapping_unknown_key", BASE + "[plant.mapping.elevation]\nfeedbak = 'gyro_el'\n",
+     "plant.mapping.elevation.feedbak", ["did you mean 'feedback'"]),
+    ("missing_fmu_file", BASE + "[plant]\nfmu = 'no_such_plant.fmu'\n", "plant.fmu",
+     ["no such file"]),
+]
+
+# checks that need the FMU (reported before the run starts, with the closest names)
+FMU_CASES = [
+    ("unknown_fmu_variable", BASE + "[plant.mapping.elevation]\nfeedback = 'gyro_elx'\n",
+     "plant.mapping.elevation.feedback", ["no variable 'gyro_elx'", "closest", "'gyro_el'"]),
+    ("output_used_as_input", BASE + "[plant.mapping.elevation]\nu = 'gyro_el'\n",
+     "plant.mapping.elevation.u", ["'gyro_el'", "causality 'output'", "expected 'input'",
+                                   "'u_el'"]),
+    ("input_used_as_output", BASE + "[plant.mapping.elevation]\nhull_rate = 'speed_kmh'\n",
+     "plant.mapping.elevation.hull_rate", ["causality 'input'", "expected 'output'"]),
+    ("integer_as_signal", BASE + "[plant.mapping.elevation]\nrel_rate = 'seed'\n",
+     "plant.mapping.elevation.rel_rate", ["causality 'parameter'"]),
+    ("unknown_fmu_parameter", BASE + "[plant.parameters]\nfriction_el_nmm = 3.0\n",
+     "plant.parameters.friction_el_nmm", ["no variable", "'friction_el_nm'"]),
+    ("event_fixed_parameter", BASE + "[[events]]\ntime_s = 0.01\nplant = 'gun_mass_kg'\n"
+     "value = 2.0\n", "events[0].plant", ["'gun_mass_kg'", "cannot be changed during a run"]),
+    ("event_actuator_input", BASE + "[[events]]\ntime_s = 0.01\nplant = 'u_el'\nvalue = 0.5\n",
+     "events[0].plant", ["actuator input"]),
+    ("event_unknown_variable", BASE + "[[events]]\ntime_s = 0.01\nplant = 'sped_kmh'\n"
+     "value = 20.0\n", "events[0].plant", ["no variable 'sped_kmh'", "'speed_kmh'"]),
+]
+
+
+def _write(tmp_path, text):
+    p = tmp_path / "scenario.toml"
+    p.write_text(textwrap.dedent(text))
+    return p
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
+def test_config_error_table(case, tmp_path):
+    _, text, path, words = case
+    cfg = _write(tmp_path, text)
+    with pytest.raises(ConfigError) as exc:
+        C.load(cfg)
+    assert exc.value.path == path
+    for w in words:
+        assert w in str(exc.value)
+
+
+@pytest.mark.parametrize("case", FMU_CASES, ids=[c[0] for c in FMU_CASES])
+def test_fmu_checks_before_the_run(case, tmp_path, capsys):
+    _, text, path, words = case
+    cfg = _write(tmp_path, text)
+    out = tmp_path / "run"
+    assert main(["validate", str(cfg)]) == 2
+    assert main(["run", str(cfg), "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}:" in err
+    for w in words:
+        assert w in err
+    assert not out.exists(), "a config error must not start a run"
+
+
+@pytest.mark.parametrize("case", CASES[:8], ids=[c[0] for c in CASES[:8]])
+def test_cli_exit_code_and_message(case, tmp_path, capsys):
+    _, text, path, words = case
+    cfg = _write(tmp_path, text)
+    out = tmp_path / "run"
+    assert main(["run", str(cfg), "--out", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and words[0] in err
+    assert not out.exists()
+
+
+def test_missing_config_file(tmp_path, capsys):
+    assert main(["validate", str(tmp_path / "nope.toml")]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_set_overrides_are_validated(tmp_path):
+    cfg = _write(tmp_path, BASE)
+    with pytest.raises(ConfigError) as exc:
+        C.load(cfg, ["simulation.rate_hz=-5"])
+    assert exc.value.path == "simulation.rate_hz"
+    r = C.load(cfg, ["controller.elevation.tuner.eta=0.01", "simulation.seed=7"])
+    assert r["controller"]["elevation"]["overrides"]["tuner_eta"] == 0.01
+    assert r["simulation"]["seed"] == 7
+    with pytest.raises(ConfigError) as exc:
+        C.load(cfg, ["simulation.stop_time_s"])
+    assert exc.value.path == "--set"
+
+
+def test_resolved_defaults(tmp_path):
+    r = C.load(_write(tmp_path, BASE + "[controller.traverse]\nmode = 'nonstab'\n"))
+    assert r["simulation"]["rate_hz"] == 1000.0
+    assert r["axes"] == ["elevation", "traverse"]
+    m = r["plant"]["mapping"]
+    assert m["elevation"] == {"u": "u_el", "gyro": "gyro_el", "rel_rate": "rel_rate_el",
+                              "accel": "accel_el", "hull_rate": "hull_rate_el",
+                              "feedback": "gyro_el"}
+    assert m["traverse"]["feedback"] == "rel_rate_tr"  # non-stab mode feeds back rel. rate
+    assert m["traverse"]["accel"] == 0.0
+    assert r["command"]["elevation"]["rate_limit_dps2"] == 240.0
+
+
+def test_freeze_gains_option_adds_events(tmp_path):
+    r = C.load(_write(tmp_path, BASE.replace("stop_time_s = 0.05", "stop_time_s = 5.0")
+                      + "[controller]\nfreeze_gains_at_s = 2.0\n"))
+    ev = r["events"]
+    assert len(ev) == 1 and ev[0]["time_s"] == 2.0
+    assert ev[0]["controller"] == "elevation.tuner_train" and ev[0]["value"] is False
+
+
+def test_toml_round_trip():
+    import tomllib
+
+    data = {"a": 1, "b": {"c": [1.5, 2.0], "d": {"e": "x\"y", "f": True}},
+            "events": [{"time_s": 1.0, "plant": "speed_kmh", "value": 30.0}]}
+    assert tomllib.loads(C.dumps_toml(data)) == data
