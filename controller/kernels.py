@@ -17,6 +17,31 @@ Order of one axis step ``k`` (thesis Figure 3.1):
    speed; readiness; emulator (identified model + PID copy);
 6. friction network update with ``e~(k) = u(k) - u~(k)`` on the activations of ``k-1`` (3.48)
    below the activation speed.
+
+Deviations from the thesis and readings of its open points (details: docs/controller.md):
+
+- "N input neurons" = a tapped delay line of N past values (tuner: errors; friction: relative
+  rates).
+- Tuner inputs are ``e / (2 * 0.05 rad/s)`` (3.2.2); ``e(k+1)`` and the rho factors of
+  3.18-3.21 enter the update as ``e / 0.05 rad/s`` (the thesis gives no units; raw rad/s barely
+  moves the gains, this reproduces 5.1.1's "Ki final within about 3 s").
+- Gains ``K = K_min + (K_max - K_min) * clip(out, 0, 1)``: zero output = lower limit; the
+  scale is merged into eta and the gradient passes through the clip.
+- Updates at step k+1 use the activations of step k (e(k+1) timing).
+- The tuner trains while ``|sum|`` of 3.25 exceeds the threshold.
+- Identifier: output = feedback / 0.05 rad/s, input = command minus unbalance compensation,
+  ``a_0`` pairs with ``u(k-1)`` (one sample transport delay); the LMS step is bounded by
+  ``1 / |q|^2`` when ``2 eta |q|^2 > 1`` (stability on large regressors).
+- Readiness: forgetting sum below the threshold after a minimum training time (the sum starts
+  at zero), latched. The emulator starts from the real loop's state and re-synchronises when
+  its output leaves ``emulator_y_limit``.
+- Friction inputs are divided by ``friction_speed_scale`` (0.5 deg/s); e~ is in command units;
+  the update sign is derived for the negated estimate being added (3.48 with its minus sign);
+  it trains only while its output is applied and the emulator runs.
+- PID state clamped to the room the other contributions leave (no windup); gains applied as
+  ``K * gain_scale * pid_gain_unit``.
+- Health guards: non-finite measurements replaced by the last finite value; updates producing
+  non-finite or huge weights refused (network frozen, flagged); non-finite command -> 0.
 """
 
 from __future__ import annotations
