@@ -213,7 +213,12 @@ def _compile(unzipdir: Path, build_dir: Path) -> None:
     build_dir.mkdir(parents=True, exist_ok=True)
     create_cmake_settings(
         unzipdir, build_dir, configuration="Release",
-        cmake_options={"CMAKE_C_FLAGS_RELEASE:STRING": "-O2 -DNDEBUG"},
+        cmake_options={
+            "CMAKE_C_FLAGS_RELEASE:STRING": "-O2 -DNDEBUG",
+            # FMPy's CMake project links no libraries; the model needs the C math library
+            # (hosts without libm loaded could not dlopen the binary otherwise)
+            "CMAKE_C_STANDARD_LIBRARIES:STRING": "" if os.name == "nt" else "-lm",
+        },
     )
     source_dir = Path(fmpy.__file__).parent / "c-code"
     for cmd in (

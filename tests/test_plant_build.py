@@ -43,17 +43,25 @@ def _fmu(request, version: int) -> Path:
     return request.getfixturevalue(f"turret_fmu{version}")
 
 
-def _exported(fmu: Path, tmp_path: Path) -> set[str]:
-    nm = shutil.which("nm")
-    if nm is None:
-        pytest.skip("nm (binutils) is not installed: cannot list exported symbols")
+def _binary(fmu: Path, tmp_path: Path) -> Path:
     with zipfile.ZipFile(fmu) as zf:
         so = [n for n in zf.namelist() if n.startswith("binaries/") and n.endswith(".so")]
         assert len(so) == 1, f"expected one Linux binary in {fmu.name}, found {so}"
         lib = tmp_path / "lib.so"
         lib.write_bytes(zf.read(so[0]))
-    out = subprocess.run([nm, "-D", "--defined-only", str(lib)], capture_output=True,
-                         text=True, check=True).stdout
+    return lib
+
+
+def _tool(name: str) -> str:
+    path = shutil.which(name)
+    if path is None:
+        pytest.skip(f"{name} (binutils) is not installed: cannot inspect the shared library")
+    return path
+
+
+def _exported(fmu: Path, tmp_path: Path) -> set[str]:
+    out = subprocess.run([_tool("nm"), "-D", "--defined-only", str(_binary(fmu, tmp_path))],
+                         capture_output=True, text=True, check=True).stdout
     return {line.split()[-1] for line in out.splitlines() if " T " in line}
 
 
@@ -66,6 +74,19 @@ def test_exports_plain_fmi_names_only(request, tmp_path, version):
     assert not prefixed, f"prefixed FMI names exported (importers cannot load them): {prefixed}"
     internal = sorted(s for s in symbols if not s.startswith(f"fmi{version}"))
     assert not internal, f"model internals leak out of the shared library: {internal}"
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_binary_declares_the_math_library_it_uses(request, tmp_path, version):
+    """A host that has not loaded libm itself (a plain C master) can still dlopen the FMU."""
+    lib = _binary(_fmu(request, version), tmp_path)
+    undefined = subprocess.run([_tool("nm"), "-D", "--undefined-only", str(lib)],
+                               capture_output=True, text=True, check=True).stdout.split()
+    undefined = {name.split("@")[0] for name in undefined}
+    dynamic = subprocess.run([_tool("readelf"), "-d", str(lib)], capture_output=True, text=True,
+                             check=True).stdout
+    assert undefined & {"sin", "cos", "sincos", "exp", "floor"}
+    assert "libm.so" in dynamic, "the binary uses libm but does not list it as NEEDED"
 
 
 @pytest.mark.parametrize("version", [2, 3])

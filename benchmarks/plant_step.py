@@ -1,0 +1,188 @@
+"""Cost of one 1 ms communication step of the bare TurretPlant FMU.
+
+Three ways in, from the floor up:
+
+* a C loop (compiled here with the system C compiler) that dlopens the FMU's binary and
+  calls fmi2DoStep: the cost inside the FMU, ``fmu_step_us``;
+* a raw ctypes loop calling fmi2DoStep directly: adds the ctypes call overhead;
+* FMPy's low-level API (``FMU2Slave.doStep`` plus one ``setReal`` and one ``getReal`` per
+  step, as a master does): adds FMPy's Python wrappers.
+
+Run: ``python benchmarks/plant_step.py [--steps N] [--terrain 0|1|2|3]``. Ends with
+``RESULT <name>=<value> <unit>`` lines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import shutil
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+from fmu_plants.build import SRC_DIR, ensure_built
+from fmu_plants.runner import PlantRunner
+
+C_LOOP = r"""
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "fmi2Functions.h"
+
+static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c,
+                   fmi2String m, ...) { (void)e; (void)n; (void)s; (void)c; (void)m; }
+
+static double now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+int main(int argc, char **argv) {
+    if (argc < 8) return 2;
+    void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    if (!lib) { fprintf(stderr, "%s\n", dlerror()); return 1; }
+#define LOAD(name) fmi2##name##TYPE *name = (fmi2##name##TYPE *)dlsym(lib, "fmi2" #name)
+    LOAD(Instantiate); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
+    LOAD(ExitInitializationMode); LOAD(DoStep); LOAD(SetReal); LOAD(GetReal);
+    LOAD(SetInteger); LOAD(FreeInstance);
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2Component c = Instantiate("bench", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
+    if (!c) return 1;
+    long n = atol(argv[3]);
+    fmi2ValueReference vr_terrain = (fmi2ValueReference)atoi(argv[4]);
+    fmi2Integer terrain = atoi(argv[5]);
+    fmi2ValueReference vr_u = (fmi2ValueReference)atoi(argv[6]);
+    fmi2ValueReference vr_y = (fmi2ValueReference)atoi(argv[7]);
+    SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0);
+    EnterInitializationMode(c);
+    SetInteger(c, &vr_terrain, 1, &terrain);
+    if (ExitInitializationMode(c) != fmi2OK) return 1;
+    double t = 0.0, y = 0.0, u = 0.0, sink = 0.0;
+    double t0 = now();
+    for (long k = 0; k < n; k++, t += 1e-3) DoStep(c, t, 1e-3, fmi2True);
+    double t1 = now();
+    for (long k = 0; k < n; k++, t += 1e-3) {
+        u = 0.1 * (y > 0 ? -1.0 : 1.0);
+        SetReal(c, &vr_u, 1, &u);
+        DoStep(c, t, 1e-3, fmi2True);
+        GetReal(c, &vr_y, 1, &y);
+        sink += y;
+    }
+    double t2 = now();
+    printf("%.6f %.6f %g\n", 1e6 * (t1 - t0) / n, 1e6 * (t2 - t1) / n, sink);
+    FreeInstance(c);
+    return 0;
+}
+"""
+
+
+def c_loop(runner: PlantRunner, steps: int, terrain: int, trials: int) -> tuple[float, float]:
+    """Median µs per step of (doStep alone, setReal + doStep + getReal) from a C loop."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        raise RuntimeError("no C compiler found")
+    lib = next(Path(runner.slave.unzipDirectory, "binaries").rglob("*.so"))
+    with tempfile.TemporaryDirectory() as tmp:
+        src, exe = Path(tmp, "loop.c"), Path(tmp, "loop")
+        src.write_text(C_LOOP)
+        subprocess.run([cc, "-O2", "-I", str(SRC_DIR), str(src), "-o", str(exe), "-ldl"],
+                       check=True, capture_output=True)
+        args = [str(exe), str(lib), runner.md.guid, str(steps), str(runner.vr("terrain")),
+                str(terrain), str(runner.vr("u_el")), str(runner.vr("gyro_el"))]
+        bare, io = [], []
+        for _ in range(trials):
+            out = subprocess.run(args, check=True, capture_output=True, text=True).stdout.split()
+            bare.append(float(out[0]))
+            io.append(float(out[1]))
+    return statistics.median(bare), statistics.median(io)
+
+
+def ctypes_loop(runner: PlantRunner, steps: int, trials: int) -> tuple[float, float]:
+    """Median µs per raw ctypes fmi2DoStep call, and of an empty ctypes call."""
+    do_step = runner.slave.dll.fmi2DoStep
+    do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+    do_step.restype = ctypes.c_int
+    empty = runner.slave.dll.fmi2GetVersion
+    empty.restype = ctypes.c_char_p
+    comp = runner.slave.component
+    per_step, per_call = [], []
+    for _ in range(trials):
+        t = runner.time
+        t0 = time.perf_counter()
+        for k in range(steps):
+            do_step(comp, t + k * 1e-3, 1e-3, 1)
+        per_step.append((time.perf_counter() - t0) / steps * 1e6)
+        runner.time = t + steps * 1e-3
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            empty()
+        per_call.append((time.perf_counter() - t0) / steps * 1e6)
+    return statistics.median(per_step), statistics.median(per_call)
+
+
+def fmpy_loop(runner: PlantRunner, steps: int, trials: int) -> tuple[float, float]:
+    """Median µs per FMU2Slave.doStep, and per setReal + doStep + getReal round."""
+    slave = runner.slave
+    vr_u, vr_y = [runner.vr("u_el")], [runner.vr(n) for n in ("gyro_el", "rel_rate_el",
+                                                             "accel_el", "hull_rate_el")]
+    bare, io = [], []
+    for _ in range(trials):
+        t = runner.time
+        t0 = time.perf_counter()
+        for k in range(steps):
+            slave.doStep(t + k * 1e-3, 1e-3)
+        bare.append((time.perf_counter() - t0) / steps * 1e6)
+        t += steps * 1e-3
+        t0 = time.perf_counter()
+        for k in range(steps):
+            slave.setReal(vr_u, [0.0])
+            slave.doStep(t + k * 1e-3, 1e-3)
+            slave.getReal(vr_y)
+        io.append((time.perf_counter() - t0) / steps * 1e6)
+        runner.time = t + steps * 1e-3
+    return statistics.median(bare), statistics.median(io)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=20000, help="steps per trial")
+    parser.add_argument("--trials", type=int, default=5)
+    parser.add_argument("--terrain", type=int, default=1, help="0 flat, 1 apg, 2 sinus, 3 iso")
+    args = parser.parse_args()
+    fmu = ensure_built(2)
+    print(f"FMU: {fmu.name} ({fmu.parent.name}), terrain {args.terrain}, "
+          f"{args.steps} steps x {args.trials} trials, 1 ms communication step")
+    with PlantRunner(2, {"terrain": args.terrain, "path": 1}) as runner:
+        substep = runner.get(["substep_s"])[0]
+        try:
+            c_bare, c_io = c_loop(runner, args.steps, args.terrain, args.trials)
+        except (RuntimeError, subprocess.CalledProcessError) as exc:
+            print(f"C loop unavailable ({exc}); falling back to ctypes minus call overhead")
+            c_bare = c_io = None
+        ct_step, ct_call = ctypes_loop(runner, args.steps, args.trials)
+        fp_bare, fp_io = fmpy_loop(runner, args.steps, args.trials)
+    inside = c_bare if c_bare is not None else ct_step - ct_call
+    print(f"internal sub-step: {substep * 1e3:g} ms ({int(round(1e-3 / substep))} per step)")
+    if c_bare is not None:
+        print(f"C loop, fmi2DoStep:                        {c_bare:8.3f} us/step")
+        print(f"C loop, setReal + fmi2DoStep + getReal:    {c_io:8.3f} us/step")
+    print(f"ctypes, fmi2DoStep:                        {ct_step:8.3f} us/step "
+          f"(empty ctypes call {ct_call:.3f} us)")
+    print(f"FMPy FMU2Slave.doStep:                     {fp_bare:8.3f} us/step")
+    print(f"FMPy setReal + doStep + getReal(4):        {fp_io:8.3f} us/step")
+    print(f"real-time factor inside the FMU: {1000.0 / inside:.0f}x")
+    print(f"RESULT fmu_step_us={inside:.3f} us")
+    print(f"RESULT ctypes_dostep_us={ct_step:.3f} us")
+    print(f"RESULT fmpy_dostep_us={fp_bare:.3f} us")
+    print(f"RESULT fmpy_io_step_us={fp_io:.3f} us")
+    print(f"RESULT fmu_realtime_factor={1000.0 / inside:.0f} x")
+
+
+if __name__ == "__main__":
+    main()
