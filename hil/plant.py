@@ -121,6 +121,14 @@ class BoardPlant(PlantBase):
         self._last_row = np.full(len(TIMING_NAMES), np.nan)
         self._streak = 0
         self._warned = 0
+        #: every signal the board offers (the master records them all)
+        self.output_names = tuple(c.signal for c in (*ins, *self._diffs))
+        self.input_names = tuple(c.signal for c in outs)
+        self.key_paths: dict[str, str] = {}
+        self._stopping = False
+        self._startup = True
+        self._activated_ns = 0
+        self.startup_period_ms: float | None = None
         # state
         self.t = 0.0
         self.configured = self.active = self.closed = False
@@ -177,6 +185,7 @@ class BoardPlant(PlantBase):
         self.t = float(start_time)
         self.fault = None
         self.stop_reason = None
+        self._stopping = False
         self.limiter.reset()
         self.sanity.reset()
         if self.fault_check is not None:
@@ -191,7 +200,8 @@ class BoardPlant(PlantBase):
         self.board.start()  # last: a board with a watchdog expects commands from now on
         now = time.monotonic_ns()
         self.pacer.start(now)
-        self._last_wake = now
+        self._last_wake = self._activated_ns = now
+        self._startup = not self.board.hw_timed
         self._t_read0 = self._t_read1 = self._t_write0 = self._t_write1 = now
 
     def read(self, out: np.ndarray) -> None:
@@ -217,6 +227,11 @@ class BoardPlant(PlantBase):
 
     def write(self, values: np.ndarray) -> None:
         t0 = time.monotonic_ns()
+        if self._stopping:  # after Ctrl-C / SIGTERM only safe values go out
+            self._safe_now()
+            self._t_write0 = t0
+            self._t_write1 = time.monotonic_ns()
+            return
         self._cmd[self._out_map] = values
         lm, fc = self.limiter, self.fault_check
         code, i = write_kernel(self._cmd, lm.lo, lm.hi, lm.step_max, lm.safe, lm.last,
@@ -254,6 +269,16 @@ class BoardPlant(PlantBase):
             deadline = self.pacer.t0_ns + self.pacer.k * self.pacer.period_ns
             overrun = bool(late)
         else:
+            if self._startup:
+                # the first period carries one-off costs (lazy imports, first calls of compiled
+                # code): the clock starts at its end, and it is reported apart
+                self._startup = False
+                now = time.monotonic_ns()
+                self.startup_period_ms = (now - self._activated_ns) * 1e-6
+                self.pacer.start(now)
+                self._last_wake = now
+                self.t = t + h
+                return
             deadline, wake, overrun = self.pacer.wait()
         row = self._last_row
         row[0] = (wake - self._last_wake) * 1e-3
@@ -288,6 +313,14 @@ class BoardPlant(PlantBase):
             raise PlantError(f"the {self.board.kind} board cannot set {name!r} (a bench has "
                              f"no such parameter; only the virtual board forwards plant "
                              f"inputs and parameters)", self.t)
+
+    def check_settable(self, name: str) -> str | None:
+        """Why an event cannot set ``name`` on this board (None: it can)."""
+        return self.board.check_settable(name)
+
+    def start_value(self, name: str) -> float | None:
+        """Start value of a plant variable, when the board knows its plant (virtual board)."""
+        return self.board.start_value(name)
 
     def deactivate(self) -> None:
         """Safe outputs first, then leave real time and restore the signal handlers."""
@@ -347,6 +380,7 @@ class BoardPlant(PlantBase):
                 "realtime_degraded": list(rt.degraded) if rt else [],
                 "fault": self.fault,
                 "stop_reason": self.stop_reason,
+                "startup_period_ms": self.startup_period_ms,
                 "clamped_periods": {c.name: int(n) for c, n in zip(self._outs, lim.clamped,
                                                                    strict=True)},
                 "slew_limited_periods": {c.name: int(n) for c, n in zip(self._outs,
@@ -370,6 +404,9 @@ class BoardPlant(PlantBase):
         for d in s["realtime_degraded"]:
             lines.append(f"  real-time degraded: {d}")
         lines.append(format_report(s["timing"]))
+        if s["startup_period_ms"] is not None:
+            lines.append(f"  start-up period (not in the statistics): "
+                         f"{s['startup_period_ms']:.1f} ms")
         if s["fault"]:
             lines.append(f"  FAULT: {s['fault']} (latched; reset with: python -m hil reset "
                          f"{self.cfg.board_id()})")
@@ -421,8 +458,14 @@ class BoardPlant(PlantBase):
         self.latch.set(self.fault, self.t)
 
     def _on_signal(self, signum, frame) -> None:
+        """Safe outputs at once; then the previous handler (the master's orderly stop)."""
         self._safe_now()
+        self._stopping = True
         self.stop_reason = f"signal {signal.Signals(signum).name}"
+        old = self._old_handlers.get(signum)
+        if callable(old) and old is not signal.default_int_handler:
+            old(signum, frame)
+            return
         raise KeyboardInterrupt(self.stop_reason)
 
     def _install_signal_handlers(self) -> None:

@@ -208,7 +208,7 @@ def serve(spec: dict) -> int:
     q: queue.SimpleQueue = queue.SimpleQueue()
     threading.Thread(target=_stdin_reader, args=(q,), daemon=True).start()
 
-    enabled = tripped = False
+    enabled = tripped = armed = False
     last_seq = buf[H_CMD_SEQ]
     last_cmd_k = 0
     orphan_at = None
@@ -236,8 +236,8 @@ def serve(spec: dict) -> int:
                     break
                 cmd = msg.get("cmd")
                 if cmd == "enable":
-                    enabled, tripped = True, False
-                    last_cmd_k = k
+                    # the watchdog arms with the first command after the enable
+                    enabled, tripped, armed = True, False, False
                     events.log("enable", k=k)
                 elif cmd == "disable":
                     enabled = False
@@ -277,10 +277,11 @@ def serve(spec: dict) -> int:
             if seq != last_seq:
                 last_seq = seq
                 last_cmd_k = k
+                armed = enabled
                 dac = dequantize(buf[lay["ao"]], dac_bits, ao_lo, ao_hi)
             else:
                 dac = None
-            if enabled and not tripped and k - last_cmd_k > wd:
+            if armed and not tripped and k - last_cmd_k > wd:
                 tripped = True
                 events.log("watchdog", k=k, t=t, last_command_k=last_cmd_k,
                            periods_without_command=k - last_cmd_k, watchdog_periods=wd,

@@ -93,6 +93,15 @@ class Board:
         """Set a named quantity of the board (virtual board: plant parameters). False if none."""
         return False
 
+    def check_settable(self, name: str) -> str | None:
+        """Why ``name`` cannot be set by a scenario event (None: it can)."""
+        return (f"the {self.kind} board drives a physical turret: {name!r} cannot be set by "
+                f"an event (only the virtual board forwards plant inputs and parameters)")
+
+    def start_value(self, name: str) -> float | None:
+        """Start value of a plant variable if the board knows its plant (virtual board)."""
+        return None
+
     def summary(self) -> dict:
         return {}
 

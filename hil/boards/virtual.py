@@ -159,7 +159,8 @@ class VirtualBoard(Board):
 
         md = read_model_description(fmu)
         return {
-            v.name: {"causality": v.causality, "variability": v.variability, "type": v.type}
+            v.name: {"causality": v.causality, "variability": v.variability, "type": v.type,
+                     "start": v.start}
             for v in md.modelVariables
         }
 
@@ -356,9 +357,31 @@ class VirtualBoard(Board):
                 "watchdog_tripped": bool(b[H_TRIPPED]), "enabled": bool(b[H_ENABLED]),
                 "server_overruns": int(b[H_OVERRUNS])}
 
+    def check_settable(self, name: str) -> str | None:
+        v = self._fmu_vars.get(name)
+        if v is None:
+            from difflib import get_close_matches
+
+            close = get_close_matches(name, list(self._fmu_vars), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            return f"the virtual board's plant FMU has no variable {name!r}{hint}"
+        if v["causality"] != "input":
+            return (f"{name!r} is a {v['causality']} of the plant FMU; events on the virtual "
+                    f"board can set its inputs only (parameters go in hil.virtual.parameters)")
+        return None
+
+    def start_value(self, name: str) -> float | None:
+        if name in self.opts["parameters"]:
+            return float(self.opts["parameters"][name])
+        v = self._fmu_vars.get(name)
+        try:
+            return float(v["start"]) if v is not None and v["start"] is not None else None
+        except (TypeError, ValueError):
+            return None
+
     def set_value(self, name: str, value: float) -> bool:
         v = self._fmu_vars.get(name)
-        if v is None or v["causality"] not in ("input", "parameter"):
+        if v is None or v["causality"] != "input":
             return False
         self._send({"cmd": "set", "name": name, "value": float(value)})
         return True
