@@ -29,10 +29,7 @@ static const char *const real_names[] = {
 #define TV_NAME(id, name, caus, var, start, unit, desc) name,
     TURRET_REALS(TV_NAME)
 };
-static const char *const int_names[] = {
-    TURRET_INTS(TV_NAME)
 #undef TV_NAME
-};
 
 static void logf_(TurretModel *m, int is_error, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
@@ -276,7 +273,6 @@ void tm_set_defaults(TurretModel *m) {
 }
 
 int tm_is_input_real(size_t index) { return index <= R_INERTIA_SCALE_TR; }
-int tm_is_input_int(size_t index) { (void)index; return 0; }
 
 int tm_check_real(TurretModel *m, size_t index, double v) {
     if (!isfinite(v)) {
@@ -458,9 +454,10 @@ static inline double friction_step(double rate, double tnf, double j, double h, 
 }
 
 /* specific force at the trunnions perpendicular to the bore (hull frame, small angles) */
-static inline double trunnion_accel(const TurretState *s, double zdd, double thdd, double phdd,
-                                    double psid, double psidd, double v) {
-    double ca = cos(s->tr), sa = sin(s->tr), ce = cos(s->el), se = sin(s->el);
+static inline double trunnion_accel(const TurretState *s, double ca, double sa, double zdd,
+                                    double thdd, double phdd, double psid, double psidd,
+                                    double v) {
+    double ce = cos(s->el), se = sin(s->el);
     double xt = P(RING_X) + P(TRUNNION_OFFSET) * ca, yt = P(TRUNNION_OFFSET) * sa;
     double zt = P(TRUNNION_HEIGHT);
     double fx = -thdd * zt - psidd * yt + TM_G * sin(s->th);
@@ -561,7 +558,7 @@ int tm_initialize(TurretModel *m) {
     s->eld = s->trd = 0.0;
     s->tm_el = s->tm_tr = s->tf_el = s->tf_tr = 0.0;
     s->zdd = s->thdd = s->phdd = 0.0;
-    s->accel_el = trunnion_accel(s, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    s->accel_el = trunnion_accel(s, cos(s->tr), sin(s->tr), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     s->tunb = -P(GUN_MASS) * P(GUN_COG) * s->accel_el;
     s->rng = 0xA5A5ull ^ ((uint64_t)(uint32_t)IP(SEED) * 0xD1B54A32D192ED03ull);
     s->initialized = 1;
@@ -607,12 +604,13 @@ int tm_do_step(TurretModel *m, double H) {
     double lag = P(CURRENT_TAU) > 0.0 ? 1.0 - exp(-h / P(CURRENT_TAU)) : 1.0;
     double ml = P(GUN_MASS) * P(GUN_COG);
     double elmin = P(EL_MIN) * DEG, elmax = P(EL_MAX) * DEG;
-    double wdd[TM_WHEELS], zdd, thdd, phdd;
+    double wdd[TM_WHEELS], zdd, thdd, phdd, psi_x0, psi_x1, psi_xx;
+    path_heading(s, &psi_x1, &psi_xx);
     for (int k = 0; k < n; k++) {
         hull_accel(m, &hc, v, &zdd, &thdd, &phdd, wdd, NULL);
         /* hull and wheels: symplectic Euler (velocities, then positions) */
-        double thd0 = s->thd, phd0 = s->phd, psi_x0, psi_x1, psi_xx;
-        path_heading(s, &psi_x0, &psi_xx);
+        double thd0 = s->thd, phd0 = s->phd;
+        psi_x0 = psi_x1;
         s->zd += h * zdd;
         s->thd += h * thdd;
         s->phd += h * phdd;
@@ -635,7 +633,7 @@ int tm_do_step(TurretModel *m, double H) {
         double ca = cos(s->tr), sa = sin(s->tr);
         double wa_dot = ((s->thd - thd0) * ca + (s->phd - phd0) * sa) / h +
                         s->trd * (s->phd * ca - s->thd * sa);
-        s->accel_el = trunnion_accel(s, zdd, thdd, phdd, psid, psidd, v);
+        s->accel_el = trunnion_accel(s, ca, sa, zdd, thdd, phdd, psid, psidd, v);
         s->tunb = -ml * s->accel_el;
         double tstop = 0.0;
         if (s->el > elmax) {
@@ -660,6 +658,3 @@ int tm_do_step(TurretModel *m, double H) {
     update_outputs(m);
     return 0;
 }
-
-const char *tm_real_name(size_t index) { return index < N_REALS ? real_names[index] : "?"; }
-const char *tm_int_name(size_t index) { return index < N_INTS ? int_names[index] : "?"; }

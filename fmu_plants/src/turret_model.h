@@ -83,8 +83,5 @@ TM_API int tm_state_restored(TurretModel *m);
 TM_API int tm_is_input_real(size_t index);
 /* Computes the outputs that cost a full force evaluation (hull_energy, wheels_in_contact). */
 TM_API void tm_lazy_outputs(TurretModel *m);
-TM_API const char *tm_real_name(size_t index);
-TM_API const char *tm_int_name(size_t index);
-TM_API int tm_is_input_int(size_t index);
 
 #endif
