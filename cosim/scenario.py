@@ -253,7 +253,7 @@ class RunOutcome:
 
 
 def run(cfg: dict, run_dir: Path, *, progress: bool = True, plots: bool | None = None,
-        stream=None, controller_obj=None) -> RunOutcome:
+        stream=None, controller_obj=None, fast_path: bool = True) -> RunOutcome:
     """Run a resolved scenario into ``run_dir``; returns the summary and the exit code.
 
     Exit codes as in :mod:`cosim.cli`: 0 completed, 3 plant error (4 safety fault), 130
@@ -276,6 +276,7 @@ def run(cfg: dict, run_dir: Path, *, progress: bool = True, plots: bool | None =
                         gyro_sources=prep.gyro_sources, commands=prep.commands, rate_hz=rate,
                         start_time=sim["start_time_s"], events=prep.events,
                         record_every=every)
+        master.use_fast_path = fast_path
         cols = select_columns(master.column_names, rec_cfg["signals"])
         master.record_columns = np.asarray(cols, dtype=np.intp)
         master.recorded_names = [master.column_names[i] for i in cols]

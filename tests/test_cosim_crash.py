@@ -1,0 +1,92 @@
+"""Crash safety: SIGKILL keeps every flushed chunk; SIGINT / SIGTERM end with a summary."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.recording import DATA_FILE, HEADER_FILE, load_run
+
+LONG = """
+[simulation]
+stop_time_s = 600.0
+[plant.parameters]
+terrain = 1
+[controller.elevation]
+[controller.traverse]
+[recording]
+every = 1
+flush_interval_s = 0.5
+"""
+
+
+def _start(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
+    cfg = tmp_path / "long.toml"
+    cfg.write_text(textwrap.dedent(LONG))
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(cfg), "--out",
+                             str(out), "--no-plots"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    return proc, out
+
+
+def _wait_for_rows(proc, out: Path, chunks: int, timeout: float = 120.0) -> None:
+    """Wait until ``chunks`` flushed chunks are on disk."""
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if proc.poll() is not None:
+            raise AssertionError(f"run ended early: {proc.communicate()}")
+        if (out / HEADER_FILE).exists() and (out / DATA_FILE).exists():
+            header = json.loads((out / HEADER_FILE).read_text())
+            size = (out / DATA_FILE).stat().st_size
+            if size >= chunks * header["chunk_rows"] * len(header["columns"]) * 8:
+                return
+        time.sleep(0.05)
+    proc.kill()
+    raise AssertionError("no data flushed in time")
+
+
+def test_sigkill_keeps_the_flushed_data(tmp_path):
+    proc, out = _start(tmp_path)
+    _wait_for_rows(proc, out, 3)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    run = load_run(out)
+    header = json.loads((out / HEADER_FILE).read_text())
+    assert run.summary == {}  # killed: no summary, but the data are readable
+    n = run.time.size
+    assert n >= 3 * header["chunk_rows"]
+    assert np.allclose(np.diff(run.time), 1e-3)  # contiguous, no torn rows
+    assert run.time[0] == 0.0
+    for name in ("plant.gyro_el", "elevation.kp", "traverse.u"):
+        assert np.all(np.isfinite(run.signals[name]))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupt_ends_cleanly_with_a_summary(tmp_path, sig):
+    proc, out = _start(tmp_path)
+    _wait_for_rows(proc, out, 2)
+    os.kill(proc.pid, sig)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr
+    assert "whole [mrad]" in stdout  # the summary table of what ran
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted"
+    assert s["interrupted_by"] == signal.Signals(sig).name
+    assert 0.5 < s["simulated_s"] < 600.0
+    run = load_run(out)
+    # everything up to the stop is recorded, the last period included
+    assert run.time.size == s["steps"]
+    assert run.time[-1] == pytest.approx(s["simulated_s"] - 1e-3)
+    assert np.isfinite(s["axes"]["elevation"]["accuracy_mrad"])
+    assert (out / "timeseries.csv").exists() and (out / "timeseries.mat").exists()

@@ -1,0 +1,285 @@
+"""The master against fake plants and the test FMU: lifecycle, statuses, diagnostics."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from cosim.errors import PlantConfigError, PlantError, PlantFault
+from cosim.fmu_plant import FmuPlant
+from cosim.master import Event, Master
+from cosim.plant import PlantBase
+from cosim.recording import Recorder, load_run, read_data
+
+
+class FakeController:
+    """Proportional controller with two signals per axis (same interface as the real one)."""
+
+    def __init__(self, naxes: int):
+        self._sig = np.zeros((naxes, 2))
+        self.signals = [self._sig[i] for i in range(naxes)]
+        self.signal_names = {a: ("u", "error") for a in ("elevation", "traverse")[:naxes]}
+        self.options: list = []
+
+    def step(self, meas):
+        e = meas[:, 0] - meas[:, 1]
+        u = np.clip(5.0 * e, -1, 1)
+        self._sig[:, 0] = u
+        self._sig[:, 1] = e
+        return u
+
+    def set_option(self, axis, name, value):
+        self.options.append((axis, name, value))
+
+
+class FakePlant(PlantBase):
+    """First-order rate plant; logs lifecycle calls; optionally fails or sleeps."""
+
+    diagnostic_names = ("period_us", "late")
+
+    def __init__(self, fail_at: int | None = None, exc=PlantError, sleep_s: float = 0.0):
+        self.calls: list[str] = []
+        self.k = 0
+        self.w = 0.0
+        self.u = 0.0
+        self.fail_at, self.exc, self.sleep_s = fail_at, exc, sleep_s
+        self.realtime = sleep_s > 0
+        self.values: dict[str, float] = {}
+
+    def configure(self, inputs, outputs):
+        self.calls.append("configure")
+        self.outputs = list(outputs)
+
+    def activate(self, start_time):
+        self.calls.append("activate")
+
+    def read(self, out):
+        for i, n in enumerate(self.outputs):
+            out[i] = self.w if n == "gyro" else 0.0
+
+    def write(self, values):
+        self.u = float(values[0])
+
+    def advance(self, t, h):
+        if self.fail_at is not None and self.k == self.fail_at:
+            raise self.exc("board stopped answering", t) if self.exc is not KeyboardInterrupt \
+                else KeyboardInterrupt()
+        if self.sleep_s:
+            time.sleep(self.sleep_s)
+        self.w += h * (10.0 * self.u - self.w)
+        self.k += 1
+
+    def set_value(self, name, value):
+        self.values[name] = value
+        self.calls.append(f"set {name}={value}")
+
+    def deactivate(self):
+        self.calls.append("deactivate")
+
+    def close(self):
+        self.calls.append("close")
+
+    def diagnostics(self, out):
+        out[0] = 1000.0 + self.k
+        out[1] = 0.0
+
+    def summary(self):
+        return {"late_periods": 0}
+
+    def report(self):
+        return "fake board: 0 late periods"
+
+
+def _master(plant, tmp_path, n=500, events=(), every=1):
+    plant.configure(["u"], ["gyro"])
+    ctrl = FakeController(1)
+    cmd = np.full((n, 1), 0.1)
+    m = Master(plant, ctrl, axes=["elevation"], outputs=["gyro"], inputs=["u"],
+               meas_sources=[[None, "gyro", "gyro", 0.0, 0.0]], gyro_sources=["gyro"],
+               commands=cmd, rate_hz=1000.0, events=events, record_every=every)
+    rec = Recorder(tmp_path, m.recorded_names, chunk_rows=100, sample_dt=every * 1e-3)
+    m.recorder = rec
+    return m, ctrl
+
+
+def test_generic_plant_runs_and_records_diagnostics(tmp_path):
+    plant = FakePlant()
+    m, ctrl = _master(plant, tmp_path)
+    r = m.run()
+    assert r.status == "completed" and r.steps == 500
+    assert plant.calls[-2:] == ["deactivate", "close"]
+    assert not r.timing["fast_path"]
+    names = m.recorded_names
+    assert names[0] == "time" and "plant.period_us" in names and "elevation.error" in names
+    data = read_data(tmp_path)
+    assert data.shape == (500, len(names))
+    assert data[-1, names.index("plant.period_us")] == 1499.0
+    # the loop closed: the rate approaches the command
+    assert abs(data[-1, names.index("plant.gyro")] - 0.1) < 0.05
+    assert np.allclose(r.command[:, 0] - r.gyro[:, 0], data[:, names.index("elevation.error")])
+
+
+@pytest.mark.parametrize("exc", [PlantError, PlantFault, KeyboardInterrupt, RuntimeError])
+def test_deactivate_then_close_on_every_failure(tmp_path, exc):
+    plant = FakePlant(fail_at=250, exc=exc)
+    m, _ = _master(plant, tmp_path)
+    if exc is RuntimeError:
+        with pytest.raises(RuntimeError):
+            m.run()
+    else:
+        r = m.run()
+        assert r.status == ("interrupted" if exc is KeyboardInterrupt else "failed")
+        assert r.steps == 250
+        if exc is PlantFault:
+            assert r.error.exit_code == 4
+    assert plant.calls[-2:] == ["deactivate", "close"]
+    # the data up to the failing period are on disk
+    data = read_data(tmp_path)
+    assert data.shape[0] == 251 and data[-1, 0] == pytest.approx(0.25)
+
+
+def test_realtime_plant_is_paced_by_its_advance(tmp_path):
+    plant = FakePlant(sleep_s=0.001)
+    m, _ = _master(plant, tmp_path, n=200)
+    r = m.run()
+    assert r.status == "completed" and plant.k == 200
+    assert not r.timing["fast_path"]  # a real-time plant always goes through advance()
+
+
+def test_request_stop_ends_after_the_current_period(tmp_path):
+    plant = FakePlant()
+    m, _ = _master(plant, tmp_path, n=1000)
+    orig = plant.advance
+
+    def advance(t, h):
+        orig(t, h)
+        if plant.k == 300:
+            m.request_stop("operator")
+
+    plant.advance = advance
+    r = m.run()
+    assert r.status == "interrupted" and r.steps == 300 and r.interrupt == "operator"
+    assert plant.calls[-2:] == ["deactivate", "close"]
+
+
+def test_events_fire_at_their_step(tmp_path):
+    plant = FakePlant()
+    evs = [Event(step=100, time_s=0.1, kind="plant", target="speed_kmh", value=30.0),
+           Event(step=100, time_s=0.1, kind="controller", target="elevation.tuner_train",
+                 value=False, axis="elevation", option="tuner_train"),
+           Event(step=300, time_s=0.3, kind="plant", target="friction_scale_el", value=2.0,
+                 ramp_steps=4)]
+    orig = plant.set_value
+    seen = []
+
+    def set_value(name, value):
+        seen.append((plant.k, name, value))
+        orig(name, value)
+
+    plant.set_value = set_value
+    m, ctrl = _master(plant, tmp_path, events=evs)
+    r = m.run()
+    assert seen[0] == (100, "speed_kmh", 30.0)  # before period 100's doStep
+    assert ctrl.options == [("elevation", "tuner_train", False)]
+    ramp = [(k, v) for k, n, v in seen if n == "friction_scale_el"]
+    assert [k for k, _ in ramp] == [300, 301, 302, 303]
+    assert [v for _, v in ramp] == pytest.approx([0.5, 1.0, 1.5, 2.0])  # from 0 (no start)
+    assert [e.fired_at_s for e in r.events] == pytest.approx([0.1, 0.1, 0.3])
+
+
+def test_decimated_recording(tmp_path):
+    plant = FakePlant()
+    m, _ = _master(plant, tmp_path, n=500, every=5)
+    r = m.run()
+    data = read_data(tmp_path)
+    assert data.shape[0] == 100
+    assert np.allclose(np.diff(data[:, 0]), 5e-3)
+    assert r.gyro.shape == (500, 1)  # the metric still sees every period
+
+
+# ---- the FMU adapter on the test FMU ------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def test_fmu(tmp_path_factory):
+    from test_cosim_support import build_test_fmu
+
+    return build_test_fmu(tmp_path_factory.mktemp("fmu"))
+
+
+def _fmu_master(fmu, tmp_path, params=None, fast=True, n=1000):
+    plant = FmuPlant({"fmu": str(fmu), "parameters": params or {}})
+    outs = plant.output_names
+    plant.configure(["u_el"], outs)
+    ctrl = FakeController(1)
+    m = Master(plant, ctrl, axes=["elevation"], outputs=outs, inputs=["u_el"],
+               meas_sources=[[None, "gyro_el", "rel_rate_el", "accel_el", "hull_rate_el"]],
+               gyro_sources=["gyro_el"], commands=np.zeros((n, 1)), rate_hz=1000.0)
+    m.use_fast_path = fast
+    m.recorder = Recorder(tmp_path, m.recorded_names, chunk_rows=100, sample_dt=1e-3)
+    return m, plant
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "protocol"])
+def test_fmu_error_status_stops_the_run_and_keeps_the_data(test_fmu, tmp_path, fast):
+    m, plant = _fmu_master(test_fmu, tmp_path, {"fail_at_s": 0.3}, fast=fast)
+    r = m.run()
+    assert r.status == "failed" and r.timing["fast_path"] == fast
+    msg = str(r.error)
+    assert "doStep" in msg and "Error" in msg and "t = 0.3 s" in msg
+    assert "solver diverged" in msg  # the FMU's own log message
+    assert r.steps == 300
+    data = read_data(tmp_path)
+    assert data.shape[0] == 301 and data[-1, 0] == pytest.approx(0.3)
+    assert plant._fmu is None  # closed
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "protocol"])
+def test_fmu_warnings_are_counted(test_fmu, tmp_path, fast):
+    m, plant = _fmu_master(test_fmu, tmp_path, {"warn_at_s": 0.9}, fast=fast)
+    r = m.run()
+    assert r.status == "completed"
+    assert plant.warnings == 100
+    assert plant.summary()["fmu_warnings"] == 100
+
+
+def test_fmu_adapter_reports_variables_with_closest_names(test_fmu):
+    plant = FmuPlant({"fmu": str(test_fmu)})
+    plant.key_paths = {"gyro_elx": "plant.mapping.elevation.feedback"}
+    with pytest.raises(PlantConfigError) as exc:
+        plant.configure(["u_el", "gyro_tr"], ["gyro_elx", "u_tr"])
+    msg = str(exc.value)
+    assert exc.value.path == "plant"  # first problem: gyro_tr as input has no key path here
+    assert "'gyro_tr' has causality 'output', expected 'input'" in msg
+    assert "plant.mapping.elevation.feedback: FMU has no variable 'gyro_elx'" in msg
+    assert "'gyro_el'" in msg
+    assert "'u_tr' has causality 'input', expected 'output'" in msg
+    assert plant.check_settable("max_torque_el_nm").startswith("FMU variable")
+    assert plant.check_settable("fail_at_s") is None  # tunable parameter
+    assert plant.check_settable("speed_kmh") is None  # input
+    plant.close()
+
+
+def test_fmu_set_value_and_start_values(test_fmu):
+    plant = FmuPlant({"fmu": str(test_fmu), "parameters": {"gun_mass_kg": 1500.0}})
+    assert plant.start_value("gun_mass_kg") == 1500.0
+    assert plant.start_value("gun_cog_m") == 0.12
+    plant.configure(["u_el"], ["gyro_el"])
+    plant.activate(0.0)
+    plant.set_value("speed_kmh", 20.0)
+    assert plant.get_value("speed_kmh") == 20.0
+    with pytest.raises(PlantError, match="no variable 'sped_kmh'"):
+        plant.set_value("sped_kmh", 1.0)
+    plant.deactivate()
+    plant.deactivate()  # idempotent
+    plant.close()
+    plant.close()
+
+
+def test_fmu_run_through_load_run(test_fmu, tmp_path):
+    m, _ = _fmu_master(test_fmu, tmp_path, n=200)
+    m.run()
+    run = load_run(tmp_path)
+    assert "plant.friction_torque_el" in run.signals and run.time.size == 200
