@@ -33,9 +33,8 @@ def _start(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
     cfg = tmp_path / "long.toml"
     cfg.write_text(textwrap.dedent(LONG))
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(cfg), "--out",
-                             str(out), "--no-plots"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    cmd = [sys.executable, "-m", "cosim.cli", "run", str(cfg), "--out", str(out), "--no-plots"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     return proc, out
 
 

@@ -68,7 +68,7 @@ def test_csv_and_mat_match_the_recording(tmp_path):
     assert np.allclose(csv[:, header.index("time")], run.time)
     m = loadmat(out / "timeseries.mat", squeeze_me=True, struct_as_record=False)
     axis = run.axes[0]
-    assert np.allclose(getattr(m[axis], "kp"), run.signals[f"{axis}.kp"])
+    assert np.allclose(m[axis].kp, run.signals[f"{axis}.kp"])
     assert np.allclose(m["time"], run.time)
 
 
