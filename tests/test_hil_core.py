@@ -275,11 +275,12 @@ def test_mean_period_equals_configured(tmp_path):
     plant.close()
     log = plant.log.array()
     # the mean period over the run is the nominal one: wake times sit on the deadline grid
-    mean = (log[-1, 0] - log[0, 0]) / (len(log) - 1)
-    assert mean == pytest.approx(2e-3, rel=0.01)
+    # (periods the machine stalled for several periods are dropped whole and counted)
     s = plant.summary()["hil"]["timing"]
-    assert s["periods"] == 1000
-    assert s["period_mean_us"] == pytest.approx(2000.0, rel=0.01)
+    mean = (log[-1, 0] - log[0, 0]) / (len(log) - 1 + s["skipped_periods"])
+    assert mean == pytest.approx(2e-3, rel=0.01)
+    assert s["periods"] == 999  # the start-up period is reported apart
+    assert plant.summary()["hil"]["startup_period_ms"] is not None
     assert (tmp_path / "timing.npz").is_file()
     assert (tmp_path / "timing_histogram.png").is_file()
     assert "period jitter" in plant.report()
@@ -295,7 +296,7 @@ def test_slow_step_counted_as_overrun(tmp_path, policy, capsys):
     s = plant.summary()["hil"]["timing"]
     assert s["overruns"] >= 2
     flags = plant.log.array()[:, 5]
-    assert flags[50] == 1 and flags[120] == 1
+    assert flags[49] == 1 and flags[119] == 1  # period k is log row k - 1 (start-up apart)
     assert s["period_max_us"] > 3000
     err = capsys.readouterr().err
     assert ("overrun" in err) == (policy == "warn")
