@@ -47,13 +47,13 @@ def test_result_does_not_depend_on_the_communication_step(reference, step):
 
 
 def test_odd_communication_steps_stay_within_tolerance(reference):
-    """A 0.4 ms step (0.2 ms sub-steps) stays within 2 % of each signal's range."""
+    """A 0.4 ms step (0.2 ms sub-steps) stays within 0.5 % of each signal's range."""
     other = run_with_step(0.4e-3)
     ref = reference
     n = min(len(ref["time"]), len(other["time"]))
     for name in ("gyro_el", "hull_pitch_rate", "hull_bounce", "accel_el", "rel_angle_tr"):
         span = np.ptp(ref[name])
-        assert np.max(np.abs(other[name][:n] - ref[name][:n])) < 0.02 * span, name
+        assert np.max(np.abs(other[name][:n] - ref[name][:n])) < 0.005 * span, name
 
 
 def test_resuming_from_a_saved_state_is_bit_identical():
