@@ -157,3 +157,17 @@ def test_bad_step_size_is_an_error_not_a_crash():
             p.slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=-1e-3)
         assert any("step size" in m for m in p.messages)
         p.step(1e-3)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_foreign_state_bytes_are_rejected_with_a_message(version):
+    with PlantRunner(version, {}) as p:
+        deserialize = p.slave.deserializeFMUState if version == 3 else p.slave.deSerializeFMUstate
+        serialize = p.slave.serializeFMUState if version == 3 else p.slave.serializeFMUstate
+        get_state = p.slave.getFMUState if version == 3 else p.slave.getFMUstate
+        good = bytes(serialize(get_state()))
+        for blob in (good[:-8], b"\0" * len(good)):
+            with pytest.raises(Exception, match="status 3"):
+                deserialize(blob)
+        assert any("TurretPlant state" in m for m in p.messages), p.messages
+        p.step(1e-3)

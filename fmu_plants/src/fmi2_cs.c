@@ -138,36 +138,14 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                        fmi2Real value[]) {
     Instance *i = (Instance *)c;
     if (!i || (nvr && (!vr || !value))) return fmi2Error;
-    TurretState *s = &i->model->s;
-    for (size_t k = 0; k < nvr; k++) {
-        if (vr[k] == VR_TIME) {
-            value[k] = s->time;
-            continue;
-        }
-        size_t idx = vr[k] - VR_REAL0;
-        if (vr[k] < VR_REAL0 || idx >= N_REALS) {
-            fail(i, "fmi2GetReal", "unknown value reference");
-            return fmi2Error;
-        }
-        if (idx == R_HULL_ENERGY || idx == R_WHEELS_IN_CONTACT) tm_lazy_outputs(i->model);
-        value[k] = s->r[idx];
-    }
-    return fmi2OK;
+    return tm_get_reals(i->model, "fmi2GetReal", vr, nvr, value) ? fmi2Error : fmi2OK;
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[]) {
     Instance *i = (Instance *)c;
     if (!i || (nvr && (!vr || !value))) return fmi2Error;
-    for (size_t k = 0; k < nvr; k++) {
-        size_t idx = vr[k] - VR_INT0;
-        if (vr[k] < VR_INT0 || idx >= N_INTS) {
-            fail(i, "fmi2GetInteger", "unknown value reference");
-            return fmi2Error;
-        }
-        value[k] = i->model->s.iv[idx];
-    }
-    return fmi2OK;
+    return tm_get_ints(i->model, "fmi2GetInteger", vr, nvr, value) ? fmi2Error : fmi2OK;
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -192,47 +170,24 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
     return fmi2OK;
 }
 
+static int parameters_settable(const Instance *i) {
+    return i->mode == M_INSTANTIATED || i->mode == M_INIT;
+}
+
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                        const fmi2Real value[]) {
     Instance *i = (Instance *)c;
     if (!i || (nvr && (!vr || !value))) return fmi2Error;
-    for (size_t k = 0; k < nvr; k++) {
-        size_t idx = vr[k] - VR_REAL0;
-        if (vr[k] < VR_REAL0 || idx >= N_REALS) {
-            fail(i, "fmi2SetReal", "unknown or read-only value reference");
-            return fmi2Error;
-        }
-        if (idx >= R_GYRO_EL) {
-            fail(i, "fmi2SetReal", "outputs cannot be set");
-            return fmi2Error;
-        }
-        if (!tm_is_input_real(idx) && i->mode != M_INSTANTIATED && i->mode != M_INIT) {
-            fail(i, "fmi2SetReal", "parameters are fixed after initialization");
-            return fmi2Error;
-        }
-        if (tm_check_real(i->model, idx, value[k])) return fmi2Error;
-        i->model->s.r[idx] = value[k];
-    }
-    return fmi2OK;
+    return tm_set_reals(i->model, "fmi2SetReal", vr, nvr, value, parameters_settable(i))
+               ? fmi2Error : fmi2OK;
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[]) {
     Instance *i = (Instance *)c;
     if (!i || (nvr && (!vr || !value))) return fmi2Error;
-    for (size_t k = 0; k < nvr; k++) {
-        size_t idx = vr[k] - VR_INT0;
-        if (vr[k] < VR_INT0 || idx >= N_INTS) {
-            fail(i, "fmi2SetInteger", "unknown value reference");
-            return fmi2Error;
-        }
-        if (i->mode != M_INSTANTIATED && i->mode != M_INIT) {
-            fail(i, "fmi2SetInteger", "parameters are fixed after initialization");
-            return fmi2Error;
-        }
-        i->model->s.iv[idx] = value[k];
-    }
-    return fmi2OK;
+    return tm_set_ints(i->model, "fmi2SetInteger", vr, nvr, value, parameters_settable(i))
+               ? fmi2Error : fmi2OK;
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -248,9 +203,8 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     Instance *i = (Instance *)c;
     if (!i || !state) return fmi2Error;
-    TurretState *copy = (TurretState *)(*state ? *state : malloc(sizeof(TurretState)));
+    TurretState *copy = tm_state_save(i->model, (TurretState *)*state);
     if (!copy) return fmi2Error;
-    memcpy(copy, &i->model->s, sizeof(TurretState));
     *state = copy;
     return fmi2OK;
 }
@@ -258,13 +212,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
     Instance *i = (Instance *)c;
     if (!i || !state) return fmi2Error;
-    const TurretState *src = (const TurretState *)state;
-    if (src->magic != TM_STATE_MAGIC || src->size != sizeof(TurretState)) {
-        fail(i, "fmi2SetFMUstate", "not a TurretPlant state");
+    if (tm_state_restore(i->model, "fmi2SetFMUstate", (const TurretState *)state))
         return fmi2Error;
-    }
-    memcpy(&i->model->s, src, sizeof(TurretState));
-    if (tm_state_restored(i->model)) return fmi2Error;
     if (i->model->s.initialized && i->mode != M_TERMINATED) i->mode = M_STEP;
     return fmi2OK;
 }
@@ -299,19 +248,10 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size
                                    fmi2FMUstate *state) {
     Instance *i = (Instance *)c;
     if (!i || !bytes || !state) return fmi2Error;
-    TurretState tmp;
-    if (size != sizeof(TurretState)) {
-        fail(i, "fmi2DeSerializeFMUstate", "size does not match a TurretPlant state");
-        return fmi2Error;
-    }
-    memcpy(&tmp, bytes, sizeof tmp);
-    if (tmp.magic != TM_STATE_MAGIC || tmp.size != sizeof(TurretState)) {
-        fail(i, "fmi2DeSerializeFMUstate", "not a TurretPlant state");
-        return fmi2Error;
-    }
+    if (tm_state_check(i->model, "fmi2DeSerializeFMUstate", bytes, size)) return fmi2Error;
     TurretState *copy = (TurretState *)(*state ? *state : malloc(sizeof(TurretState)));
     if (!copy) return fmi2Error;
-    memcpy(copy, &tmp, sizeof tmp);
+    memcpy(copy, bytes, sizeof(TurretState));
     *state = copy;
     return fmi2OK;
 }

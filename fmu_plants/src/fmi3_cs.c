@@ -188,68 +188,38 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
     return fmi3OK;
 }
 
+static int parameters_settable(const Instance *i) {
+    return i->mode == M_INSTANTIATED || i->mode == M_INIT;
+}
+
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           fmi3Float64 values[], size_t nValues) {
     Instance *i = (Instance *)instance;
     if (!i || (nvr && (!vr || !values)) || nValues < nvr) return fmi3Error;
-    TurretState *s = &i->model->s;
-    for (size_t k = 0; k < nvr; k++) {
-        if (vr[k] == VR_TIME) {
-            values[k] = s->time;
-            continue;
-        }
-        size_t idx = vr[k] - VR_REAL0;
-        if (vr[k] < VR_REAL0 || idx >= N_REALS)
-            return fail(instance, "fmi3GetFloat64", "unknown value reference");
-        if (idx == R_HULL_ENERGY || idx == R_WHEELS_IN_CONTACT) tm_lazy_outputs(i->model);
-        values[k] = s->r[idx];
-    }
-    return fmi3OK;
+    return tm_get_reals(i->model, "fmi3GetFloat64", vr, nvr, values) ? fmi3Error : fmi3OK;
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           const fmi3Float64 values[], size_t nValues) {
     Instance *i = (Instance *)instance;
     if (!i || (nvr && (!vr || !values)) || nValues < nvr) return fmi3Error;
-    for (size_t k = 0; k < nvr; k++) {
-        size_t idx = vr[k] - VR_REAL0;
-        if (vr[k] < VR_REAL0 || idx >= N_REALS)
-            return fail(instance, "fmi3SetFloat64", "unknown or read-only value reference");
-        if (idx >= R_GYRO_EL) return fail(instance, "fmi3SetFloat64", "outputs cannot be set");
-        if (!tm_is_input_real(idx) && i->mode != M_INSTANTIATED && i->mode != M_INIT)
-            return fail(instance, "fmi3SetFloat64", "parameters are fixed after initialization");
-        if (tm_check_real(i->model, idx, values[k])) return fmi3Error;
-        i->model->s.r[idx] = values[k];
-    }
-    return fmi3OK;
+    return tm_set_reals(i->model, "fmi3SetFloat64", vr, nvr, values, parameters_settable(i))
+               ? fmi3Error : fmi3OK;
 }
 
 fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                         fmi3Int32 values[], size_t nValues) {
     Instance *i = (Instance *)instance;
     if (!i || (nvr && (!vr || !values)) || nValues < nvr) return fmi3Error;
-    for (size_t k = 0; k < nvr; k++) {
-        size_t idx = vr[k] - VR_INT0;
-        if (vr[k] < VR_INT0 || idx >= N_INTS)
-            return fail(instance, "fmi3GetInt32", "unknown value reference");
-        values[k] = i->model->s.iv[idx];
-    }
-    return fmi3OK;
+    return tm_get_ints(i->model, "fmi3GetInt32", vr, nvr, values) ? fmi3Error : fmi3OK;
 }
 
 fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                         const fmi3Int32 values[], size_t nValues) {
     Instance *i = (Instance *)instance;
     if (!i || (nvr && (!vr || !values)) || nValues < nvr) return fmi3Error;
-    for (size_t k = 0; k < nvr; k++) {
-        size_t idx = vr[k] - VR_INT0;
-        if (vr[k] < VR_INT0 || idx >= N_INTS)
-            return fail(instance, "fmi3SetInt32", "unknown value reference");
-        if (i->mode != M_INSTANTIATED && i->mode != M_INIT)
-            return fail(instance, "fmi3SetInt32", "parameters are fixed after initialization");
-        i->model->s.iv[idx] = values[k];
-    }
-    return fmi3OK;
+    return tm_set_ints(i->model, "fmi3SetInt32", vr, nvr, values, parameters_settable(i))
+               ? fmi3Error : fmi3OK;
 }
 
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
@@ -301,9 +271,8 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *state) {
     Instance *i = (Instance *)instance;
     if (!i || !state) return fmi3Error;
-    TurretState *copy = (TurretState *)(*state ? *state : malloc(sizeof(TurretState)));
-    if (!copy) return fail(instance, "fmi3GetFMUState", "out of memory");
-    memcpy(copy, &i->model->s, sizeof(TurretState));
+    TurretState *copy = tm_state_save(i->model, (TurretState *)*state);
+    if (!copy) return fmi3Error;
     *state = copy;
     return fmi3OK;
 }
@@ -311,11 +280,8 @@ fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *state) {
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState state) {
     Instance *i = (Instance *)instance;
     if (!i || !state) return fmi3Error;
-    const TurretState *src = (const TurretState *)state;
-    if (src->magic != TM_STATE_MAGIC || src->size != sizeof(TurretState))
-        return fail(instance, "fmi3SetFMUState", "not a TurretPlant state");
-    memcpy(&i->model->s, src, sizeof(TurretState));
-    if (tm_state_restored(i->model)) return fmi3Error;
+    if (tm_state_restore(i->model, "fmi3SetFMUState", (const TurretState *)state))
+        return fmi3Error;
     if (i->model->s.initialized && i->mode != M_TERMINATED) i->mode = M_STEP;
     return fmi3OK;
 }
@@ -346,16 +312,12 @@ fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState state, fmi3
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte bytes[], size_t size,
                                    fmi3FMUState *state) {
-    if (!instance || !bytes || !state) return fmi3Error;
-    TurretState tmp;
-    if (size != sizeof(TurretState))
-        return fail(instance, "fmi3DeserializeFMUState", "size does not match a TurretPlant state");
-    memcpy(&tmp, bytes, sizeof tmp);
-    if (tmp.magic != TM_STATE_MAGIC || tmp.size != sizeof(TurretState))
-        return fail(instance, "fmi3DeserializeFMUState", "not a TurretPlant state");
+    Instance *i = (Instance *)instance;
+    if (!i || !bytes || !state) return fmi3Error;
+    if (tm_state_check(i->model, "fmi3DeserializeFMUState", bytes, size)) return fmi3Error;
     TurretState *copy = (TurretState *)(*state ? *state : malloc(sizeof(TurretState)));
     if (!copy) return fail(instance, "fmi3DeserializeFMUState", "out of memory");
-    memcpy(copy, &tmp, sizeof tmp);
+    memcpy(copy, bytes, sizeof(TurretState));
     *state = copy;
     return fmi3OK;
 }

@@ -29,6 +29,9 @@ static const char *const real_names[] = {
 #define TV_NAME(id, name, caus, var, start, unit, desc) name,
     TURRET_REALS(TV_NAME)
 };
+static const char *const int_names[] = {
+    TURRET_INTS(TV_NAME)
+};
 #undef TV_NAME
 
 static void logf_(TurretModel *m, int is_error, const char *fmt, ...)
@@ -566,11 +569,6 @@ int tm_initialize(TurretModel *m) {
     return 0;
 }
 
-int tm_state_restored(TurretModel *m) {
-    if (!m->s.initialized) return 0;
-    return terrain_build(m);
-}
-
 static inline double command(double u, int bits) {
     if (u > 1.0) u = 1.0;
     if (u < -1.0) u = -1.0;
@@ -657,4 +655,111 @@ int tm_do_step(TurretModel *m, double H) {
     s->time += H;
     update_outputs(m);
     return 0;
+}
+
+/* ------------------------------------------------------------------ variable access */
+
+int tm_get_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t n, double *out) {
+    TurretState *s = &m->s;
+    for (size_t k = 0; k < n; k++) {
+        if (vr[k] == VR_TIME) {
+            out[k] = s->time;
+            continue;
+        }
+        size_t idx = vr[k] - VR_REAL0;
+        if (vr[k] < VR_REAL0 || idx >= N_REALS) {
+            logf_(m, 1, "%s: %u is not the value reference of a Real variable", fn, vr[k]);
+            return -1;
+        }
+        if (idx == R_HULL_ENERGY || idx == R_WHEELS_IN_CONTACT) tm_lazy_outputs(m);
+        out[k] = s->r[idx];
+    }
+    return 0;
+}
+
+int tm_set_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t n,
+                 const double *values, int parameters_settable) {
+    for (size_t k = 0; k < n; k++) {
+        size_t idx = vr[k] - VR_REAL0;
+        if (vr[k] < VR_REAL0 || idx >= N_REALS) {
+            logf_(m, 1, "%s: %u is not the value reference of a settable Real variable", fn,
+                  vr[k]);
+            return -1;
+        }
+        if (idx >= R_GYRO_EL) {
+            logf_(m, 1, "%s: %s is an output and cannot be set", fn, real_names[idx]);
+            return -1;
+        }
+        if (!tm_is_input_real(idx) && !parameters_settable) {
+            logf_(m, 1, "%s: %s is a parameter, fixed after initialization", fn,
+                  real_names[idx]);
+            return -1;
+        }
+        if (tm_check_real(m, idx, values[k])) return -1;
+        m->s.r[idx] = values[k];
+    }
+    return 0;
+}
+
+int tm_get_ints(TurretModel *m, const char *fn, const unsigned int *vr, size_t n, int32_t *out) {
+    for (size_t k = 0; k < n; k++) {
+        size_t idx = vr[k] - VR_INT0;
+        if (vr[k] < VR_INT0 || idx >= N_INTS) {
+            logf_(m, 1, "%s: %u is not the value reference of an Integer variable", fn, vr[k]);
+            return -1;
+        }
+        out[k] = m->s.iv[idx];
+    }
+    return 0;
+}
+
+int tm_set_ints(TurretModel *m, const char *fn, const unsigned int *vr, size_t n,
+                const int32_t *values, int parameters_settable) {
+    for (size_t k = 0; k < n; k++) {
+        size_t idx = vr[k] - VR_INT0;
+        if (vr[k] < VR_INT0 || idx >= N_INTS) {
+            logf_(m, 1, "%s: %u is not the value reference of an Integer variable", fn, vr[k]);
+            return -1;
+        }
+        if (!parameters_settable) {
+            logf_(m, 1, "%s: %s is a parameter, fixed after initialization", fn, int_names[idx]);
+            return -1;
+        }
+        m->s.iv[idx] = values[k];
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------ FMU state */
+
+TurretState *tm_state_save(TurretModel *m, TurretState *into) {
+    TurretState *copy = into ? into : (TurretState *)malloc(sizeof(TurretState));
+    if (!copy) {
+        logf_(m, 1, "out of memory saving the FMU state");
+        return NULL;
+    }
+    memcpy(copy, &m->s, sizeof(TurretState));
+    return copy;
+}
+
+int tm_state_check(TurretModel *m, const char *fn, const void *bytes, size_t size) {
+    TurretState head;
+    if (size != sizeof(TurretState)) {
+        logf_(m, 1, "%s: %zu bytes is not the size of a TurretPlant state (%zu)", fn, size,
+              sizeof(TurretState));
+        return -1;
+    }
+    memcpy(&head, bytes, sizeof head);
+    if (head.magic != TM_STATE_MAGIC || head.size != sizeof(TurretState)) {
+        logf_(m, 1, "%s: not a TurretPlant state (wrong magic or size)", fn);
+        return -1;
+    }
+    return 0;
+}
+
+int tm_state_restore(TurretModel *m, const char *fn, const TurretState *state) {
+    if (tm_state_check(m, fn, state, sizeof(TurretState))) return -1;
+    memcpy(&m->s, state, sizeof(TurretState));
+    if (!m->s.initialized) return 0;
+    return terrain_build(m); /* the restored parameters may need other tables */
 }

@@ -78,8 +78,22 @@ TM_API int tm_initialize(TurretModel *m);
 TM_API int tm_do_step(TurretModel *m, double h);
 /* Checks a new input or parameter value; returns 0 if acceptable, -1 after logging. */
 TM_API int tm_check_real(TurretModel *m, size_t index, double value);
-/* Re-attaches terrain tables after a state was restored (rebuilds them if needed). */
-TM_API int tm_state_restored(TurretModel *m);
+/* Variable access by value reference (0 = time, reals 1.., integers 1001..). Each returns
+   0, or -1 after logging what is wrong, prefixed with the FMI function name fn. */
+TM_API int tm_get_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t n,
+                        double *out);
+TM_API int tm_set_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t n,
+                        const double *values, int parameters_settable);
+TM_API int tm_get_ints(TurretModel *m, const char *fn, const unsigned int *vr, size_t n,
+                       int32_t *out);
+TM_API int tm_set_ints(TurretModel *m, const char *fn, const unsigned int *vr, size_t n,
+                       const int32_t *values, int parameters_settable);
+/* FMU state: a copy of TurretState (into, or newly allocated if into == NULL). */
+TM_API TurretState *tm_state_save(TurretModel *m, TurretState *into);
+/* Checks that size bytes are a TurretPlant state of this build. */
+TM_API int tm_state_check(TurretModel *m, const char *fn, const void *bytes, size_t size);
+/* Restores a state (and rebuilds the terrain tables if its parameters need other ones). */
+TM_API int tm_state_restore(TurretModel *m, const char *fn, const TurretState *state);
 TM_API int tm_is_input_real(size_t index);
 /* Computes the outputs that cost a full force evaluation (hull_energy, wheels_in_contact). */
 TM_API void tm_lazy_outputs(TurretModel *m);
