@@ -404,48 +404,60 @@ class Master:
         t_pl = t_ct = 0.0
         countdown = 0
         status = "completed"
+        has_rec = rec is not None
+        row = self._row
+        done = self._done
+        next_ev = self._next_ev
+        ramping = False
         plant.read(y)
         F.gather(frame, ts, ix, 0)
         try:
             for k in range(n):
-                if k == self._next_ev:
+                if k == next_ev:
                     if self._events_at(k):
                         plant.read(y)
                         F.gather(frame, ts, ix, k)
-                if self._ramps:
+                    next_ev = self._next_ev
+                    ramping = bool(self._ramps)
+                if ramping:
                     self._step_ramps(k)
                     plant.read(y)
                     F.gather(frame, ts, ix, k)
+                    ramping = bool(self._ramps)
                 t = t0 + k * h
                 a = perf()
                 u = ctrl_step(meas)
                 b = perf()
-                record = countdown == 0 and rec is not None
+                record = has_rec and countdown == 0
                 if record and not own:
                     for i, s_ in enumerate(src):
                         sig[i, :len(s_)] = s_
-                code = post(ctx, frame, ts, ix, u, buf, sig, k, self._row, t, h, record)
+                code = post(ctx, frame, ts, ix, u, buf, sig, k, row, t, h, record)
                 c = perf()
                 t_ct += b - a
                 t_pl += c - b
                 if record:
-                    self._row += 1
+                    row += 1
                 if code:
-                    self._done = k  # period k's step failed: its sample is kept
+                    done = k  # period k's step failed: its sample is kept
                     plant.fast_status(code, t, 0)
-                self._done = k + 1
+                done = k + 1
                 if countdown == 0:
                     countdown = every
-                    if record and self._row == chunk:
+                    if record and row == chunk:
+                        self._row = row
+                        row = 0  # the chunk is handed over even if the check below raises
                         self._flush(t + h)
                         buf = rec.buf
                 countdown -= 1
                 if stop[0]:
                     status = "interrupted"
                     break
-            if rec is not None and self.nonfinite_check and self._row:
-                self._check_finite(rec.buf, self._row, self._rec_out_cols)
+            if has_rec and self.nonfinite_check and row:
+                self._check_finite(rec.buf, row, self._rec_out_cols)
         finally:
+            self._row = row
+            self._done = done
             plant.warnings = getattr(plant, "warnings", 0) + int(ctx[F.CTX_WARN])
             ctx[F.CTX_WARN] = 0
             self._timing["plant_s"] += t_pl

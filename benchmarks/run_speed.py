@@ -1,0 +1,171 @@
+"""Speed of ``cosim run`` on the full two-axis scenario (all networks on), with its split.
+
+Runs ``examples/two_axis_friction.toml`` (both axes: neural PID tuner, LMS identifier and
+emulator, friction compensator; built-in FMI 2.0 plant) for a fixed simulated time and prints:
+
+1. the whole run as ``cosim run`` does it (recording as configured; exports and plots are timed
+   separately because they do not scale with the loop): wall time and real-time factor;
+2. the split per period: controller (timed around ``controller.step``), FMU (the same run with
+   the recorder detached: set inputs + doStep + get outputs + gather) and recording (the
+   difference between the two, plus any wait for the writer thread);
+3. the FMU alone: the master with a null controller, next to ``fmpy.simulate_fmu`` stepping the
+   same FMU with the same step, so the master's overhead is a ratio measured in one run.
+
+Usage: ``python benchmarks/run_speed.py [--stop-time 350] [--every N]``. Ends with ``RESULT``
+lines.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLE = ROOT / "examples" / "two_axis_friction.toml"
+
+
+class NullController:
+    """Zero commands, no signals: isolates the FMU and the master's glue."""
+
+    def __init__(self, axes):
+        self._sig = np.zeros((len(axes), 1))
+        self.signals = [self._sig[i] for i in range(len(axes))]
+        self.signal_names = {a: ("u",) for a in axes}
+        self._u = np.zeros(len(axes))
+
+    def step(self, meas):
+        return self._u
+
+    def set_option(self, axis, name, value):
+        pass
+
+
+def _master(cfg, prep, ctrl, with_recorder: bool, run_dir: Path | None):
+    from cosim.master import Master
+    from cosim.recording import Recorder
+    from cosim.scenario import select_columns
+
+    sim = cfg["simulation"]
+    rate = sim["rate_hz"]
+    every = cfg["recording"]["every"]
+    m = Master(prep.plant, ctrl, axes=prep.axes, outputs=prep.outputs, inputs=prep.inputs,
+               meas_sources=prep.meas_sources, gyro_sources=prep.gyro_sources,
+               commands=prep.commands, rate_hz=rate, events=prep.events, record_every=every)
+    if with_recorder:
+        cols = select_columns(m.column_names, cfg["recording"]["signals"])
+        m.record_columns = np.asarray(cols, dtype=np.intp)
+        m.recorded_names = [m.column_names[i] for i in cols]
+        m.recorder = Recorder(run_dir, m.recorded_names, chunk_rows=max(1, int(rate / every)),
+                              sample_dt=every / rate)
+    return m
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--stop-time", type=float, default=350.0)
+    ap.add_argument("--every", type=int, default=None, help="override recording.every")
+    ap.add_argument("--fmpy-time", type=float, default=30.0,
+                    help="simulated seconds for fmpy.simulate_fmu (slower; per-step figures)")
+    args = ap.parse_args()
+
+    from cosim import config as C
+    from cosim import scenario
+    from cosim.recording import export_csv, export_mat
+
+    sets = ["recording.plots=false", "recording.csv=false", "recording.mat=false"]
+    if args.every:
+        sets.append(f"recording.every={args.every}")
+    cfg = C.load(EXAMPLE, sets, args.stop_time)
+    n = int(round(args.stop_time * cfg["simulation"]["rate_hz"]))
+    every = cfg["recording"]["every"]
+    tmp = Path(tempfile.mkdtemp(prefix="cosim-speed-"))
+
+    # warm-up: JIT caches, FMU build, imports (not timed)
+    warm = C.load(EXAMPLE, sets, 1.0)
+    scenario.run(warm, tmp / "warm", progress=False)
+
+    # 1. the run as cosim run does it
+    t0 = time.perf_counter()
+    out = scenario.run(cfg, tmp / "run", progress=False)
+    wall_total = time.perf_counter() - t0
+    s = out.summary
+    loop_wall = s["timing"]["wall_s"]
+    rtf = s["simulated_s"] / loop_wall
+    t1 = time.perf_counter()
+    export_csv(out.run_dir)
+    t_csv = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    export_mat(out.run_dir)
+    t_mat = time.perf_counter() - t1
+    t1 = time.perf_counter()
+    from cosim.plots import plot_run
+
+    nplots = len(plot_run(out.run_dir))
+    t_plots = time.perf_counter() - t1
+
+    # 2. the same run without the recorder -> FMU cost; difference -> recording cost
+    prep = scenario.prepare(cfg)
+    m = _master(cfg, prep, scenario.make_controller(prep), False, None)
+    r_norec = m.run()
+    per = 1e6 / n
+    ctrl_us = r_norec.timing["controller_s"] * per
+    fmu_us = r_norec.timing["plant_s"] * per
+    rec_us = max(0.0, (s["timing"]["plant_s"] + s["timing"]["recording_s"]
+                       - r_norec.timing["plant_s"]) * per)
+    step_us = loop_wall * per
+    other_us = max(0.0, step_us - ctrl_us - fmu_us - rec_us)
+
+    # 3. the FMU alone: master with a null controller vs fmpy.simulate_fmu, same step
+    prep = scenario.prepare(cfg)
+    m = _master(cfg, prep, NullController(prep.axes), False, None)
+    r_null = m.run()
+    master_fmu_us = r_null.wall_s * per
+
+    from fmpy import simulate_fmu
+
+    from fmu_plants.build import ensure_built
+
+    fmu = str(ensure_built(2))
+    params = dict(cfg["plant"]["parameters"])
+    tf = args.fmpy_time
+    t1 = time.perf_counter()
+    simulate_fmu(fmu, fmi_type="CoSimulation", stop_time=tf, step_size=1e-3,
+                 output_interval=1e-3, start_values=params, output=list(prep.outputs))
+    fmpy_wall = time.perf_counter() - t1
+    fmpy_us = fmpy_wall / (tf * 1e3) * 1e6
+
+    print(f"scenario: {EXAMPLE.name}, axes {', '.join(prep.axes)}, {args.stop_time:g} s "
+          f"simulated at {cfg['simulation']['rate_hz']:g} Hz ({n} periods), recording every "
+          f"{every} period(s)")
+    print(f"whole run (cosim run loop):      {loop_wall:8.2f} s wall, real-time factor "
+          f"{rtf:6.1f}, {step_us:6.2f} us/period")
+    print(f"  incl. set-up and summary:      {wall_total:8.2f} s")
+    print(f"  exports: csv {t_csv:.2f} s, mat {t_mat:.2f} s; {nplots} plots {t_plots:.2f} s")
+    print("split per period:")
+    print(f"  controller (step, 2 axes)      {ctrl_us:6.2f} us")
+    print(f"  FMU (set + doStep + get)       {fmu_us:6.2f} us")
+    print(f"  recording                      {rec_us:6.2f} us")
+    print(f"  loop, events, timers           {other_us:6.2f} us")
+    print("FMU alone:")
+    print(f"  master, null controller        {master_fmu_us:6.2f} us/period "
+          f"(RTF {1e3 / master_fmu_us:7.1f})")
+    print(f"  fmpy.simulate_fmu, same step   {fmpy_us:6.2f} us/period "
+          f"(RTF {1e3 / fmpy_us:7.1f}, {tf:g} s simulated)")
+    print(f"  ratio master / simulate_fmu    {master_fmu_us / fmpy_us:6.3f}")
+    print(f"RESULT real_time_factor={rtf:.1f} x")
+    print(f"RESULT run_wall_s={loop_wall:.2f} s")
+    print(f"RESULT period_us={step_us:.2f} us")
+    print(f"RESULT controller_us={ctrl_us:.2f} us")
+    print(f"RESULT fmu_us={fmu_us:.2f} us")
+    print(f"RESULT recording_us={rec_us:.2f} us")
+    print(f"RESULT master_fmu_only_us={master_fmu_us:.2f} us")
+    print(f"RESULT simulate_fmu_us={fmpy_us:.2f} us")
+    print(f"RESULT master_over_simulate_fmu={master_fmu_us / fmpy_us:.3f} ratio")
+
+
+if __name__ == "__main__":
+    main()
