@@ -318,6 +318,26 @@ def test_apg_course_geometry(defaults):
                                            abs=0.01)
 
 
+def test_apg_jitter_varies_the_gaps_within_bounds_by_seed(defaults):
+    spacing, jitter = defaults["apg_spacing_m"], 0.4
+
+    def gaps(seed: int) -> np.ndarray:
+        with PlantRunner(2, {"terrain": 1, "terrain_start_m": 0.0, "speed_kmh": 72.0,
+                             "apg_spacing_jitter": jitter, "seed": seed}) as p:
+            p.run(0.3, 1e-3, [])
+            r = p.run(10.0, 1e-3, ["terrain_left", "distance"])
+        rising = np.diff((r["terrain_left"] > 0).astype(int)) == 1
+        return np.diff(r["distance"][1:][rising])
+
+    a, b, c = gaps(1), gaps(1), gaps(2)
+    assert len(a) > 30
+    assert a.min() >= spacing * (1 - jitter) - 0.03
+    assert a.max() <= spacing * (1 + jitter) + 0.03
+    assert np.std(a) > 0.1 * spacing  # not periodic any more
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a[:10], c[:10])
+
+
 def test_sinus_track_amplitude_and_phase(defaults):
     with PlantRunner(2, {"terrain": 2, "terrain_start_m": 0.0, "speed_kmh": 36.0}) as p:
         p.run(0.6, 1e-3, [])

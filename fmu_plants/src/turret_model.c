@@ -98,7 +98,7 @@ static void fft_inplace(double *re, double *im, int n) { /* radix-2, e^{+i}, unn
 static void terrain_key(const TurretState *s, double *key, int32_t *ikey) {
     key[0] = P(APG_HEIGHT); key[1] = P(APG_LENGTH); key[2] = P(APG_SPACING);
     key[3] = P(APG_LR_OFFSET); key[4] = P(SINUS_AMPLITUDE); key[5] = P(SINUS_WAVELENGTH);
-    key[6] = P(SINUS_PHASE_LR); key[7] = P(CONTACT_LENGTH); key[8] = 0.0; key[9] = 0.0;
+    key[6] = P(SINUS_PHASE_LR); key[7] = P(CONTACT_LENGTH); key[8] = P(APG_JITTER); key[9] = 0.0;
     key[10] = 0.0; key[11] = 0.0;
     ikey[0] = IP(TERRAIN); ikey[1] = IP(SEED); ikey[2] = IP(ISO_CLASS);
 }
@@ -123,7 +123,22 @@ static int terrain_build(TurretModel *m) {
     int kind = IP(TERRAIN);
     double period = 1.0;
     int n;
-    if (kind == 1) period = P(APG_SPACING);
+    /* APG-style course: TM_APG_BUMPS bump positions per period, the gaps drawn uniformly
+       within +-apg_spacing_jitter of apg_spacing_m (never shorter than a bump) */
+    double centres[TM_APG_BUMPS];
+    if (kind == 1) {
+        uint64_t rs = 0xB0B5ull ^ ((uint64_t)(uint32_t)IP(SEED) * 0x9E3779B97F4A7C15ull);
+        double jit = P(APG_JITTER), sp = P(APG_SPACING), len = P(APG_LENGTH), pos = 0.0;
+        int nb = jit > 0.0 ? TM_APG_BUMPS : 1;
+        for (int b = 0; b < nb; b++) {
+            double gap = sp * (1.0 + jit * (2.0 * uniform01(&rs) - 1.0));
+            if (gap < len) gap = len;
+            centres[b] = pos + 0.5 * gap;
+            pos += gap;
+        }
+        for (int b = nb; b < TM_APG_BUMPS; b++) centres[b] = -1.0;
+        period = pos;
+    }
     else if (kind == 2) period = P(SINUS_WAVELENGTH);
     if (kind == 3) {
         n = TM_ISO_POINTS;
@@ -152,9 +167,13 @@ static int terrain_build(TurretModel *m) {
         for (int k = 0; k < 2; k++) {
             for (int i = 0; i < n; i++) {
                 double xs = i * t->dx - (k == 1 ? off : 0.0);
-                xs -= floor(xs / period) * period; /* bump centred in its period */
-                double u = (xs - 0.5 * (period - len)) / len;
-                t->raw[k][i] = (u >= 0.0 && u <= 1.0) ? h * sin(TM_PI * u) : 0.0;
+                xs -= floor(xs / period) * period;
+                double z = 0.0;
+                for (int b = 0; b < TM_APG_BUMPS && centres[b] >= 0.0; b++) {
+                    double u = (xs - centres[b] + 0.5 * len) / len;
+                    if (u >= 0.0 && u <= 1.0) z = h * sin(TM_PI * u);
+                }
+                t->raw[k][i] = z;
             }
         }
     } else if (kind == 2) {
@@ -321,6 +340,8 @@ static int check_parameters(TurretModel *m) {
     POS(WHEEL_SPACING); POS(TRACK_WIDTH); POS(SPRING_RATE); NONNEG(DAMPER_RATE);
     POS(WHEEL_TRAVEL); NONNEG(BUMP_K); POS(GROUND_K); NONNEG(GROUND_C); NONNEG(CONTACT_LENGTH);
     NONNEG(TERRAIN_START); NONNEG(APG_HEIGHT); POS(APG_LENGTH); POS(APG_SPACING);
+    REQUIRE(P(APG_JITTER) >= 0.0 && P(APG_JITTER) < 1.0, "apg_spacing_jitter = %g must be in [0, 1)",
+            P(APG_JITTER));
     NONNEG(SINUS_AMPLITUDE); POS(SINUS_WAVELENGTH); NONNEG(PATH_HEADING_AMP);
     POS(PATH_WAVELENGTH); NONNEG(GYRO_NOISE_SIGMA); NONNEG(GYRO_NOISE_MAX); NONNEG(GYRO_QUANT);
     POS(SUBSTEP);

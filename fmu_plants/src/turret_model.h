@@ -14,6 +14,7 @@
 #define TM_STATIONS 7
 #define TM_WHEELS (2 * TM_STATIONS)
 #define TM_ISO_POINTS 32768
+#define TM_APG_BUMPS 64
 #define TM_STATE_MAGIC 0x54505354u /* "TPST" */
 
 /* Everything that makes up the FMU state: plain data, copied and serialized as bytes. */

@@ -63,6 +63,7 @@
   X(APG_HEIGHT, "apg_height_m", parameter, fixed, 0.1, "m", "APG-style course: half-sine bump height") \
   X(APG_LENGTH, "apg_length_m", parameter, fixed, 1.0, "m", "APG-style course: bump length") \
   X(APG_SPACING, "apg_spacing_m", parameter, fixed, 5.0, "m", "APG-style course: bump spacing (period)") \
+  X(APG_JITTER, "apg_spacing_jitter", parameter, fixed, 0.0, "1", "APG-style course: bump gaps drawn from spacing*(1 +- jitter) with the seed (0 = periodic)") \
   X(APG_LR_OFFSET, "apg_lr_offset_m", parameter, fixed, 0.0, "m", "APG-style course: right-track bumps shifted back by this distance") \
   X(SINUS_AMPLITUDE, "sinus_amplitude_m", parameter, fixed, 0.05, "m", "Sinusoidal track: amplitude") \
   X(SINUS_WAVELENGTH, "sinus_wavelength_m", parameter, fixed, 10.0, "m", "Sinusoidal track: wavelength") \
