@@ -39,6 +39,8 @@ from hil.rt import Pacer, RealtimeState, TimingLog, enter_realtime, leave_realti
 from hil.safety import FaultCheck, FaultLatch, OutputLimiter, SensorSanity
 from hil.timing import format_report, plot_histogram, timing_summary
 
+#: shorter runs get no timing histogram (nothing to see, and plotting costs seconds)
+HISTOGRAM_MIN_PERIODS = 500
 TIMING_NAMES = ("hil.period_us", "hil.latency_us", "hil.compute_us", "hil.io_us",
                 "hil.overrun")
 
@@ -425,7 +427,8 @@ class BoardPlant(PlantBase):
                                 columns=np.array(TimingLog.COLUMNS), period_s=self.period)
             s = self._summary_cache or self._build_summary()
             (self.out_dir / "timing.json").write_text(json.dumps(s["hil"]["timing"], indent=1))
-            plot_histogram(arr, self.period, self.out_dir / "timing_histogram.png")
+            if len(arr) >= HISTOGRAM_MIN_PERIODS:
+                plot_histogram(arr, self.period, self.out_dir / "timing_histogram.png")
         except OSError as exc:
             warnings.warn(f"hil: could not write the timing files: {exc}", RuntimeWarning,
                           stacklevel=2)

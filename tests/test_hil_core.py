@@ -40,10 +40,10 @@ def section(**over):
     return s
 
 
-def make(respond=None, rate=RATE, tmp_path=None, **over):
+def make(respond=None, rate=RATE, tmp_path=None, files=False, **over):
     cfg = parse_bench_config(section(**over), rate_hz=rate)
     board = LoopbackBoard(respond)
-    plant = BoardPlant(cfg, board, out_dir=tmp_path, latch_dir=tmp_path)
+    plant = BoardPlant(cfg, board, out_dir=tmp_path if files else None, latch_dir=tmp_path)
     return plant, board
 
 
@@ -268,7 +268,7 @@ def test_pacer_has_no_drift():
 
 
 def test_mean_period_equals_configured(tmp_path):
-    plant, _ = make(tmp_path=tmp_path, rate=500.0)
+    plant, _ = make(tmp_path=tmp_path, rate=500.0, files=True)
     plant.configure(["u_tr"], ["gyro_tr"])
     plant.activate(0.0)
     run_cycles(plant, 1000)  # 2 s
