@@ -34,10 +34,19 @@ Conventions and deviations (written down here as the project asks):
   all requirements is returned. When none does, a stable loop at the tuner's gains is left
   alone (scaling down does not always add margin: with an integrating plant a PI loop loses
   phase margin as its gains fall); an unstable one gets the stable factor with the smallest
-  sensitivity peak; when no factor down to ``min_scale`` is stable (e.g. an identified plant
-  that is itself unstable), ``min_scale`` is returned and :attr:`feasible` is False.
+  sensitivity peak; when no factor down to ``min_scale`` stabilises the model's loop (scaling
+  cannot help, e.g. an integral-dominated loop whose phase lag does not fall with the gain),
+  the gains are held at the last accepted high-frequency gain (see below; 1 before any
+  decision) and :attr:`feasible` is False -- cutting the gains to nothing would leave the
+  axis uncontrolled without making the model's loop stable.
 * Without a ready model (``ready`` False) or with all gains zero there is nothing to check and
-  the factor is 1.
+  the factor is 1. An identified model that is itself unusable -- an open-loop pole outside
+  ``1 + model_pole_tol`` or a DC gain of the wrong sign (``sign_dydu``), which the LMS
+  identifier does produce on closed-loop data with little excitation, and on the data of a loop
+  that is going unstable -- is not analysed: the gains are then capped so that the PID's
+  high-frequency gain ``2 Kp + Ki + 4 Kd`` (``2 |C(-1)|``) does not exceed the last value
+  accepted on a usable model (no cap before the first such decision), and
+  :attr:`model_valid` is False.
 
 Only numpy is used here; the tests cross-check the stability test against python-control.
 """
@@ -106,7 +115,7 @@ class GainSupervisor:
     ----------
     params : controller.AxisParams
         Reads ``supervisor_gain_margin_db`` (default 6 dB), ``supervisor_phase_margin_deg``
-        (default 30 deg) and, when present, ``supervisor_min_scale`` (default 0.01),
+        (default 30 deg) and, when present, ``supervisor_min_scale`` (default 1e-3),
         ``supervisor_max_ms`` (sensitivity peak limit, default none), ``ident_delay``
         (samples between the command written and the identifier's ``u(k)``, default 0) and
         ``pid_error_scale`` (factor between the loop's rate error and the PID's error input,
@@ -121,7 +130,7 @@ class GainSupervisor:
         self.dt = float(dt)
         self.gm_min_db = float(_get(params, "supervisor_gain_margin_db", 6.0))
         self.pm_min_deg = float(_get(params, "supervisor_phase_margin_deg", 30.0))
-        self.min_scale = float(_get(params, "supervisor_min_scale", 0.01))
+        self.min_scale = float(_get(params, "supervisor_min_scale", 1e-3))
         ms = _get(params, "supervisor_max_ms", None)
         self.max_ms = float(ms) if ms not in (None, 0, 0.0) else math.inf
         self.delay = int(_get(params, "ident_delay", 1))
@@ -129,6 +138,11 @@ class GainSupervisor:
             _get(params, "ident_y_scale", 1.0)
         )
         self.stability_eps = 1e-6
+        self.model_pole_tol = float(_get(params, "supervisor_model_pole_tol", 1e-3))
+        self.sign = 1.0 if float(_get(params, "sign_dydu", 1.0)) >= 0 else -1.0
+        self._hf_accepted: float | None = None
+        #: False when the last check found the identified model unusable (see model_ok)
+        self.model_valid = True
         self.gm_min = 10.0 ** (self.gm_min_db / 20.0)
         self.pm_min = math.radians(self.pm_min_deg)
         th = np.logspace(-4, math.log10(math.pi), n_freq)
@@ -137,8 +151,8 @@ class GainSupervisor:
         self._nmax = 0
         self._E = np.zeros((n_freq, 0), dtype=complex)
         ladder = [1.0]
-        while ladder[-1] * 0.7 > self.min_scale:
-            ladder.append(ladder[-1] * 0.7)
+        while ladder[-1] * 0.5 > self.min_scale:
+            ladder.append(ladder[-1] * 0.5)
         ladder.append(self.min_scale)
         self._ladder = np.array(ladder)
         #: number of checks that returned a factor below 1
@@ -230,6 +244,20 @@ class GainSupervisor:
         return res
 
     # ------------------------------------------------------------------ API
+    def model_ok(self, arx_a, arx_b) -> bool:
+        """Is the identified model usable: finite, open-loop stable within ``1 + model_pole_tol``
+        and with a DC gain of the axis' sign (``sign_dydu``)? A rate plant driven by a torque
+        command has a positive, large DC gain; an identified model with the wrong sign or an
+        unstable pole says more about the identifier than about the plant."""
+        a = np.asarray(arx_a, dtype=float)
+        b = np.asarray(arx_b, dtype=float)
+        if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))) or not np.any(a):
+            return False
+        bq = np.concatenate([[1.0], b])
+        if not schur_stable(bq[None, :], 1.0 + self.model_pole_tol)[0]:
+            return False
+        return bool(self.sign * a.sum() * bq.sum() > 0.0)
+
     def check(self, kp, ki, kd, arx_a, arx_b, ready: bool) -> float:
         """Factor in ``(0, 1]`` to apply to ``(kp, ki, kd)`` (1 = no intervention).
 
@@ -244,16 +272,46 @@ class GainSupervisor:
         ready : bool
             The identifier's model is usable (emulator readiness); without it the gains pass.
         """
+        s = self._decide(kp, ki, kd, arx_a, arx_b, ready)
+        if s < 1.0:
+            self.interventions += 1
+        return s
+
+    def _decide(self, kp, ki, kd, arx_a, arx_b, ready) -> float:
         self.feasible = True
+        self.model_valid = True
         if not ready or (kp == 0.0 and ki == 0.0 and kd == 0.0):
             self.last = {"scale": 1.0, "checked": 0.0}
             return 1.0
-        if not (np.all(np.isfinite(arx_a)) and np.all(np.isfinite(arx_b))
-                and math.isfinite(kp) and math.isfinite(ki) and math.isfinite(kd)):
+        if not (math.isfinite(kp) and math.isfinite(ki) and math.isfinite(kd)):
             self.feasible = False
-            self.interventions += 1
             self.last = {"scale": self.min_scale, "checked": 1.0}
             return self.min_scale
+        hf = 2.0 * abs(kp) + abs(ki) + 4.0 * abs(kd)  # |C(z = -1)| x 2: the PID's HF gain
+        if not self.model_ok(arx_a, arx_b):
+            # no trustworthy model: the PID's high-frequency gain may not exceed the last one
+            # accepted on a usable model (a loop going unstable also corrupts the identifier)
+            self.model_valid = False
+            self.feasible = False
+            s = 1.0
+            if self._hf_accepted is not None and hf > self._hf_accepted:
+                s = max(self.min_scale, self._hf_accepted / hf)
+            self.last = {"scale": s, "checked": 0.0, "model_ok": 0.0}
+            return s
+        s = self._decide_on_model(kp, ki, kd, arx_a, arx_b)
+        if s is None:
+            # no factor stabilises the model's loop: scaling cannot help, and cutting the
+            # gains to nothing leaves the axis uncontrolled; hold the accepted HF gain instead
+            self.feasible = False
+            s = 1.0
+            if self._hf_accepted is not None and hf > self._hf_accepted:
+                s = max(self.min_scale, self._hf_accepted / hf)
+            self.last = {**self.last, "scale": s}
+            return s
+        self._hf_accepted = s * hf
+        return s
+
+    def _decide_on_model(self, kp, ki, kd, arx_a, arx_b) -> float | None:
         first = self.evaluate(kp, ki, kd, arx_a, arx_b, [1.0])[0]
         if first["ok"]:
             self.last = {**first, "checked": 1.0}
@@ -266,19 +324,16 @@ class GainSupervisor:
                 self.last = {**first, "checked": 1.0}
                 return 1.0
             stable = [r for r in ladder if r["stable"]]
-            self.interventions += 1
             if not stable:
-                self.feasible = False
                 self.last = {**ladder[-1], "checked": 1.0}
-                return self.min_scale
+                return None
             best = min(stable, key=lambda r: r["ms"])
             self.last = {**best, "checked": 1.0}
             return best["scale"]
-        self.interventions += 1
         lo_res = ladder[idx]
         lo = lo_res["scale"]
         hi = 1.0 if idx == 0 else ladder[idx - 1]["scale"]
-        for _ in range(6):
+        for _ in range(7):
             mid = 0.5 * (lo + hi)
             r = self.evaluate(kp, ki, kd, arx_a, arx_b, [mid])[0]
             if r["ok"]:

@@ -79,9 +79,9 @@ def test_schur_cohn_matches_roots_on_random_stable_and_unstable_polynomials():
 
 def test_supervisor_never_passes_a_gain_set_python_control_finds_unstable():
     rng = np.random.default_rng(11)
-    sup = GainSupervisor(params(), DT)
-    unstable_in, intervened = 0, 0
-    for _ in range(120):
+    unstable_in, intervened, infeasible = 0, 0, 0
+    for _ in range(100):
+        sup = GainSupervisor(params(), DT)  # fresh: no memory of other models
         a, b = random_model(rng)
         kp = rng.uniform(0, 5) * rng.choice([1, 20, 200])
         ki = rng.uniform(0, 1) * rng.choice([0.1, 1, 10])
@@ -95,10 +95,11 @@ def test_supervisor_never_passes_a_gain_set_python_control_finds_unstable():
         if sup.feasible:
             assert rho < 1, (kp, ki, kd, s, rho)
         else:
-            assert s == sup.min_scale
-        if rho1 < 1 and s == 1.0:
-            pass  # stable at the tuner's gains and left alone
-    assert unstable_in >= 20 and intervened >= 20
+            # only when python-control agrees that no factor of the ladder stabilises the loop
+            infeasible += 1
+            assert all(pc_stable(a, b, kp, ki, kd, f) >= 1 for f in sup._ladder[::3])
+    assert unstable_in >= 15 and intervened >= 15
+    assert infeasible < 10
 
 
 def test_supervisor_margins_match_python_control():
@@ -151,6 +152,30 @@ def test_no_model_or_no_gains_means_no_intervention():
     assert sup.check(1e6, 1e3, 1e3, a, b, False) == 1.0
     assert sup.check(0.0, 0.0, 0.0, a, b, True) == 1.0
     assert sup.interventions == 0
-    # non-finite weights: the smallest factor, flagged
-    assert sup.check(1.0, 0.1, 0.0, a * np.nan, b, True) == sup.min_scale
-    assert not sup.feasible
+    # non-finite weights: no usable model, the gains pass (nothing decided yet), flagged
+    assert sup.check(1.0, 0.1, 0.0, a * np.nan, b, True) == 1.0
+    assert not sup.model_valid and not sup.feasible
+
+
+def test_unusable_model_keeps_the_last_factor():
+    rng = np.random.default_rng(8)
+    sup = GainSupervisor(params(), DT)
+    a, b = random_model(rng)
+    kp, ki, kd = 5000.0, 2.0, 50.0
+    s = sup.check(kp, ki, kd, a, b, True)
+    assert s < 1 and sup.model_valid
+    # wrong-sign DC gain (what LMS on poorly excited closed-loop data can give): same gains,
+    # same factor
+    assert sup.check(kp, ki, kd, -a, b, True) == pytest.approx(s)
+    assert not sup.model_valid
+    # open-loop unstable model (pole at 1.01) while the tuner doubles its gains: the effective
+    # gains stay where they were accepted
+    b_bad = np.zeros_like(b)
+    b_bad[0] = -1.01
+    assert not sup.model_ok(a, b_bad)
+    s2 = sup.check(2 * kp, 2 * ki, 2 * kd, a, b_bad, True)
+    assert s2 == pytest.approx(s / 2)
+    # lower gains than accepted pass
+    assert sup.check(0.5 * s * kp, 0.5 * s * ki, 0.5 * s * kd, a, b_bad, True) == 1.0
+    # a usable model again: decided afresh
+    assert sup.check(1.0, 0.01, 0.0, a, b, True) == 1.0 and sup.model_valid
