@@ -405,7 +405,8 @@ class BoardPlant(PlantBase):
             lines.append(f"  real-time: {', '.join(s['realtime_applied'])}")
         for d in s["realtime_degraded"]:
             lines.append(f"  real-time degraded: {d}")
-        lines.append(format_report(s["timing"]))
+        if s["timing"].get("periods", 0):
+            lines.append(format_report(s["timing"]))
         if s["startup_period_ms"] is not None:
             lines.append(f"  start-up period (not in the statistics): "
                          f"{s['startup_period_ms']:.1f} ms")
