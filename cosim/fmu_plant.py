@@ -215,6 +215,8 @@ class FmuPlant(PlantBase):
         self._unzip_dir: str | None = None
         self._active = False
         self._initialized = False
+        #: worst status seen (FMI 2.0 2.1.3: after Error only reset/free, after Fatal nothing)
+        self._failed_status = 0
 
     # -- information ------------------------------------------------------------------------
 
@@ -418,6 +420,7 @@ class FmuPlant(PlantBase):
         if st == 1:
             self.warnings += 1
             return
+        self._failed_status = max(self._failed_status, st)
         name = STATUS_NAMES.get(st, str(st))
         what = "discarded the step" if st == 2 else f"returned {name}"
         raise PlantError(f"FMU {call} {what} (status {name}){self._last_log()}", t)
@@ -468,6 +471,8 @@ class FmuPlant(PlantBase):
         """Zero the mapped inputs (safe command). Safe to call more than once."""
         if self._active and self._fmu is not None:
             self._active = False
+            if self._failed_status >= 3:
+                return  # the instance may not be called any more
             try:
                 self.write(np.zeros(max(1, self._n_in)))
             except PlantError:
@@ -483,12 +488,13 @@ class FmuPlant(PlantBase):
         fmu, self._fmu = self._fmu, None
         if fmu is not None:
             try:
-                if self._initialized:
+                if self._initialized and self._failed_status < 3:
                     fmu.terminate()
             except Exception:  # noqa: BLE001 - closing after an error: keep going
                 pass
             try:
-                fmu.freeInstance()
+                if self._failed_status < 4:  # after Fatal no function may be called
+                    fmu.freeInstance()
             except Exception:  # noqa: BLE001
                 pass
         self._initialized = False

@@ -295,8 +295,13 @@ class Master:
         status, error = "completed", None
         fast = False
         wall0 = time.perf_counter()
+        activate_s = 0.0
         try:
             plant.activate(t0)
+            activate_s = time.perf_counter() - wall0
+            wall0 += activate_s  # the loop's wall time starts with the first period
+            if self.progress is not None and hasattr(self.progress, "restart"):
+                self.progress.restart()
             fast = (self.use_fast_path and hasattr(plant, "fast_context")
                     and not getattr(plant, "realtime", False) and not self.diag_names)
             ctx = plant.fast_context(self.frame, self.sl_out.start, self.sl_u.start) \
@@ -314,6 +319,7 @@ class Master:
         except BaseException as exc:
             status, error = "failed", exc
         finally:
+            loop_end = time.perf_counter()
             rec = self.recorder
             if rec is not None:
                 rec.row = self._row
@@ -335,7 +341,8 @@ class Master:
                     if self.progress is not None:
                         self.progress.update(t0 + self._done * h)
                         self.progress.close()
-        wall = time.perf_counter() - wall0
+        wall = loop_end - wall0
+        close_s = time.perf_counter() - loop_end
         if status == "failed" and not isinstance(error, PlantError):
             raise error
         done = self._done
@@ -346,6 +353,8 @@ class Master:
         timing["other_s"] = max(0.0, wall - timing["plant_s"] - timing["controller_s"]
                                 - timing["recording_s"])
         timing["fast_path"] = bool(fast)
+        timing["activate_s"] = activate_s  # plant start-up, not part of wall_s
+        timing["close_s"] = close_s  # deactivate, close, final flush
         return MasterResult(status=status, steps=done, simulated_s=done * h, wall_s=wall,
                             error=error, interrupt=self._interrupt if status == "interrupted"
                             else None, timing=timing, events=list(self.events),

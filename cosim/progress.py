@@ -36,6 +36,10 @@ class Progress:
         self._last_frac = -1.0
         self._drawn = False
 
+    def restart(self) -> None:
+        """Start the clock now (after the plant's start-up)."""
+        self.wall0 = time.perf_counter()
+
     def line(self, t: float) -> str:
         wall = time.perf_counter() - self.wall0
         span = max(self.stop - self.start, 1e-12)

@@ -210,7 +210,8 @@ def format_table(summary: dict) -> str:
     t = summary.get("timing", {})
     if t:
         lines.append("time split: " + ", ".join(
-            f"{k[:-2]} {v:.2f} s" for k, v in t.items() if k.endswith("_s") and k != "wall_s"))
+            f"{k[:-2]} {v:.2f} s" for k, v in t.items()
+            if k.endswith("_s") and k not in ("wall_s", "activate_s", "close_s")))
     return "\n".join(lines)
 
 

@@ -222,13 +222,17 @@ def _fmu_master(fmu, tmp_path, params=None, fast=True, n=1000):
     return m, plant
 
 
+@pytest.mark.parametrize("status", [2, 3, 4], ids=["Discard", "Error", "Fatal"])
 @pytest.mark.parametrize("fast", [True, False], ids=["fast", "protocol"])
-def test_fmu_error_status_stops_the_run_and_keeps_the_data(test_fmu, tmp_path, fast):
-    m, plant = _fmu_master(test_fmu, tmp_path, {"fail_at_s": 0.3}, fast=fast)
+def test_fmu_error_status_stops_the_run_and_keeps_the_data(test_fmu, tmp_path, fast, status):
+    m, plant = _fmu_master(test_fmu, tmp_path, {"fail_at_s": 0.3, "fail_status": status},
+                           fast=fast)
     r = m.run()
     assert r.status == "failed" and r.timing["fast_path"] == fast
     msg = str(r.error)
-    assert "doStep" in msg and "Error" in msg and "t = 0.3 s" in msg
+    word = {2: "discarded the step", 3: "returned Error", 4: "returned Fatal"}[status]
+    assert "doStep" in msg and word in msg and "t = 0.3 s" in msg
+    assert r.error.exit_code == 3
     assert "solver diverged" in msg  # the FMU's own log message
     assert r.steps == 300
     data = read_data(tmp_path)

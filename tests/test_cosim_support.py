@@ -2,9 +2,9 @@
 
 ``build_test_fmu(dir)`` compiles a two-axis rate plant (first-order rigid bodies with Coulomb
 friction, a sinusoidal hull rate) that has the built-in plant's signal names, plus a parameter
-``fail_at_s`` that makes ``fmi2DoStep`` return ``fmi2Error`` from that time on, and
-``warn_at_s`` for ``fmi2Warning``. It is independent of the built-in plant so that the adapter's
-status handling can be tested on its own. No tests live in this module.
+``fail_at_s`` that makes ``fmi2DoStep`` return ``fail_status`` (default ``fmi2Error``) from
+that time on, and ``warn_at_s`` for ``fmi2Warning``. It is independent of the built-in plant
+so that the adapter's status handling can be tested on its own. No tests live in this module.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ VARIABLES = [
     ("fail_at_s", 18, "parameter", "tunable", -1.0),
     ("warn_at_s", 19, "parameter", "tunable", -1.0),
     ("hull_amp", 20, "parameter", "tunable", 0.02),
+    ("fail_status", 21, "parameter", "tunable", 3.0),
 ]
 NREAL = len(VARIABLES)
 
@@ -119,8 +120,8 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean x) {
     M *m = c; double *r = m->r;
     if (r[18] >= 0 && t >= r[18] - 1e-9) {
         if (m->cb && m->cb->logger) m->cb->logger(m->cb->componentEnvironment, "plant",
-            fmi2Error, "logError", "solver diverged (fail_at_s reached)");
-        return fmi2Error; }
+            (fmi2Status)r[21], "logError", "solver diverged (fail_at_s reached)");
+        return (fmi2Status)r[21]; }
     double fe = 0.1 * r[14] * r[3], ft = 0.1 * r[15] * r[4];
     r[7] = axis(r[7], r[0], r[14], fe, 3400.0, h);
     r[8] = axis(r[8], r[1], r[15], ft, 25000.0, h);
