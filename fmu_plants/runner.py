@@ -58,20 +58,23 @@ class PlantRunner:
         self.version = 3 if self.md.fmiVersion.startswith("3") else 2
         self.vars = {v.name: v for v in self.md.modelVariables}
         self._tmp = tempfile.mkdtemp(prefix="turret-plant-")
-        unzipdir = extract(str(self.fmu_path), unzipdir=self._tmp)
-        cls = FMU3Slave if self.version == 3 else FMU2Slave
-        self.slave = cls(
-            guid=self.md.guid if self.version == 2 else self.md.instantiationToken,
-            unzipDirectory=unzipdir,
-            modelIdentifier=self.md.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
+        self.slave = None
+        self._instantiated = False
         self.messages: list[str] = []
-        self._instantiate()
         self.time = 0.0
-        if self.version == 2:
-            self.slave.setupExperiment(startTime=0.0)
         try:
+            unzipdir = extract(str(self.fmu_path), unzipdir=self._tmp)
+            cls = FMU3Slave if self.version == 3 else FMU2Slave
+            self.slave = cls(
+                guid=self.md.guid if self.version == 2 else self.md.instantiationToken,
+                unzipDirectory=unzipdir,
+                modelIdentifier=self.md.coSimulation.modelIdentifier,
+                instanceName=instance_name,
+            )
+            self._instantiate()
+            self._instantiated = True
+            if self.version == 2:
+                self.slave.setupExperiment(startTime=0.0)
             self.slave.enterInitializationMode()
             for name, value in (parameters or {}).items():
                 self.set(name, value)
@@ -191,14 +194,17 @@ class PlantRunner:
 
     def close(self, terminate: bool = True) -> None:
         """Terminate, free the instance and remove the extracted files."""
-        if self.slave is not None:
-            try:
-                if terminate:
-                    self.slave.terminate()
-            finally:
-                self.slave.freeInstance()
-                self.slave = None
-                shutil.rmtree(self._tmp, ignore_errors=True)
+        try:
+            if self.slave is not None and self._instantiated:
+                try:
+                    if terminate:
+                        self.slave.terminate()
+                finally:
+                    self.slave.freeInstance()
+        finally:
+            self.slave = None
+            self._instantiated = False
+            shutil.rmtree(self._tmp, ignore_errors=True)
 
     def __enter__(self) -> PlantRunner:
         return self
