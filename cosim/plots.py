@@ -52,7 +52,9 @@ def _thin(t: np.ndarray, *ys: np.ndarray):
     return tuple(out)
 
 
-def _save(fig, path: Path) -> Path:
+def _save(fig, path: Path, title: str | None = None) -> Path:
+    if title:
+        fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     import matplotlib.pyplot as plt
@@ -84,7 +86,7 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
         gyro = s.get(f"plant.{gname}") if gname else None
         cmd = s.get(f"{axis}.command")
         sa = summ_axes.get(axis, {})
-        lab = f"{title} — {axis}"
+        lab = axis
 
         if gyro is not None:
             fig, ax = plt.subplots(3, 1, figsize=(9, 8))
@@ -106,7 +108,7 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                 a_.set_ylabel("rate [rad/s]")
                 a_.grid(True, alpha=0.3)
                 a_.legend(loc="upper right", fontsize=8)
-            paths.append(_save(fig, out_dir / f"{axis}_gyro.png"))
+            paths.append(_save(fig, out_dir / f"{axis}_gyro.png", title))
 
             if cmd is not None:
                 err = cmd - gyro
@@ -133,7 +135,7 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                 ax.set_ylabel("pointing error [mrad]")
                 ax.grid(True, alpha=0.3)
                 ax.legend(loc="upper right", fontsize=8)
-                paths.append(_save(fig, out_dir / f"{axis}_stab_error.png"))
+                paths.append(_save(fig, out_dir / f"{axis}_stab_error.png", title))
 
         if all(f"{axis}.{g}" in s for g in ("kp", "ki", "kd")):
             fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
@@ -145,25 +147,31 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                 a_.legend(loc="lower right", fontsize=8)
             ax[0].set_title(f"{lab}: PID gains from the neural tuner")
             ax[-1].set_xlabel("time [s]")
-            paths.append(_save(fig, out_dir / f"{axis}_gains.png"))
+            paths.append(_save(fig, out_dir / f"{axis}_gains.png", title))
 
         fe = s.get(f"{axis}.friction_estimate")
         if fe is not None and np.any(fe != 0):
-            fig, ax = plt.subplots(figsize=(9, 4))
-            tt, ff = _thin(t, fe)
-            ax.plot(tt, ff, lw=0.5, color="tab:red", label="estimated friction (compensator)")
+            fig, axs = plt.subplots(2, 1, figsize=(9, 6.5))
             ft = m.get("friction_torque")
             tmax = run.config.get("controller", {}).get(axis, {}).get("torque_max_nm")
-            if ft and f"plant.{ft}" in s and tmax:
-                tt2, tr = _thin(t, s[f"plant.{ft}"] / float(tmax))
-                ax.plot(tt2, tr, lw=0.5, color="tab:blue", alpha=0.7,
-                        label=f"true friction ({ft} / torque_max)")
-            ax.set_title(f"{lab}: Coulomb friction, estimate vs truth")
-            ax.set_xlabel("time [s]")
-            ax.set_ylabel("friction [command units, -]")
-            ax.grid(True, alpha=0.3)
-            ax.legend(loc="upper right", fontsize=8)
-            paths.append(_save(fig, out_dir / f"{axis}_friction.png"))
+            truth = s[f"plant.{ft}"] / float(tmax) if ft and f"plant.{ft}" in s and tmax \
+                else None
+            last = t >= t[-1] - 10.0
+            for ax, sel, span in ((axs[0], slice(None), "whole run"), (axs[1], last,
+                                                                      "last 10 s")):
+                tt, ff = _thin(t[sel], fe[sel])
+                ax.plot(tt, ff, lw=0.5, color="tab:red",
+                        label="estimated friction (compensator)")
+                if truth is not None:
+                    tt2, tr = _thin(t[sel], truth[sel])
+                    ax.plot(tt2, tr, lw=0.5, color="tab:blue", alpha=0.7,
+                            label=f"true friction ({ft} / torque_max)")
+                ax.set_title(f"{lab}: Coulomb friction, estimate vs truth ({span})")
+                ax.set_xlabel("time [s]")
+                ax.set_ylabel("friction [command units, -]")
+                ax.grid(True, alpha=0.3)
+                ax.legend(loc="upper right", fontsize=8)
+            paths.append(_save(fig, out_dir / f"{axis}_friction.png", title))
 
         ie = s.get(f"{axis}.ident_error")
         if ie is not None and np.any(ie != 0):
@@ -179,18 +187,21 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
             ax.set_ylabel("error [deg/s]")
             ax.grid(True, alpha=0.3)
             ax.legend(loc="upper right", fontsize=8)
-            paths.append(_save(fig, out_dir / f"{axis}_identifier.png"))
+            paths.append(_save(fig, out_dir / f"{axis}_identifier.png", title))
 
         up, ue = s.get(f"{axis}.u_pid"), s.get(f"{axis}.u_emulator")
         if up is not None and ue is not None and np.any(ue != 0):
-            fig, ax = plt.subplots(figsize=(9, 4))
-            tt, a1, a2 = _thin(t, up, ue)
-            ax.plot(tt, a1, lw=0.5, label="PID output, real system")
-            ax.plot(tt, a2, lw=0.5, label="PID output, emulated linear system")
-            ax.set_title(f"{lab}: PID outputs of the real and the emulated loop")
-            ax.set_xlabel("time [s]")
-            ax.set_ylabel("command u [-]")
-            ax.grid(True, alpha=0.3)
-            ax.legend(loc="upper right", fontsize=8)
-            paths.append(_save(fig, out_dir / f"{axis}_pid_outputs.png"))
+            fig, axs = plt.subplots(2, 1, figsize=(9, 6.5))
+            last = t >= t[-1] - 20.0
+            for ax, sel, span in ((axs[0], slice(None), "whole run"), (axs[1], last,
+                                                                      "last 20 s")):
+                tt, a1, a2 = _thin(t[sel], up[sel], ue[sel])
+                ax.plot(tt, a1, lw=0.5, label="PID output, real system")
+                ax.plot(tt, a2, lw=0.5, label="PID output, emulated linear system")
+                ax.set_title(f"{lab}: PID outputs of the real and the emulated loop ({span})")
+                ax.set_xlabel("time [s]")
+                ax.set_ylabel("command u [-]")
+                ax.grid(True, alpha=0.3)
+                ax.legend(loc="upper right", fontsize=8)
+            paths.append(_save(fig, out_dir / f"{axis}_pid_outputs.png", title))
     return paths

@@ -56,6 +56,9 @@ def main(args: argparse.Namespace) -> int:
         print(format_table(s))
         if s.get("plant_report"):
             print(s["plant_report"])
+        plots = s.get("plots") or []
+        if plots:
+            print(f"plots: {outcome.run_dir / 'plots'} ({', '.join(plots)})")
         print(f"run directory: {outcome.run_dir}")
     if s.get("status") == "failed":
         print(f"cosim run: plant error: {s.get('error')}", file=sys.stderr)
