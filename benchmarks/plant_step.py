@@ -3,7 +3,8 @@
 Three ways in, from the floor up:
 
 * a C loop (compiled here with the system C compiler) that dlopens the FMU's binary and
-  calls fmi2DoStep: the cost inside the FMU, ``fmu_step_us``;
+  calls fmi2DoStep: the cost inside the FMU, ``fmu_step_us`` (CPU time of the process, so
+  that other load on a shared machine does not inflate it; the wall time is printed too);
 * a raw ctypes loop calling fmi2DoStep directly: adds the ctypes call overhead;
 * FMPy's low-level API (``FMU2Slave.doStep`` plus one ``setReal`` and one ``getReal`` per
   step, as a master does): adds FMPy's Python wrappers.
@@ -37,9 +38,9 @@ C_LOOP = r"""
 static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c,
                    fmi2String m, ...) { (void)e; (void)n; (void)s; (void)c; (void)m; }
 
-static double now(void) {
+static double now(clockid_t id) {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(id, &t);
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
@@ -64,9 +65,9 @@ int main(int argc, char **argv) {
     SetInteger(c, &vr_terrain, 1, &terrain);
     if (ExitInitializationMode(c) != fmi2OK) return 1;
     double t = 0.0, y = 0.0, u = 0.0, sink = 0.0;
-    double t0 = now();
+    double t0 = now(CLOCK_MONOTONIC), c0 = now(CLOCK_PROCESS_CPUTIME_ID);
     for (long k = 0; k < n; k++, t += 1e-3) DoStep(c, t, 1e-3, fmi2True);
-    double t1 = now();
+    double t1 = now(CLOCK_MONOTONIC), c1 = now(CLOCK_PROCESS_CPUTIME_ID);
     for (long k = 0; k < n; k++, t += 1e-3) {
         u = 0.1 * (y > 0 ? -1.0 : 1.0);
         SetReal(c, &vr_u, 1, &u);
@@ -74,16 +75,20 @@ int main(int argc, char **argv) {
         GetReal(c, &vr_y, 1, &y);
         sink += y;
     }
-    double t2 = now();
-    printf("%.6f %.6f %g\n", 1e6 * (t1 - t0) / n, 1e6 * (t2 - t1) / n, sink);
+    double t2 = now(CLOCK_MONOTONIC);
+    printf("%.6f %.6f %.6f %g\n", 1e6 * (t1 - t0) / n, 1e6 * (t2 - t1) / n,
+           1e6 * (c1 - c0) / n, sink);
     FreeInstance(c);
     return 0;
 }
 """
 
 
-def c_loop(runner: PlantRunner, steps: int, terrain: int, trials: int) -> tuple[float, float]:
-    """Median µs per step of (doStep alone, setReal + doStep + getReal) from a C loop."""
+def c_loop(
+    runner: PlantRunner, steps: int, terrain: int, trials: int
+) -> tuple[float, float, float, float]:
+    """µs per step from a C loop: median wall time of doStep alone, of setReal + doStep +
+    getReal, median CPU time of doStep alone, and the fastest trial's wall time."""
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         raise RuntimeError("no C compiler found")
@@ -95,12 +100,13 @@ def c_loop(runner: PlantRunner, steps: int, terrain: int, trials: int) -> tuple[
                        check=True, capture_output=True)
         args = [str(exe), str(lib), runner.md.guid, str(steps), str(runner.vr("terrain")),
                 str(terrain), str(runner.vr("u_el")), str(runner.vr("gyro_el"))]
-        bare, io = [], []
+        bare, io, cpu = [], [], []
         for _ in range(trials):
             out = subprocess.run(args, check=True, capture_output=True, text=True).stdout.split()
             bare.append(float(out[0]))
             io.append(float(out[1]))
-    return statistics.median(bare), statistics.median(io)
+            cpu.append(float(out[2]))
+    return statistics.median(bare), statistics.median(io), statistics.median(cpu), min(bare)
 
 
 def ctypes_loop(runner: PlantRunner, steps: int, trials: int) -> tuple[float, float]:
@@ -161,16 +167,18 @@ def main() -> None:
     with PlantRunner(2, {"terrain": args.terrain, "path": 1}) as runner:
         substep = runner.get(["substep_s"])[0]
         try:
-            c_bare, c_io = c_loop(runner, args.steps, args.terrain, args.trials)
+            c_bare, c_io, c_cpu, c_min = c_loop(runner, args.steps, args.terrain, args.trials)
         except (RuntimeError, subprocess.CalledProcessError) as exc:
             print(f"C loop unavailable ({exc}); falling back to ctypes minus call overhead")
-            c_bare = c_io = None
+            c_bare = c_io = c_cpu = c_min = None
         ct_step, ct_call = ctypes_loop(runner, args.steps, args.trials)
         fp_bare, fp_io = fmpy_loop(runner, args.steps, args.trials)
-    inside = c_bare if c_bare is not None else ct_step - ct_call
+    # the cost inside the FMU: CPU time of the C loop (robust to other load on the machine)
+    inside = c_cpu if c_cpu is not None else ct_step - ct_call
     print(f"internal sub-step: {substep * 1e3:g} ms ({int(round(1e-3 / substep))} per step)")
     if c_bare is not None:
-        print(f"C loop, fmi2DoStep:                        {c_bare:8.3f} us/step")
+        print(f"C loop, fmi2DoStep (CPU time):             {c_cpu:8.3f} us/step")
+        print(f"C loop, fmi2DoStep (wall, median / best):  {c_bare:8.3f} / {c_min:.3f} us/step")
         print(f"C loop, setReal + fmi2DoStep + getReal:    {c_io:8.3f} us/step")
     print(f"ctypes, fmi2DoStep:                        {ct_step:8.3f} us/step "
           f"(empty ctypes call {ct_call:.3f} us)")
@@ -178,6 +186,8 @@ def main() -> None:
     print(f"FMPy setReal + doStep + getReal(4):        {fp_io:8.3f} us/step")
     print(f"real-time factor inside the FMU: {1000.0 / inside:.0f}x")
     print(f"RESULT fmu_step_us={inside:.3f} us")
+    if c_bare is not None:
+        print(f"RESULT fmu_step_wall_us={c_bare:.3f} us")
     print(f"RESULT ctypes_dostep_us={ct_step:.3f} us")
     print(f"RESULT fmpy_dostep_us={fp_bare:.3f} us")
     print(f"RESULT fmpy_io_step_us={fp_io:.3f} us")
