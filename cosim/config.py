@@ -33,7 +33,8 @@ BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "s
 MODES = ("stab", "nonstab")
 SHAPES = ("zero", "constant", "sinus", "block", "sawtooth")
 MAPPING_KEYS = ("u", "feedback", "gyro", "rel_rate", "accel", "hull_rate", "friction_torque")
-#: controller options an event may change mid-run (MultiAxisController.set_option)
+#: controller options an event may change mid-run, if the controller does not list its own
+#: (controller.OPTION_NAMES)
 CONTROLLER_OPTIONS = ("tuner_train", "tuner_enabled", "ident_train", "friction_enabled",
                       "friction_train", "ff_enabled", "supervisor_enabled")
 
@@ -231,6 +232,15 @@ def apply_overrides(cfg: dict, overrides: Iterable[str]) -> dict:
 
 # --------------------------------------------------------------------------------------------
 # controller parameters
+
+
+def controller_options() -> tuple[str, ...]:
+    """Options ``MultiAxisController.set_option`` accepts (events may change them)."""
+    try:
+        from controller import OPTION_NAMES
+    except ImportError:  # pragma: no cover - older controller packages
+        return CONTROLLER_OPTIONS
+    return tuple(OPTION_NAMES)
 
 
 def axis_param_fields() -> dict[str, dataclasses.Field]:
@@ -483,12 +493,13 @@ def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
                                   f"{did_you_mean(axis, AXES)}")
             if axis not in axes:
                 raise ConfigError(f"{p}.controller", f"axis {axis!r} is not enabled")
-            if option not in CONTROLLER_OPTIONS:
+            options = controller_options()
+            if option not in options:
                 raise ConfigError(f"{p}.controller", f"expected an option, one of "
-                                  f"{', '.join(CONTROLLER_OPTIONS)}; found {option!r}"
-                                  f"{did_you_mean(option, CONTROLLER_OPTIONS)}")
-            if not isinstance(v, bool):
-                raise ConfigError(f"{p}.value", f"expected a boolean, found {_type_name(v)}")
+                                  f"{', '.join(options)}; found {option!r}"
+                                  f"{did_you_mean(option, options)}")
+            default = getattr(base_axis_params(axis), option)
+            v = _check_param_value(option, v, default, f"{p}.value")
             r.update(controller=target, axis=axis, option=option, value=v)
         out.append(r)
     return out
