@@ -134,9 +134,9 @@ class GainSupervisor:
         ms = _get(params, "supervisor_max_ms", None)
         self.max_ms = float(ms) if ms not in (None, 0, 0.0) else math.inf
         self.delay = int(_get(params, "ident_delay", 1))
-        self.error_scale = float(_get(params, "pid_error_scale", 1.0)) * float(
-            _get(params, "ident_y_scale", 1.0)
-        )
+        self.error_scale = (float(_get(params, "pid_error_scale", 1.0))
+                            * float(_get(params, "pid_gain_unit", 1.0))
+                            * float(_get(params, "ident_y_scale", 1.0)))
         self.stability_eps = 1e-6
         self.model_pole_tol = float(_get(params, "supervisor_model_pole_tol", 1e-3))
         self.sign = 1.0 if float(_get(params, "sign_dydu", 1.0)) >= 0 else -1.0

@@ -361,6 +361,7 @@ def analyze_loop(
     delay: int = 1,
     y_scale: float = 1.0,
     omega: np.ndarray | None = None,
+    G: control.TransferFunction | None = None,
 ) -> LoopAnalysis:
     """Analyse the loop ``L = C G`` of the incremental PID (3.1) and the ARX model (3.27).
 
@@ -381,8 +382,12 @@ def analyze_loop(
         The identifier's output normalisation ``ident_y_scale`` (rad/s), by default 1.
     omega : ndarray, optional
         Frequency grid for Ms/bandwidth (rad/s).
+    G : control.TransferFunction, optional
+        A plant model to use instead of the ARX weights (e.g. the documented linearization
+        when the identifier is off); ``a``, ``b``, ``delay`` and ``y_scale`` are then unused.
     """
-    G = arx_tf(a, b, dt, delay=delay, gain=y_scale)
+    if G is None:
+        G = arx_tf(a, b, dt, delay=delay, gain=y_scale)
     C = pid_tf(kp, ki, kd, dt, scale=scale)
     L = C * G
     T = control.feedback(L, 1)

@@ -117,6 +117,22 @@ def measure_for_run(run, axis: str, *, amplitude: float = 0.1, periods: int = 3)
     return res, vals, gd
 
 
+def documented_for_run(run, axis: str):
+    """``(values, G_zoh)`` of the documented linearization from the run's FMU parameters."""
+    from cosim.identify import documented_from_plant
+    from cosim.plant import load_plant
+
+    pc = dict(run.config.get("plant", {}) or {})
+    section = {"fmu": pc.get("fmu", "builtin"), "fmi_version": pc.get("fmi_version", 2),
+               "parameters": dict(pc.get("parameters", {}) or {})}
+    plant = load_plant("fmu", section, path="plant", rate_hz=1.0 / run.dt, seed=0, out_dir=None)
+    try:
+        vals, _, gd = documented_from_plant(plant, axis, run.dt)
+    finally:
+        plant.close()
+    return vals, gd
+
+
 def analyze_run(
     run_dir: str | Path,
     *,
@@ -168,12 +184,23 @@ def analyze_run(
                               "sensor_errors": errors.as_dict()}
     for axis in axes:
         ad = axis_data(run, axis)
+        doc_early = None
+        if not np.any(ad.a) and plant_kind == "fmu":
+            # identifier off: analyse the recorded gains on the documented linearization
+            try:
+                doc_early = documented_for_run(run, axis)
+                ad.G_override = doc_early[1]
+                ad.model_name = ("documented Tmax/(J s + c), ZOH (identifier off: no ARX "
+                                 "weights recorded)")
+            except Exception as exc:  # noqa: BLE001 - reported below
+                report.setdefault("notes", []).append(f"{axis}: no model ({exc})")
         i, la = loop_at(ad, at)
         t_at = float(ad.time[i])
         ax_rep: dict[str, Any] = {"time": t_at, "ready": bool(ad.ready[i]),
+                                  "model": ad.model_name,
                                   "y_scale": ad.y_scale, "loop": la.as_dict()}
-        rows = table_rows(axis, t_at, la)
-        if not ad.ready[i]:
+        rows = table_rows(axis, t_at, la, ad.model_name)
+        if not ad.ready[i] and ad.G_override is None:
             rows.append(("note", "identifier not ready at this time: model not meaningful"))
         ready_t = ad.time[ad.ready]
         tr = margins_along(ad, points, t_start=None)
@@ -187,9 +214,11 @@ def analyze_run(
         # --- measured frequency response and documented linearization -------------------
         w_id = omega_grid(run.dt, 800, w_min=2 * math.pi * 0.1)
         g_id = freqresp(la.G, w_id)
-        curves = [("identified ARX (3.27)", w_id, g_id, {"color": "C0"})]
+        curves = []
+        if ad.G_override is None:
+            curves.append(("identified ARX (3.27)", w_id, g_id, {"color": "C0"}))
         meas = None
-        doc = None
+        doc = None if doc_early is None else (doc_early[0], doc_early[1])
         if frd and axis in frd:
             d = frd[axis]
             meas = (np.asarray(d["omega_rad_s"]), np.asarray(d["re"]) + 1j * np.asarray(d["im"]))
@@ -200,7 +229,7 @@ def analyze_run(
                 meas = (res.omega, res.response)
                 ax_rep["measured"] = {"source": "experiment", **res.as_dict()}
                 (out / f"frd_{axis}.json").write_text(json.dumps(_clean(res.as_dict())))
-                if gd is not None:
+                if gd is not None and doc is None:
                     doc = (vals, gd)
             except Exception as exc:  # noqa: BLE001 - report, keep the rest of the analysis
                 ax_rep["measured"] = {"error": f"{type(exc).__name__}: {exc}"}
@@ -218,7 +247,9 @@ def analyze_run(
                            {"color": "k", "ls": "none", "marker": "o", "ms": 4}))
             wgc = la.margins.w_gc
             band = (wgc / 3, wgc * 3) if math.isfinite(wgc) else None
-            fits = {"identified": fit_figures(wm, gm, freqresp(la.G, wm), band)}
+            fits = {}
+            if ad.G_override is None:
+                fits["identified"] = fit_figures(wm, gm, freqresp(la.G, wm), band)
             if doc is not None:
                 fits["documented"] = fit_figures(wm, gm, freqresp(doc[1], wm), band)
             ax_rep["fit"] = fits
@@ -233,7 +264,7 @@ def analyze_run(
                                  f"{sel['phase_err_max_deg']:.3g} deg)"))
         # --- sensitivity 6.1 -----------------------------------------------------------------
         sens = None
-        if ad.ident_y is not None:
+        if ad.ident_y is not None and ad.G_override is None:
             mask = ad.ready if np.any(ad.ready) else None
             sens = sensitivity_series(ad.time, ad.a, ad.b, ad.ident_y, y_scale=ad.y_scale,
                                       errors=errors, mask=mask)
@@ -257,8 +288,9 @@ def analyze_run(
             if "fit" in ax_rep:
                 errs = {k: (np.asarray(v["rel_mag_err"]), np.asarray(v["phase_err_deg"]))
                         for k, v in ax_rep["fit"].items()}
+                first = next(iter(ax_rep["fit"].values()))
                 figs["fit"] = plots.fit(out / f"fit_{axis}.png", meas[0], errs,
-                                        ax_rep["fit"]["identified"].get("band_rad_s"),
+                                        first.get("band_rad_s"),
                                         f"{axis}: model error against the measured response")
             figs["nyquist"] = plots.nyquist(out / f"nyquist_{axis}.png", la, f"{axis}: L = C G, "
                                             f"t = {t_at:.2f} s")

@@ -1,7 +1,8 @@
 """Linear analysis of a recorded run: the loop at a time, margins along the run, sensitivity.
 
 Reads a run directory only through :func:`cosim.recording.load_run`. Per axis it needs the
-recorded controller signals ``<axis>.kp``, ``.ki``, ``.kd``, ``.gain_scale`` (optional, 1),
+recorded controller signals ``<axis>.kp``, ``.ki``, ``.kd``, ``.gain_scale`` (optional, 1; the
+PID applies ``K * gain_scale * pid_gain_unit``),
 ``.ident_ready`` (optional), ``.ident_y`` (for 6.1) and the identifier's weights
 ``.arx_a0 .. .arx_a{r}``, ``.arx_b1 .. .arx_b{r}`` (3.27, in the identifier's normalised
 units: the model maps the command to ``y / ident_y_scale``).
@@ -40,9 +41,13 @@ class AxisData:
     ready: np.ndarray
     ident_y: np.ndarray | None
     y_scale: float
+    gain_unit: float
     gm_min_db: float
     pm_min_deg: float
     params: dict[str, Any]
+    #: plant model used instead of the ARX weights (identifier off), and its name
+    G_override: Any = None
+    model_name: str = "identified ARX (3.27)"
 
     def index_at(self, t: float | None) -> int:
         """Sample index at time ``t`` (default: the last sample)."""
@@ -115,6 +120,7 @@ def axis_data(run, axis: str) -> AxisData:
         ident_y=np.asarray(sig[pre + "ident_y"], dtype=float) if pre + "ident_y" in sig
         else None,
         y_scale=float(params.get("ident_y_scale", 0.05)),
+        gain_unit=float(params.get("pid_gain_unit", 1.0)),
         gm_min_db=float(params.get("supervisor_gain_margin_db", DEFAULT_GM_DB)),
         pm_min_deg=float(params.get("supervisor_phase_margin_deg", DEFAULT_PM_DEG)),
         params=params,
@@ -125,7 +131,8 @@ def loop_at(ad: AxisData, t: float | None = None) -> tuple[int, LoopAnalysis]:
     """The loop analysis (python-control) at time ``t`` (default: end of the run)."""
     i = ad.index_at(t)
     la = analyze_loop(ad.a[i], ad.b[i], ad.kp[i], ad.ki[i], ad.kd[i], ad.dt,
-                      scale=float(ad.gain_scale[i]), y_scale=ad.y_scale)
+                      scale=float(ad.gain_scale[i]) * ad.gain_unit, y_scale=ad.y_scale,
+                      G=ad.G_override)
     return i, la
 
 
@@ -148,10 +155,11 @@ def margins_along(ad: AxisData, n_points: int = 120, t_start: float | None = Non
             "w_gc", "bandwidth")
     out: dict[str, Any] = {k: np.full(len(grid), np.nan) for k in keys}
     for j, i in enumerate(grid):
-        if not np.any(ad.a[i]) or not np.all(np.isfinite(ad.a[i])):
+        if ad.G_override is None and (not np.any(ad.a[i]) or not np.all(np.isfinite(ad.a[i]))):
             continue
         la = analyze_loop(ad.a[i], ad.b[i], ad.kp[i], ad.ki[i], ad.kd[i], ad.dt,
-                          scale=float(ad.gain_scale[i]), y_scale=ad.y_scale)
+                          scale=float(ad.gain_scale[i]) * ad.gain_unit, y_scale=ad.y_scale,
+                          G=ad.G_override)
         m = la.margins
         vals = (float(la.stable), la.spectral_radius, m.gm_db, m.gm_up_db, m.pm_deg,
                 m.pm_min_deg, m.ms, m.w_gc, m.bandwidth_rad_s)
@@ -160,7 +168,7 @@ def margins_along(ad: AxisData, n_points: int = 120, t_start: float | None = Non
     out["time"] = t[grid]
     for k in ("kp", "ki", "kd", "gain_scale"):
         out[k] = getattr(ad, k)[grid]
-    out["ready"] = ad.ready[grid]
+    out["ready"] = ad.ready[grid] if ad.G_override is None else np.ones(len(grid), bool)
     valid = out["ready"] & np.isfinite(out["stable"])
     unstable = valid & (out["stable"] < 0.5)
     low = valid & ~unstable & ((out["gm_up_db"] < ad.gm_min_db)
@@ -198,7 +206,8 @@ def trajectory_summary(tr: dict) -> dict:
     return out
 
 
-def table_rows(axis: str, t: float, la: LoopAnalysis) -> list[tuple[str, str]]:
+def table_rows(axis: str, t: float, la: LoopAnalysis, model: str = "identified ARX (3.27)"
+               ) -> list[tuple[str, str]]:
     """Rows ``(quantity, value)`` of the printed table."""
     m = la.margins
 
@@ -214,7 +223,8 @@ def table_rows(axis: str, t: float, la: LoopAnalysis) -> list[tuple[str, str]]:
     dom_p = sorted(la.plant_poles, key=lambda p: -abs(p))[:3]
     rows = [
         ("axis / time", f"{axis} @ t = {t:.3f} s"),
-        ("gains Kp Ki Kd (x scale)",
+        ("plant model", model),
+        ("gains Kp Ki Kd (x gain_scale x unit)",
          f"{la.kp:.4g} {la.ki:.4g} {la.kd:.4g} (x {la.scale:.3g})"),
         ("plant order / poles (largest |p|)",
          f"{len(la.plant_poles)} / " + ", ".join(_c(p) for p in dom_p)),
