@@ -215,3 +215,25 @@ def new_context() -> np.ndarray:
     ctx = np.zeros(CTX_SIZE, dtype=np.int64)
     ctx[CTX_FLAGS] = ctx.ctypes.data + 8 * CTX_FLAGBYTES
     return ctx
+
+
+def warm_up(fmi_versions: tuple[int, ...] = (2, 3)) -> None:
+    """Load (or compile) every kernel before a run, so the first period does not stall.
+
+    A real-time plant must not wait half a second in its first period while numba loads the
+    cached machine code; :class:`cosim.master.Master` calls this before ``plant.activate``.
+    """
+    from numba import boolean, float64, int64
+
+    arr1, arr2 = float64[::1], float64[:, ::1]
+    iarr = int64[::1]
+    frame = np.zeros(8)
+    ts = np.zeros((2, 2))
+    ix = np.zeros(16, dtype=np.int64)  # naxes = 0: nothing is touched
+    gather(frame, ts, ix, 0)
+    _record(frame, ts, ix, np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), 0, 0, 0.0, False)
+    sig = (iarr, arr1, arr2, iarr, arr1, arr2, arr2, int64, int64, float64, float64, boolean)
+    if 2 in fmi_versions:
+        post_fmi2.compile(sig)
+    if 3 in fmi_versions:
+        post_fmi3.compile(sig)

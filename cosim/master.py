@@ -294,6 +294,11 @@ class Master:
 
         status, error = "completed", None
         fast = False
+        from cosim import _fastloop
+
+        _fastloop.warm_up((getattr(plant, "fmi_version", 2),))
+        if getattr(plant, "realtime", False):
+            self._warm_controller()
         wall0 = time.perf_counter()
         activate_s = 0.0
         try:
@@ -359,6 +364,18 @@ class Master:
                             error=error, interrupt=self._interrupt if status == "interrupted"
                             else None, timing=timing, events=list(self.events),
                             gyro=ts[:done, naxes:], command=ts[:done, :naxes])
+
+    def _warm_controller(self) -> None:
+        """One throw-away controller step (state restored) so that a real-time plant's first
+        period does not wait for the controller's compiled code to load."""
+        ctrl = self.controller
+        if not (hasattr(ctrl, "snapshot") and hasattr(ctrl, "restore")):
+            return
+        snap = ctrl.snapshot()
+        try:
+            ctrl.step(np.zeros((len(self.axes), 5)))
+        finally:
+            ctrl.restore(snap)
 
     def _flush(self, t_next: float) -> None:
         rec = self.recorder

@@ -287,3 +287,45 @@ def test_fmu_run_through_load_run(test_fmu, tmp_path):
     m.run()
     run = load_run(tmp_path)
     assert "plant.friction_torque_el" in run.signals and run.time.size == 200
+
+
+def test_realtime_warm_up_leaves_the_controller_untouched(tmp_path):
+    import controller
+
+    plant = FakePlant(sleep_s=1e-4)
+    plant.configure(["u"], ["gyro"])
+    ctrl = controller.MultiAxisController({"elevation": controller.AxisParams.elevation()},
+                                          dt=1e-3, seed=0)
+    ref = controller.MultiAxisController({"elevation": controller.AxisParams.elevation()},
+                                         dt=1e-3, seed=0)
+    m = Master(plant, ctrl, axes=["elevation"], outputs=["gyro"], inputs=["u"],
+               meas_sources=[[None, "gyro", "gyro", 0.0, 0.0]], gyro_sources=["gyro"],
+               commands=np.full((50, 1), 0.1), rate_hz=1000.0)
+    m._warm_controller()
+    meas = np.array([[0.1, 0.0, 0.0, 0.0, 0.0]])
+    assert np.array_equal(ctrl.step(meas), ref.step(meas))
+    assert np.array_equal(ctrl.signals[0], ref.signals[0])
+
+
+def test_progress_lines(tmp_path):
+    import io
+
+    from cosim.progress import Progress
+
+    class Tty(io.StringIO):
+        def isatty(self):
+            return True
+
+    plain = io.StringIO()
+    p = Progress(0.0, 10.0, stream=plain)
+    for t in np.arange(0.5, 10.01, 0.5):
+        p.update(float(t))
+    p.close()
+    lines = plain.getvalue().splitlines()
+    assert 5 <= len(lines) <= 11  # about every 10 %, not every update
+    assert "10.00/10.00 s" in lines[-1] and "RTF" in lines[-1] and "ETA" in lines[-1]
+    tty = Tty()
+    p = Progress(0.0, 10.0, stream=tty)
+    p.update(10.0)
+    p.close()
+    assert tty.getvalue().startswith("\r[") and tty.getvalue().endswith("\n")
