@@ -39,6 +39,8 @@ def bode(path, dt: float, curves: list[tuple[str, np.ndarray, np.ndarray, dict]]
     if mark_w is not None and math.isfinite(mark_w):
         for ax in (ax1, ax2):
             ax.axvline(mark_w / 2 / math.pi, color="grey", ls=":", lw=1)
+    lo, hi = ax2.get_ylim()
+    ax2.set_ylim(max(lo, -720.0), hi)  # a spurious high-frequency phase roll-off, clipped
     ax1.set_ylabel("|G| (dB, rad/s per unit command)")
     ax2.set_ylabel("phase (deg)")
     ax2.set_xlabel("frequency (Hz)")
@@ -158,15 +160,19 @@ def _shade(ax, ivals, color, label):
 def margins_vs_time(path, tr: dict, title: str = "") -> Path:
     """Margins along the run with unstable (red) and low-margin (orange) intervals shaded."""
     t = tr["time"]
+    half = 0.5 * float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     fig, axs = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
-    gm = np.where(np.isfinite(tr["gm_up_db"]), tr["gm_up_db"], np.nan)
+    bad = np.asarray(tr["stable"]) < 0.5  # margins of an unstable loop mean nothing
+    gm = np.where(np.isfinite(tr["gm_up_db"]) & ~bad, tr["gm_up_db"], np.nan)
+    pm = np.where(~bad, tr["pm_min_deg"], np.nan)
+    ms = np.where(~bad, tr["ms"], np.nan)
     axs[0].plot(t, gm, "C0.-", ms=3, label="upward GM")
     axs[0].axhline(tr["gm_req_db"], color="C0", ls=":", lw=1, label="required")
     axs[0].set_ylabel("gain margin (dB)")
-    axs[1].plot(t, tr["pm_min_deg"], "C1.-", ms=3, label="PM (min over crossovers)")
+    axs[1].plot(t, pm, "C1.-", ms=3, label="PM (min over crossovers)")
     axs[1].axhline(tr["pm_req_deg"], color="C1", ls=":", lw=1, label="required")
     axs[1].set_ylabel("phase margin (deg)")
-    axs[2].plot(t, tr["ms"], "C2.-", ms=3, label="Ms")
+    axs[2].plot(t, ms, "C2.-", ms=3, label="Ms (stable loops)")
     axs[2].plot(t, tr["spectral_radius"], "C3.-", ms=3, label="closed-loop spectral radius")
     axs[2].axhline(1, color="k", lw=0.6)
     axs[2].set_yscale("log")
@@ -178,11 +184,13 @@ def margins_vs_time(path, tr: dict, title: str = "") -> Path:
         axs[3].plot(t, tr["gain_scale"], "k--", lw=0.8, label="gain_scale")
     axs[3].set_ylabel("gains")
     axs[3].set_xlabel("time (s)")
+    def pad(iv):
+        return [[a - half, b + half] for a, b in iv]
+
     for ax in axs:
-        _shade(ax, tr["unstable"], "red", "unstable")
-        _shade(ax, tr["low_margin"], "orange", "low margin")
-        nr = [[a, b] for a, b in _false_runs(t, tr["ready"])]
-        _shade(ax, nr, "grey", "model not ready")
+        _shade(ax, pad(tr["unstable"]), "red", "unstable")
+        _shade(ax, pad(tr["low_margin"]), "orange", "low margin")
+        _shade(ax, pad(_false_runs(t, tr["ready"])), "grey", "model not ready")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
     axs[0].set_title(title)
