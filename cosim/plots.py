@@ -67,7 +67,7 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
     """Draw the figure set of a run directory; returns the PNG paths."""
     from cosim.recording import load_run
 
-    run = load_run(run_dir)
+    run = load_run(run_dir, mmap=True)
     out_dir = Path(out_dir) if out_dir is not None else run.path / "plots"
     out_dir.mkdir(parents=True, exist_ok=True)
     plt = _mpl()

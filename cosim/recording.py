@@ -193,8 +193,11 @@ class Run:
         return self.signals[name]
 
 
-def load_run(run_dir: str | Path) -> Run:
+def load_run(run_dir: str | Path, mmap: bool = False) -> Run:
     """Read a run directory (complete, interrupted or killed).
+
+    ``mmap=True`` maps the samples instead of reading them (long runs recorded at every
+    period: the columns are read from disk when used).
 
     Returns
     -------
@@ -221,7 +224,7 @@ def load_run(run_dir: str | Path) -> Run:
             summary = {}
     if (run_dir / HEADER_FILE).exists() and (run_dir / DATA_FILE).exists():
         header = read_header(run_dir)
-        data = read_data(run_dir)
+        data = read_data(run_dir, mmap=mmap)
         names = header["columns"]
     elif (run_dir / CSV_FILE).exists():
         with open(run_dir / CSV_FILE) as f:

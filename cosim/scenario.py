@@ -325,7 +325,7 @@ def build_summary(cfg: dict, prep: Prepared, master: Master, result: MasterResul
     sim = cfg["simulation"]
     rate = sim["rate_hz"]
     h = 1.0 / rate
-    data = read_data(run_dir)
+    data = read_data(run_dir, mmap=True)
     names = master.recorded_names
     sig = {n: data[:, i] for i, n in enumerate(names)}
     time_col = sig.get("time", np.zeros(0))
