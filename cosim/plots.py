@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-MAX_POINTS = 20000  # long series are decimated for drawing (envelope kept by min/max pairs)
+MAX_POINTS = 10000  # long series are decimated for drawing (envelope kept by min/max pairs)
 
 
 def _mpl():
