@@ -38,8 +38,8 @@ def _start(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
     return proc, out
 
 
-def _wait_for_rows(proc, out: Path, chunks: int, timeout: float = 120.0) -> None:
-    """Wait until ``chunks`` flushed chunks are on disk."""
+def _wait_for_rows(proc, out: Path, chunks: int, timeout: float = 400.0) -> None:
+    """Wait until ``chunks`` flushed chunks are on disk (a cold numba cache compiles first)."""
     t_end = time.monotonic() + timeout
     while time.monotonic() < t_end:
         if proc.poll() is not None:
@@ -75,7 +75,7 @@ def test_interrupt_ends_cleanly_with_a_summary(tmp_path, sig):
     proc, out = _start(tmp_path)
     _wait_for_rows(proc, out, 2)
     os.kill(proc.pid, sig)
-    stdout, stderr = proc.communicate(timeout=120)
+    stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 130, stderr
     assert "interrupted" in stderr
     assert "whole [mrad]" in stdout  # the summary table of what ran
