@@ -6,6 +6,7 @@ Per axis (file names ``<axis>_<figure>.png`` in ``plots/``):
   last five seconds (thesis Figures 5.7-5.9, 5.11-5.13);
 - ``stab_error``: integrated stabilization error (pointing error, mrad) with the eq. 3.26
   accuracy of the run and of its windows (Figures 5.16, 5.18, 6.5-6.8);
+- ``disturbance``: the hull rate about the axis (Figures 3.9, 5.34, 6.4);
 - ``gains``: Kp, Ki, Kd of the neural PID tuner (Figures 5.10, 5.14, 5.15, 5.17);
 - ``friction``: friction estimate of the compensator vs the plant's true friction, both in
   command units (Figures 3.24, 5.21, 6.9, 6.10);
@@ -136,6 +137,22 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                 ax.grid(True, alpha=0.3)
                 ax.legend(loc="upper right", fontsize=8)
                 paths.append(_save(fig, out_dir / f"{axis}_stab_error.png", title))
+
+        hname = m.get("hull_rate") if isinstance(m.get("hull_rate"), str) else None
+        hull = s.get(f"plant.{hname}") if hname else None
+        if hull is not None and np.any(hull != 0):
+            fig, ax = plt.subplots(figsize=(9, 3.5))
+            tt, hh = _thin(t, hull)
+            ax.plot(tt, hh, lw=0.5, color="tab:gray", label=f"hull rate ({hname})")
+            for e in run.summary.get("events", []):
+                if e.get("kind") == "plant" and e.get("time_s") is not None:
+                    ax.axvline(e["time_s"], color="r", ls=":", lw=0.8)
+            ax.set_title(f"{lab}: disturbance (hull rate about the axis)")
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel("rate [rad/s]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right", fontsize=8)
+            paths.append(_save(fig, out_dir / f"{axis}_disturbance.png", title))
 
         if all(f"{axis}.{g}" in s for g in ("kp", "ki", "kd")):
             fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
