@@ -55,3 +55,29 @@ def test_documented_model_zoh():
     p = math.exp(-50.0 / 3400.0 * DT)
     assert gd.poles()[0] == pytest.approx(p)
     assert control.dcgain(gd) == pytest.approx(10000.0 / 50.0, rel=1e-9)
+
+
+def test_fmu_experiment_matches_documented_linearization(tmp_path, capsys):
+    """On the built-in FMU at the stated operating point (hull at rest, axis sliding at
+    0.04 rad/s) the measured response matches Tmax/(J s + c) from the FMU's parameters."""
+    from cosim.cli import main as cli_main
+
+    code = cli_main(["identify", "--axis", "elevation", "--out", str(tmp_path), "--no-plots",
+                     "--periods", "2", "--lines", "25"])
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "documented 10000/(3400 s + 200)" in out
+    import json
+
+    d = json.loads((tmp_path / "frd_elevation.json").read_text())
+    w = np.asarray(d["omega_rad_s"])
+    g = np.asarray(d["re"]) + 1j * np.asarray(d["im"])
+    doc = d["documented"]
+    _, gd = documented_model(doc["J"], doc["Tmax"], doc["c"], DT)
+    model = np.array([complex(gd(np.exp(1j * x * DT))) for x in w])
+    band = (w > 2 * np.pi * 1.0) & (w < 2 * np.pi * 150.0)
+    fit = fit_figures(w[band], g[band], model[band])["all"]
+    assert fit["mag_rel_err_median"] < 0.02
+    assert fit["phase_err_median_deg"] < 1.0
+    # the operating point held: the axis never reversed (no sticking)
+    assert d["operating_point"]["rel_rate_min_rad_s"] > 0
