@@ -19,6 +19,7 @@ import ctypes
 import ctypes.util
 import gc
 import os
+import threading
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -71,6 +72,7 @@ class RealtimeState:
     degraded: list[str] = field(default_factory=list)
     old_sched: tuple | None = None
     old_affinity: set | None = None
+    other_threads: list[int] = field(default_factory=list)
     gc_was_enabled: bool = True
     gc_frozen: bool = False
     mlocked: bool = False
@@ -109,6 +111,7 @@ def enter_realtime(cfg: RealtimeConfig) -> RealtimeState:
             st.old_sched = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
             os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(cfg.sched_fifo_priority))
             st.applied.append(f"SCHED_FIFO priority {cfg.sched_fifo_priority}")
+            _raise_other_threads(st, max(1, cfg.sched_fifo_priority - 1))
         except (OSError, AttributeError) as exc:
             st.old_sched = None
             degrade(f"SCHED_FIFO priority {cfg.sched_fifo_priority} not permitted ({exc}); "
@@ -123,8 +126,39 @@ def enter_realtime(cfg: RealtimeConfig) -> RealtimeState:
     return st
 
 
+def _raise_other_threads(st: RealtimeState, prio: int) -> None:
+    """Give the process' other threads SCHED_FIFO ``prio`` too.
+
+    They share the GIL with the loop: a normal-priority thread (e.g. a recording writer) that
+    holds the GIL and is preempted by other load would stall the real-time thread for
+    milliseconds (priority inversion).
+    """
+    me = threading.get_native_id()
+    try:
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        return
+    for tid in tids:
+        if tid == me:
+            continue
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(prio))
+            st.other_threads.append(tid)
+        except OSError:
+            pass
+    if st.other_threads:
+        st.applied.append(f"{len(st.other_threads)} other thread(s) at SCHED_FIFO {prio} "
+                          "(they share the GIL)")
+
+
 def leave_realtime(st: RealtimeState) -> None:
     """Undo :func:`enter_realtime` (scheduling, affinity, memory lock, gc)."""
+    for tid in st.other_threads:
+        try:
+            os.sched_setscheduler(tid, os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            pass
+    st.other_threads.clear()
     if st.old_sched is not None:
         try:
             os.sched_setscheduler(0, st.old_sched[0], os.sched_param(st.old_sched[1]))

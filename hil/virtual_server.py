@@ -182,6 +182,7 @@ def serve(spec: dict) -> int:
     ao_scale = np.array([s["scale"] for s in ao])
     ao_off = np.array([s["offset"] for s in ao])
     ao_lo, ao_hi = np.array([s["lo"] for s in ao]), np.array([s["hi"] for s in ao])
+    zero_volts = ao_off.copy()  # the amplifier input that means zero torque
     noisy = np.array([bool(s["noisy"]) for s in ai])
     adc_bits, dac_bits = int(spec["adc_bits"]), int(spec["dac_bits"])
     adc_lsb = (ai_hi - ai_lo) / (1 << adc_bits)
@@ -294,7 +295,7 @@ def serve(spec: dict) -> int:
                 line[k % (delay + 1)] = line[(k - 1) % (delay + 1)]
             volts = line[(k - delay) % (delay + 1)] if k >= delay else safe_volts
             if not enabled or tripped:
-                applied = np.zeros_like(safe_volts)  # amplifier disabled: no torque
+                applied = zero_volts  # amplifier disabled: no torque
             else:
                 applied = volts
             model.set_reals(ao_vr, list((applied - ao_off) / ao_scale))
@@ -334,12 +335,12 @@ def serve(spec: dict) -> int:
         code = 1
     finally:
         try:
-            model.set_reals(ao_vr, list((np.zeros_like(safe_volts) - ao_off) / ao_scale))
+            model.set_reals(ao_vr, [0.0] * len(ao_vr))
             model.step(t, h)
             tq = torques()
         except Exception:  # noqa: BLE001
             tq = []
-        events.log("exit", k=k, t=t, applied_volts=[0.0] * len(ao),
+        events.log("exit", k=k, t=t, applied_volts=[float(x) for x in zero_volts],
                    last_applied_volts=[float(x) for x in applied], torque=tq,
                    watchdog_tripped=tripped, overruns=overruns)
         events.close()

@@ -49,6 +49,11 @@ def wait_for(pred, timeout_s: float, what: str):
     raise AssertionError(f"timed out waiting for {what}")
 
 
+@pytest.fixture(autouse=True)
+def _fault_latches_in_tmp(tmp_path, monkeypatch):
+    monkeypatch.setenv("TURRET_COSIM_STATE", str(tmp_path / "state"))
+
+
 def section(**virtual):
     return {
         "board": "virtual",
@@ -216,7 +221,8 @@ def test_watchdog_zeroes_torque_when_the_controller_dies(tmp_path):
     assert after["k"] - wd["k"] <= 1
 
 
-def test_sigint_leaves_outputs_safe_and_data_on_disk(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_signal_leaves_outputs_safe_and_data_on_disk(tmp_path, sig):
     from cosim.recording import load_run
 
     out = tmp_path / "run"
@@ -229,7 +235,7 @@ def test_sigint_leaves_outputs_safe_and_data_on_disk(tmp_path):
         wait_for(lambda: any(e["event"] == "enable" for e in events(ev_file)), 120,
                  "the bench to start")
         time.sleep(2.0)
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
@@ -243,7 +249,7 @@ def test_sigint_leaves_outputs_safe_and_data_on_disk(tmp_path):
     assert ev[-1]["event"] == "exit" and ev[-1]["last_applied_volts"] == [0.0]
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted"
-    assert s["plant"]["hil"]["stop_reason"] == "signal SIGINT"
+    assert s["plant"]["hil"]["stop_reason"] == f"signal {sig.name}"
     run = load_run(out)
     assert run.time[-1] > 1.0
     assert np.isfinite(run.signals["plant.gyro_tr"]).all()
