@@ -190,10 +190,11 @@ class GainSupervisor:
         p0[: len(lden)] = lden
         return p0, p1, lnum, lden
 
-    def _margins(self, L1: np.ndarray, scales: np.ndarray):
-        """Grid estimates of (gm, pm, ms) of ``s L1`` for each ``s`` in ``scales``."""
+    def _prepare(self, kp, ki, kd, arx_a, arx_b) -> dict:
+        """Everything about the loop that does not depend on the factor ``s``."""
+        p0, p1, lnum, lden = self.loop_polys(kp, ki, kd, arx_a, arx_b)
+        L1 = self._polyq(lnum) / self._polyq(lden)
         mag1 = np.abs(L1)
-        ang = np.abs(np.angle(L1))
         re, im = L1.real, L1.imag
         # negative real-axis crossings (independent of s)
         sc = np.nonzero((np.sign(im[:-1]) != np.sign(im[1:])) & (re[:-1] + re[1:] < 0))[0]
@@ -201,21 +202,43 @@ class GainSupervisor:
         pc_mag = mag1[sc] + frac * (mag1[sc + 1] - mag1[sc])
         if re[-1] < 0 and abs(im[-1]) <= 1e-9 * max(mag1[-1], 1e-300):
             pc_mag = np.append(pc_mag, mag1[-1])
-        out = []
-        for s in scales:
-            m = s * pc_mag
-            up = m[m < 1.0]
-            gm = 1.0 / up.max() if up.size else math.inf
-            d = s * mag1 - 1.0
-            gc = np.nonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0]
-            if gc.size:
-                f = np.abs(d[gc]) / (np.abs(d[gc]) + np.abs(d[gc + 1]) + 1e-300)
-                pm = float(np.min(math.pi - (ang[gc] + f * (ang[gc + 1] - ang[gc]))))
-            else:
-                pm = math.inf
-            ms = float(np.max(1.0 / np.abs(1.0 + s * L1)))
-            out.append((gm, pm, ms))
-        return out
+        return {"p0": p0, "p1": p1, "L1": L1, "mag1": mag1, "ang": np.abs(np.angle(L1)),
+                "pc_mag": pc_mag}
+
+    def _eval(self, prep: dict, scales) -> list[dict[str, float]]:
+        """Stability (Schur-Cohn) and grid margins of ``s L1`` for each ``s`` in ``scales``."""
+        scales = np.atleast_1d(np.asarray(scales, dtype=float))
+        stable = schur_stable(prep["p0"][None, :] + scales[:, None] * prep["p1"][None, :],
+                              1.0 - self.stability_eps)
+        mag1, ang, pc_mag, L1 = prep["mag1"], prep["ang"], prep["pc_mag"], prep["L1"]
+        sc = scales[:, None]
+        # upward gain margin: crossings with s |L1| < 1
+        m = sc * pc_mag[None, :]
+        m_up = np.where(m < 1.0, m, -np.inf).max(axis=1, initial=-np.inf)
+        with np.errstate(divide="ignore"):
+            gms = np.where(m_up > 0, 1.0 / m_up, np.inf)
+        # phase margin: angle to -1 at every gain crossover of s |L1| = 1, smallest
+        d = sc * mag1[None, :] - 1.0
+        cross = np.sign(d[:, :-1]) != np.sign(d[:, 1:])
+        f = np.abs(d[:, :-1]) / (np.abs(d[:, :-1]) + np.abs(d[:, 1:]) + 1e-300)
+        pm_all = math.pi - (ang[None, :-1] + f * (ang[None, 1:] - ang[None, :-1]))
+        pms = np.where(cross, pm_all, np.inf).min(axis=1)
+        mss = (1.0 / np.abs(1.0 + sc * L1[None, :])).max(axis=1)
+        res = []
+        for s, st, gm, pm, ms in zip(scales.tolist(), stable.tolist(), gms.tolist(),
+                                     pms.tolist(), mss.tolist(), strict=True):
+            ok = st and gm >= self.gm_min and pm >= self.pm_min and ms <= self.max_ms
+            res.append(
+                {
+                    "scale": s,
+                    "stable": bool(st),
+                    "gm_db": 20.0 * math.log10(gm) if math.isfinite(gm) else math.inf,
+                    "pm_deg": math.degrees(pm) if math.isfinite(pm) else math.inf,
+                    "ms": ms,
+                    "ok": bool(ok),
+                }
+            )
+        return res
 
     def evaluate(self, kp, ki, kd, arx_a, arx_b, scales) -> list[dict[str, float]]:
         """Stability and grid margins of the loop for each factor in ``scales``.
@@ -223,25 +246,7 @@ class GainSupervisor:
         Returns one dict per factor with ``scale``, ``stable``, ``gm_db``, ``pm_deg``, ``ms``
         and ``ok`` (all requirements met).
         """
-        scales = np.atleast_1d(np.asarray(scales, dtype=float))
-        p0, p1, lnum, lden = self.loop_polys(kp, ki, kd, arx_a, arx_b)
-        stable = schur_stable(p0[None, :] + scales[:, None] * p1[None, :],
-                              1.0 - self.stability_eps)
-        L1 = self._polyq(lnum) / self._polyq(lden)
-        res = []
-        for s, st, (gm, pm, ms) in zip(scales, stable, self._margins(L1, scales), strict=True):
-            ok = bool(st) and gm >= self.gm_min and pm >= self.pm_min and ms <= self.max_ms
-            res.append(
-                {
-                    "scale": float(s),
-                    "stable": bool(st),
-                    "gm_db": 20.0 * math.log10(gm) if math.isfinite(gm) else math.inf,
-                    "pm_deg": math.degrees(pm) if math.isfinite(pm) else math.inf,
-                    "ms": ms,
-                    "ok": ok,
-                }
-            )
-        return res
+        return self._eval(self._prepare(kp, ki, kd, arx_a, arx_b), scales)
 
     # ------------------------------------------------------------------ API
     def model_ok(self, arx_a, arx_b) -> bool:
@@ -312,11 +317,12 @@ class GainSupervisor:
         return s
 
     def _decide_on_model(self, kp, ki, kd, arx_a, arx_b) -> float | None:
-        first = self.evaluate(kp, ki, kd, arx_a, arx_b, [1.0])[0]
+        prep = self._prepare(kp, ki, kd, arx_a, arx_b)
+        first = self._eval(prep, [1.0])[0]
         if first["ok"]:
             self.last = {**first, "checked": 1.0}
             return 1.0
-        ladder = self.evaluate(kp, ki, kd, arx_a, arx_b, self._ladder[1:])
+        ladder = self._eval(prep, self._ladder[1:])
         idx = next((i for i, r in enumerate(ladder) if r["ok"]), None)
         if idx is None:
             # no factor meets the margins: never trade a stable loop for a worse one
@@ -335,7 +341,7 @@ class GainSupervisor:
         hi = 1.0 if idx == 0 else ladder[idx - 1]["scale"]
         for _ in range(7):
             mid = 0.5 * (lo + hi)
-            r = self.evaluate(kp, ki, kd, arx_a, arx_b, [mid])[0]
+            r = self._eval(prep, [mid])[0]
             if r["ok"]:
                 lo, lo_res = mid, r
             else:
