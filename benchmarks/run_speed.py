@@ -11,8 +11,9 @@ emulator, friction compensator; built-in FMI 2.0 plant) for a fixed simulated ti
 3. the FMU alone: the master with a null controller, next to ``fmpy.simulate_fmu`` stepping the
    same FMU with the same step, so the master's overhead is a ratio measured in one run.
 
-Usage: ``python benchmarks/run_speed.py [--stop-time 350] [--every N]``. Ends with ``RESULT``
-lines.
+Each measurement is repeated (``--repeat``, default 2) and the fastest kept: the machine is
+shared, and interference only ever adds time. Usage: ``python benchmarks/run_speed.py
+[--stop-time 350] [--every N] [--repeat 2]``. Ends with ``RESULT`` lines.
 """
 
 from __future__ import annotations
@@ -68,6 +69,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop-time", type=float, default=350.0)
     ap.add_argument("--every", type=int, default=None, help="override recording.every")
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="repeat each measurement, keep the fastest (shared machine)")
     ap.add_argument("--fmpy-time", type=float, default=30.0,
                     help="simulated seconds for fmpy.simulate_fmu (slower; per-step figures)")
     args = ap.parse_args()
@@ -88,10 +91,15 @@ def main() -> None:
     warm = C.load(EXAMPLE, sets, 1.0)
     scenario.run(warm, tmp / "warm", progress=False)
 
-    # 1. the run as cosim run does it
-    t0 = time.perf_counter()
-    out = scenario.run(cfg, tmp / "run", progress=False)
-    wall_total = time.perf_counter() - t0
+    # 1. the run as cosim run does it (best of --repeat: the machine is shared)
+    best = None
+    for i in range(args.repeat):
+        t0 = time.perf_counter()
+        o = scenario.run(cfg, tmp / f"run{i}", progress=False)
+        w = time.perf_counter() - t0
+        if best is None or o.summary["timing"]["wall_s"] < best[0].summary["timing"]["wall_s"]:
+            best = (o, w)
+    out, wall_total = best
     s = out.summary
     loop_wall = s["timing"]["wall_s"]
     rtf = s["simulated_s"] / loop_wall
@@ -108,9 +116,13 @@ def main() -> None:
     t_plots = time.perf_counter() - t1
 
     # 2. the same run without the recorder -> FMU cost; difference -> recording cost
-    prep = scenario.prepare(cfg)
-    m = _master(cfg, prep, scenario.make_controller(prep), False, None)
-    r_norec = m.run()
+    r_norec = None
+    for _ in range(args.repeat):
+        prep = scenario.prepare(cfg)
+        m = _master(cfg, prep, scenario.make_controller(prep), False, None)
+        r = m.run()
+        if r_norec is None or r.wall_s < r_norec.wall_s:
+            r_norec = r
     per = 1e6 / n
     ctrl_us = r_norec.timing["controller_s"] * per
     fmu_us = r_norec.timing["plant_s"] * per
@@ -120,9 +132,13 @@ def main() -> None:
     other_us = max(0.0, step_us - ctrl_us - fmu_us - rec_us)
 
     # 3. the FMU alone: master with a null controller vs fmpy.simulate_fmu, same step
-    prep = scenario.prepare(cfg)
-    m = _master(cfg, prep, NullController(prep.axes), False, None)
-    r_null = m.run()
+    r_null = None
+    for _ in range(args.repeat):
+        prep = scenario.prepare(cfg)
+        m = _master(cfg, prep, NullController(prep.axes), False, None)
+        r = m.run()
+        if r_null is None or r.wall_s < r_null.wall_s:
+            r_null = r
     master_fmu_us = r_null.wall_s * per
 
     from fmpy import simulate_fmu
@@ -141,7 +157,7 @@ def main() -> None:
     print(f"scenario: {EXAMPLE.name}, axes {', '.join(prep.axes)}, {args.stop_time:g} s "
           f"simulated at {cfg['simulation']['rate_hz']:g} Hz ({n} periods), recording every "
           f"{every} period(s)")
-    print(f"whole run (cosim run loop):      {loop_wall:8.2f} s wall, real-time factor "
+    print(f"whole run (cosim run loop, best of {args.repeat}): {loop_wall:6.2f} s wall, RTF "
           f"{rtf:6.1f}, {step_us:6.2f} us/period")
     print(f"  incl. set-up and summary:      {wall_total:8.2f} s")
     print(f"  exports: csv {t_csv:.2f} s, mat {t_mat:.2f} s; {nplots} plots {t_plots:.2f} s")

@@ -44,9 +44,11 @@ def main(args: argparse.Namespace) -> int:
         if (run_dir / HEADER_FILE).exists() and not args.force:
             raise ConfigError("--out", f"{run_dir} already holds a run; choose another "
                               "directory or pass --force")
-        if args.force:
-            for f in run_dir.glob("timeseries.*"):
-                f.unlink()
+        if args.force:  # remove the previous run's files (nothing else in the directory)
+            for pattern in ("timeseries.*", "summary.json", "config.resolved.toml",
+                            "plots/*.png"):
+                for f in run_dir.glob(pattern):
+                    f.unlink()
     else:
         run_dir = scenario.default_run_dir(cfg)
     outcome = scenario.run(cfg, run_dir, progress=not args.quiet,
