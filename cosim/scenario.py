@@ -302,11 +302,16 @@ def run(cfg: dict, run_dir: Path, *, progress: bool = True, plots: bool | None =
     elif result.status == "failed":
         code = getattr(result.error, "exit_code", 3)
     try:
+        do_plots = rec_cfg["plots"] if plots is None else plots
+        if progress and (rec_cfg["csv"] or rec_cfg["mat"] or do_plots):
+            what = [w for w, on in (("CSV", rec_cfg["csv"]), (".mat", rec_cfg["mat"]),
+                                    ("plots", do_plots)) if on]
+            stream.write(f"writing {', '.join(what)} ...\n")
+            stream.flush()
         if rec_cfg["csv"]:
             export_csv(run_dir)
         if rec_cfg["mat"]:
             export_mat(run_dir)
-        do_plots = rec_cfg["plots"] if plots is None else plots
         if do_plots and result.steps > 1:
             from cosim.plots import plot_run
 
