@@ -329,3 +329,16 @@ def test_progress_lines(tmp_path):
     p.update(10.0)
     p.close()
     assert tty.getvalue().startswith("\r[") and tty.getvalue().endswith("\n")
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fast", "protocol"])
+def test_non_finite_plant_output_stops_the_run(test_fmu, tmp_path, fast):
+    m, plant = _fmu_master(test_fmu, tmp_path, fast=fast)
+    m.events = [Event(step=500, time_s=0.5, kind="plant", target="hull_amp",
+                      value=float("nan"))]
+    r = m.run()
+    assert r.status == "failed" and r.error.exit_code == 3
+    assert "non-finite plant output 'plant.gyro_el'" in str(r.error)
+    assert r.error.time == pytest.approx(0.501)  # the first sample after the event's doStep
+    data = read_data(tmp_path)
+    assert np.all(np.isfinite(data[:501, 1:]))  # everything before it is kept and finite
