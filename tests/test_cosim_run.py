@@ -340,3 +340,19 @@ def test_third_party_fmu_path_relative_to_config(tmp_path):
     out = tmp_path / "run"
     assert main(["run", str(cfg), "--out", str(out), "-q"]) == 0
     assert load_run(out).summary["plant"]["model_identifier"] == "TestPlant"
+
+
+def test_recording_signal_selection_and_list_override(tmp_path):
+    cfg = C.load(_cfg(tmp_path, SHORT.format(stop=0.3, seed=1) + """
+[[events]]
+time_s = 0.1
+plant = "speed_kmh"
+value = 20.0
+"""), ['recording.signals=["plant.gyro_*", "elevation.k?"]', "events.0.value=25.0"])
+    out = scenario.run(cfg, tmp_path / "sel", progress=False)
+    run = load_run(out.run_dir)
+    assert set(run.names) == {"time", "plant.gyro_el", "plant.gyro_tr", "elevation.kp",
+                              "elevation.ki", "elevation.kd"}
+    assert run.summary["events"][0]["value"] == 25.0
+    # the accuracy does not depend on what is recorded (full-rate gyro kept by the master)
+    assert np.isfinite(run.summary["axes"]["traverse"]["accuracy_mrad"])
