@@ -301,11 +301,11 @@ def parse_axis_params(table: dict, axis: str, path: str) -> dict[str, Any]:
         b, rest = _split_field(name)
         (by_block[b] if b else top).add(rest if b else name)
     out: dict[str, Any] = {}
-    allowed_top = {"enabled", "mode"} | set(BLOCKS) | top
+    allowed_top = {"enabled", "mode", "from_plant"} | set(BLOCKS) | top
     check_keys(table, allowed_top | set(fields), path)
     for key, value in table.items():
         p = _join(path, key)
-        if key in ("enabled", "mode"):
+        if key in ("enabled", "mode", "from_plant"):  # from_plant: written by resolved configs
             continue
         if key in BLOCKS:
             if not isinstance(value, dict):
@@ -452,6 +452,7 @@ def _command(cfg: dict, axes: list[str]) -> dict:
 
 
 _EVENT_KEYS = ("time_s", "plant", "controller", "value", "ramp_s", "name")
+_RESOLVED_EVENT_KEYS = ("axis", "option")  # written into resolved configs, recomputed
 
 
 def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
@@ -466,7 +467,7 @@ def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
         p = f"events[{i}]"
         if not isinstance(e, dict):
             raise ConfigError(p, f"expected a table, found {_type_name(e)}")
-        check_keys(e, _EVENT_KEYS, p)
+        check_keys(e, _EVENT_KEYS + _RESOLVED_EVENT_KEYS, p)
         time_s = get_number(e, "time_s", p, minimum=0)  # events after the stop never fire
         has_plant, has_ctrl = "plant" in e, "controller" in e
         if has_plant == has_ctrl:
@@ -553,6 +554,9 @@ def _metrics(cfg: dict, stop: float) -> dict:
 
 TOP_KEYS = ("title", "description", "simulation", "plant", "hil", "controller", "command",
             "events", "recording", "metrics")
+#: keys a resolved config (config.resolved.toml) adds; accepted and recomputed, so that a run
+#: can be repeated from its run directory
+RESOLVED_KEYS = ("axes", "source")
 
 
 def validate(cfg: dict, base_dir: str | Path | None = None) -> dict:
@@ -567,7 +571,7 @@ def validate(cfg: dict, base_dir: str | Path | None = None) -> dict:
     """
     if not isinstance(cfg, dict):
         raise ConfigError("", "expected a TOML document")
-    check_keys(cfg, TOP_KEYS, "")
+    check_keys(cfg, TOP_KEYS + RESOLVED_KEYS, "")
     base = Path(base_dir) if base_dir is not None else None
     sim = _simulation(cfg)
     ctrl, axes, modes = _controller(cfg)

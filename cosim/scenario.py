@@ -196,6 +196,7 @@ def _prepare(cfg: dict, plant) -> Prepared:
         commands[:, i] = make_command(cfg["command"][axis], n_steps, h, t0)
 
     resolved = json.loads(json.dumps(cfg, default=str))
+    resolved["controller"].pop("freeze_gains_at_s", None)  # its events are in the list
     for axis in axes:
         entry = resolved["controller"][axis]
         entry.pop("overrides", None)

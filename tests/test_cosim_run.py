@@ -356,3 +356,20 @@ value = 20.0
     assert run.summary["events"][0]["value"] == 25.0
     # the accuracy does not depend on what is recorded (full-rate gyro kept by the master)
     assert np.isfinite(run.summary["axes"]["traverse"]["accuracy_mrad"])
+
+
+def test_a_run_repeats_from_its_resolved_config(tmp_path):
+    text = SHORT.format(stop=0.5, seed=2) + """
+[controller]
+freeze_gains_at_s = 0.3
+[[events]]
+time_s = 0.2
+plant = "speed_kmh"
+value = 20.0
+"""
+    a = _run(tmp_path, "first", text)
+    cfg = C.load(a.run_dir / "config.resolved.toml")
+    b = scenario.run(cfg, tmp_path / "again", progress=False)
+    assert len(b.summary["events"]) == len(a.summary["events"]) == 3
+    assert (a.run_dir / "timeseries.f64").read_bytes() == \
+        (b.run_dir / "timeseries.f64").read_bytes()
