@@ -242,6 +242,7 @@ def serve(spec: dict) -> int:
                     events.log("enable", k=k)
                 elif cmd == "disable":
                     enabled = False
+                    applied = zero_volts
                     events.log("disable", k=k, t=t)
                 elif cmd == "set":
                     try:
@@ -340,8 +341,11 @@ def serve(spec: dict) -> int:
             tq = torques()
         except Exception:  # noqa: BLE001
             tq = []
+        if not enabled or tripped:
+            applied = zero_volts
         events.log("exit", k=k, t=t, applied_volts=[float(x) for x in zero_volts],
-                   last_applied_volts=[float(x) for x in applied], torque=tq,
+                   last_applied_volts=[float(x) for x in applied], amplifier_enabled=enabled,
+                   torque=tq,
                    watchdog_tripped=tripped, overruns=overruns)
         events.close()
         model.close()

@@ -247,6 +247,7 @@ def test_signal_leaves_outputs_safe_and_data_on_disk(tmp_path, sig):
     # the amplifier was disabled by the controller before the server was told to exit
     assert kinds.index("disable") < kinds.index("exit")
     assert ev[-1]["event"] == "exit" and ev[-1]["last_applied_volts"] == [0.0]
+    assert ev[-1]["amplifier_enabled"] is False and ev[-1]["torque"][1] == 0.0
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "interrupted"
     assert s["plant"]["hil"]["stop_reason"] == f"signal {sig.name}"
