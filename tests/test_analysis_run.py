@@ -61,7 +61,7 @@ def test_intervals():
 
 
 def test_analyze_marks_the_unstable_interval(run_dir, tmp_path):
-    rep = analyze_run(run_dir, out_dir=tmp_path, points=101, measure=False)
+    rep = analyze_run(run_dir, out_dir=tmp_path, points=61, measure=False)
     ax = rep["axes"]["elevation"]
     # final loop: Kp = 20, Ki = 0.05 on the sampled rate plant -> stable
     assert ax["loop"]["closed_loop"]["stable"] is True
@@ -72,7 +72,7 @@ def test_analyze_marks_the_unstable_interval(run_dir, tmp_path):
     unstable = ax["unstable_intervals"]
     assert len(unstable) == 1
     t0, t1 = unstable[0]
-    assert 5.0 <= t0 < 5.2 and 6.7 < t1 < 7.0
+    assert 5.0 <= t0 < 5.2 and 6.8 < t1 < 7.0
     # the same gains on python-control directly
     G = control.sample_system(control.tf([2.94], [1, 0.06]), DT, "zoh")
     for kp, stable in ((20.0, True), (2000.0, False)):
