@@ -14,6 +14,10 @@ Per period ``k`` (``t = t0 + k h``, DESIGN.md "data flow of one control period")
    periods); the feedback gyros are kept at full rate for the accuracy metric (3.26);
 6. ``plant.advance(t, h)`` — an FMU's ``doStep``, or a board's wait for its next period.
 
+Before the plant is activated the compiled kernels are loaded and the controller takes one
+throw-away step (its state restored), so the first period does not wait for code to load and the
+reported wall time and real-time factor are those of the loop.
+
 The master knows nothing of the plant's kind; real-time pacing lives in the plant. It always
 calls ``deactivate()`` and then ``close()`` (in a ``finally``), on normal ends, plant errors,
 ``KeyboardInterrupt`` and SIGTERM. The first SIGINT/SIGTERM ends the run after the current
@@ -296,9 +300,10 @@ class Master:
         fast = False
         from cosim import _fastloop
 
+        w0 = time.perf_counter()
         _fastloop.warm_up((getattr(plant, "fmi_version", 2),))
-        if getattr(plant, "realtime", False):
-            self._warm_controller()
+        self._warm_controller()
+        warm_up_s = time.perf_counter() - w0
         wall0 = time.perf_counter()
         activate_s = 0.0
         try:
@@ -358,6 +363,7 @@ class Master:
         timing["other_s"] = max(0.0, wall - timing["plant_s"] - timing["controller_s"]
                                 - timing["recording_s"])
         timing["fast_path"] = bool(fast)
+        timing["warm_up_s"] = warm_up_s  # loading/compiling the kernels, not part of wall_s
         timing["activate_s"] = activate_s  # plant start-up, not part of wall_s
         timing["close_s"] = close_s  # deactivate, close, final flush
         return MasterResult(status=status, steps=done, simulated_s=done * h, wall_s=wall,
@@ -366,8 +372,9 @@ class Master:
                             gyro=ts[:done, naxes:], command=ts[:done, :naxes])
 
     def _warm_controller(self) -> None:
-        """One throw-away controller step (state restored) so that a real-time plant's first
-        period does not wait for the controller's compiled code to load."""
+        """One throw-away controller step (state restored) before the plant starts: a real-time
+        plant's first period must not wait for the controller's compiled code to load, and the
+        loop's wall time (the real-time factor) should not include a first-use compilation."""
         ctrl = self.controller
         if not (hasattr(ctrl, "snapshot") and hasattr(ctrl, "restore")):
             return

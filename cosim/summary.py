@@ -211,7 +211,7 @@ def format_table(summary: dict) -> str:
     if t:
         lines.append("time split: " + ", ".join(
             f"{k[:-2]} {v:.2f} s" for k, v in t.items()
-            if k.endswith("_s") and k not in ("wall_s", "activate_s", "close_s")))
+            if k.endswith("_s") and k not in ("wall_s", "activate_s", "close_s", "warm_up_s")))
     return "\n".join(lines)
 
 

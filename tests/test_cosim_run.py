@@ -239,7 +239,9 @@ value = false
     # inputs still move them by a hair)
     assert np.ptp(ki[k + 1:]) < 1e-4 * learning
     assert run["elevation.tuner_training"][k + 1:].max() == 0.0
-    assert np.ptp(kt[k + 1:]) > 1e-3  # the other axis keeps learning
+    # the other axis keeps learning
+    assert run["traverse.tuner_training"][k + 1:].max() == 1.0
+    assert np.ptp(kt[k + 1:]) > 10 * np.ptp(ki[k + 1:])
     assert run.summary["events"][0]["time_s"] == pytest.approx(0.4)
 
 
