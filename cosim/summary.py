@@ -204,6 +204,11 @@ def format_table(summary: dict) -> str:
                 lines.append(f"  {name} friction estimate vs truth (last quarter): slope "
                              f"{fr['slope_last_quarter']:.2f}, correlation "
                              f"{fr.get('correlation_last_quarter', float('nan')):.2f}")
+            ident = a.get("identifier") or {}
+            if ident.get("ready_s") is not None:
+                lines.append(f"  {name} identifier ready at {ident['ready_s']:.2f} s, error "
+                             f"{ident.get('error_rms_last_quarter_dps', float('nan')):.3f} deg/s "
+                             "rms (last quarter)")
             if a.get("friction_start_s") is not None:
                 lines.append(f"  {name} friction compensator active from "
                              f"{a['friction_start_s']:.2f} s")
