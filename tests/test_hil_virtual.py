@@ -254,3 +254,30 @@ def test_signal_leaves_outputs_safe_and_data_on_disk(tmp_path, sig):
     run = load_run(out)
     assert run.time[-1] > 1.0
     assert np.isfinite(run.signals["plant.gyro_tr"]).all()
+
+
+def test_safety_fault_exit_code_latch_and_explicit_reset(tmp_path):
+    e = env(tmp_path)
+
+    def run(out, *extra):
+        return subprocess.run(
+            [sys.executable, "-m", "cosim.cli", "run", str(EXAMPLE), "--stop-time", "3",
+             "--out", str(tmp_path / out), "--no-plots", "-q", *extra],
+            capture_output=True, text=True, env=e, timeout=240)
+
+    trip = ["--set", "hil.safety.fault_threshold=0.05", "--set", "hil.safety.fault_time_s=0.05"]
+    first = run("r1", *trip)
+    assert first.returncode == 4, first.stderr[-3000:]
+    s = json.loads((tmp_path / "r1" / "summary.json").read_text())
+    assert "FAULT CHECK" in s["plant"]["hil"]["fault"]
+    ev = events(tmp_path / "r1" / "virtual_board_events.jsonl")
+    assert ev[-1]["last_applied_volts"] == [0.0]
+    # the board is latched: the next run refuses to start, whatever its settings
+    second = run("r2")
+    assert second.returncode == 4
+    assert "latched" in second.stderr and "python -m hil reset virtual-local" in second.stderr
+    reset = subprocess.run([sys.executable, "-m", "hil", "reset", "virtual-local"],
+                           capture_output=True, text=True, env=e, timeout=60)
+    assert reset.returncode == 0 and "cleared" in reset.stdout
+    third = run("r3", "--stop-time", "1")
+    assert third.returncode == 0, third.stderr[-3000:]
