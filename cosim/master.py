@@ -314,8 +314,12 @@ class Master:
                 self.progress.restart()
             fast = (self.use_fast_path and hasattr(plant, "fast_context")
                     and not getattr(plant, "realtime", False) and not self.diag_names)
-            ctx = plant.fast_context(self.frame, self.sl_out.start, self.sl_u.start) \
-                if fast else None
+            ctx = None
+            if fast:
+                try:
+                    ctx = plant.fast_context(self.frame, self.sl_out.start, self.sl_u.start)
+                except Exception:  # noqa: BLE001 - the protocol path always works
+                    ctx = None
             if ctx is None:
                 fast = False
                 status = self._loop_generic()
