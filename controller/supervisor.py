@@ -16,7 +16,7 @@ Scaling all gains by ``s`` scales the loop ``L = s L1`` (``L1`` = loop at the tu
 so the loop's frequency response is evaluated once per check and every candidate ``s`` only
 costs a Schur-Cohn recursion and a crossover search. When the tuner's gains pass, ``check``
 returns 1 after one evaluation; otherwise it evaluates a geometric ladder of factors at once
-and refines the largest passing one by bisection.
+and refines the largest passing one in two rounds of eight candidates.
 
 Conventions and deviations (written down here as the project asks):
 
@@ -339,13 +339,15 @@ class GainSupervisor:
         lo_res = ladder[idx]
         lo = lo_res["scale"]
         hi = 1.0 if idx == 0 else ladder[idx - 1]["scale"]
-        for _ in range(7):
-            mid = 0.5 * (lo + hi)
-            r = self._eval(prep, [mid])[0]
-            if r["ok"]:
-                lo, lo_res = mid, r
-            else:
-                hi = mid
+        for _ in range(2):  # two rounds of 8 candidates: 1/81 of the bracket
+            cand = np.linspace(lo, hi, 10)[1:-1]
+            rs = self._eval(prep, cand)
+            for c, r in zip(cand, rs, strict=True):
+                if r["ok"]:
+                    lo, lo_res = float(c), r
+                else:
+                    hi = float(c)
+                    break
         self.last = {**lo_res, "checked": 1.0}
         return float(lo)
 
