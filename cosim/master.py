@@ -300,13 +300,13 @@ class Master:
         fast = False
         from cosim import _fastloop
 
-        w0 = time.perf_counter()
-        _fastloop.warm_up((getattr(plant, "fmi_version", 2),))
-        self._warm_controller()
-        warm_up_s = time.perf_counter() - w0
+        warm_up_s = activate_s = 0.0
         wall0 = time.perf_counter()
-        activate_s = 0.0
         try:
+            _fastloop.warm_up((getattr(plant, "fmi_version", 2),))
+            self._warm_controller()
+            warm_up_s = time.perf_counter() - wall0
+            wall0 += warm_up_s
             plant.activate(t0)
             activate_s = time.perf_counter() - wall0
             wall0 += activate_s  # the loop's wall time starts with the first period
