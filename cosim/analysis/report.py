@@ -234,6 +234,11 @@ def analyze_run(
             except Exception as exc:  # noqa: BLE001 - report, keep the rest of the analysis
                 ax_rep["measured"] = {"error": f"{type(exc).__name__}: {exc}"}
                 rows.append(("measured response", f"not measured ({exc})"))
+        if doc is None and plant_kind == "fmu" and (meas is not None or measure):
+            try:
+                doc = documented_for_run(run, axis)
+            except Exception:  # noqa: BLE001 - a third-party FMU without these parameters
+                doc = None
         if doc is not None:
             vals, gd = doc
             ax_rep["documented"] = {k: v for k, v in vals.items()}
