@@ -1,7 +1,8 @@
 """Speed of ``cosim run`` on the full two-axis scenario (all networks on), with its split.
 
 Runs ``examples/two_axis_friction.toml`` (both axes: neural PID tuner, LMS identifier and
-emulator, friction compensator; built-in FMI 2.0 plant) for a fixed simulated time and prints:
+emulator, friction compensator; built-in FMI 2.0 plant; ``--config`` for another scenario, e.g.
+the elevation example) for a fixed simulated time and prints:
 
 1. the whole run as ``cosim run`` does it (recording as configured; exports and plots are timed
    separately because they do not scale with the loop): wall time and real-time factor;
@@ -67,6 +68,9 @@ def _master(cfg, prep, ctrl, with_recorder: bool, run_dir: Path | None):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", type=Path, default=EXAMPLE,
+                    help="scenario (default examples/two_axis_friction.toml; e.g. "
+                    "examples/elevation_apg_friction.toml for one axis)")
     ap.add_argument("--stop-time", type=float, default=350.0)
     ap.add_argument("--every", type=int, default=None, help="override recording.every")
     ap.add_argument("--repeat", type=int, default=2,
@@ -82,13 +86,13 @@ def main() -> None:
     sets = ["recording.plots=false", "recording.csv=false", "recording.mat=false"]
     if args.every:
         sets.append(f"recording.every={args.every}")
-    cfg = C.load(EXAMPLE, sets, args.stop_time)
+    cfg = C.load(args.config, sets, args.stop_time)
     n = int(round(args.stop_time * cfg["simulation"]["rate_hz"]))
     every = cfg["recording"]["every"]
     tmp = Path(tempfile.mkdtemp(prefix="cosim-speed-"))
 
     # warm-up: JIT caches, FMU build, imports (not timed)
-    warm = C.load(EXAMPLE, sets, 1.0)
+    warm = C.load(args.config, sets, 1.0)
     scenario.run(warm, tmp / "warm", progress=False)
 
     # 1. the run as cosim run does it (best of --repeat: the machine is shared)
@@ -154,7 +158,7 @@ def main() -> None:
     fmpy_wall = time.perf_counter() - t1
     fmpy_us = fmpy_wall / (tf * 1e3) * 1e6
 
-    print(f"scenario: {EXAMPLE.name}, axes {', '.join(prep.axes)}, {args.stop_time:g} s "
+    print(f"scenario: {args.config.name}, axes {', '.join(prep.axes)}, {args.stop_time:g} s "
           f"simulated at {cfg['simulation']['rate_hz']:g} Hz ({n} periods), recording every "
           f"{every} period(s)")
     print(f"whole run (cosim run loop, best of {args.repeat}): {loop_wall:6.2f} s wall, RTF "
@@ -162,7 +166,7 @@ def main() -> None:
     print(f"  incl. set-up and summary:      {wall_total:8.2f} s")
     print(f"  exports: csv {t_csv:.2f} s, mat {t_mat:.2f} s; {nplots} plots {t_plots:.2f} s")
     print("split per period:")
-    print(f"  controller (step, 2 axes)      {ctrl_us:6.2f} us")
+    print(f"  controller (step, {len(prep.axes)} axes)      {ctrl_us:6.2f} us")
     print(f"  FMU (set + doStep + get)       {fmu_us:6.2f} us")
     print(f"  recording                      {rec_us:6.2f} us")
     print(f"  loop, events, timers           {other_us:6.2f} us")
