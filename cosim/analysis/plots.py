@@ -124,11 +124,13 @@ def pzmap(path, la: LoopAnalysis, title: str = "") -> Path:
     ax.set_ylim(-1.6, 1.6)
     ax.legend(fontsize=8, loc="lower left")
     ax.set_title(title or "pole-zero map (z-plane)")
-    # zoom near z = 1 where the slow dynamics live
-    rho = la.spectral_radius
-    span = max(1.5 * (1 - min(rho, 0.999)), 2e-3) if rho < 1 else max(2 * (rho - 1), 2e-3)
-    axz.set_xlim(1 - 4 * span, 1 + span)
-    axz.set_ylim(-2.5 * span, 2.5 * span)
+    # zoom near z = 1 where the slow dynamics live: every pole within 0.2 of z = 1 in view
+    pts = np.concatenate([la.plant_poles, la.cl_poles, la.plant_zeros])
+    near = pts[np.abs(pts - 1.0) < 0.2]
+    span = 1.3 * float(np.max(np.abs(near - 1.0))) if near.size else 0.01
+    span = max(span, 1e-3)
+    axz.set_xlim(1 - span, 1 + 0.5 * span)
+    axz.set_ylim(-span, span)
     axz.set_aspect("auto")
     axz.set_title("zoom near z = 1")
     return _save(fig, path)

@@ -286,7 +286,7 @@ def analyze_run(
         # --- figures -------------------------------------------------------------------------
         if make_plots:
             figs = {}
-            title = f"{axis}, t = {t_at:.2f} s"
+            title = f"t = {t_at:.2f} s"
             figs["bode"] = plots.bode(out / f"bode_{axis}.png", run.dt, curves,
                                       f"{axis}: identified vs measured vs documented",
                                       la.margins.w_gc)
