@@ -282,6 +282,24 @@ def test_nidaqmx_software_timed_for_usb_devices(ni, tmp_path):
 # ============================================================================ Comedi fake
 
 
+class _SwigArray(list):
+    thisown = True
+
+    def cast(self):
+        return self
+
+
+class _Insn:
+    insn = n = subdev = 0
+    chanspec = (0, 0, 0)
+    data = None
+
+
+class _InsnList:
+    n_insns = 0
+    insns = None
+
+
 class FakeComedi(types.ModuleType):
     """Debian's comedilib SWIG module, with AO looped back to AI like the comedi_test driver."""
 
@@ -289,12 +307,32 @@ class FakeComedi(types.ModuleType):
     UNIT_volt = 0
     AREF_GROUND, AREF_COMMON, AREF_DIFF, AREF_OTHER = 0, 1, 2, 3
 
-    def __init__(self):
+    INSN_READ, INSN_WRITE = 0x04000000, 0x05000000
+
+    def __init__(self, helpers=True):
         super().__init__("comedi.comedi")
         self.calls: list[tuple] = []
         self.maxdata = 65535
         self.ao = {}
         self.ranges = {(1, 0): (-10.0, 10.0), (1, 1): (-5.0, 5.0), (2, 0): (-10.0, 10.0)}
+        if helpers:  # the SWIG array helpers of the bindings
+            self.insn_array = lambda n: _SwigArray(_Insn() for _ in range(n))
+            self.lsampl_array = lambda n: _SwigArray(0 for _ in range(n))
+            self.comedi_insnlist_struct = _InsnList
+            self.cr_pack = lambda chan, rng, aref: (chan, rng, aref)
+            self.comedi_do_insnlist = self._do_insnlist
+
+    def _do_insnlist(self, dev, il):
+        done = []
+        for insn in il.insns[: il.n_insns]:
+            chan = insn.chanspec[0]
+            if insn.insn == self.INSN_READ:
+                insn.data[0] = self.ao.get(chan, self.maxdata // 2 + len(self.calls) % 13)
+            else:
+                self.ao[chan] = insn.data[0]
+            done.append((insn.insn, insn.subdev, insn.chanspec, insn.data[0]))
+        self.calls.append(("do_insnlist", done))
+        return il.n_insns
 
     def comedi_open(self, dev):
         self.calls.append(("open", dev))
@@ -365,7 +403,7 @@ def comedi(monkeypatch, tmp_path):
     return fake
 
 
-def test_comedi_ranges_io_and_safe_close(comedi, tmp_path):
+def test_comedi_ranges_batched_io_and_safe_close(comedi, tmp_path):
     ch = channels()
     ch["feedback_tr"]["volt_range"] = [-5.0, 5.0]
     sec = {"board": "comedi", "channels": ch, "comedi": {"aref": "diff"}}
@@ -375,18 +413,47 @@ def test_comedi_ranges_io_and_safe_close(comedi, tmp_path):
     # the ±5 V input range is picked (range 1), the output gets ±10 V (range 0)
     assert ("find_range", 0, 0, -5.0, 5.0, 1) in comedi.calls
     assert ("find_range", 1, 0, -10.0, 10.0, 0) in comedi.calls
-    assert not [c for c in comedi.calls if c[0] == "data_write"]
+    assert not [c for c in comedi.calls if c[0] == "do_insnlist"]  # nothing written yet
     plant.activate(0.0)
     cycle(plant, n=3, u=0.5)
-    writes = [c for c in comedi.calls if c[0] == "data_write"]
-    assert writes[0][5] == comedi.comedi_from_phys(0.0, (-10.0, 10.0), 65535)  # safe first
-    assert writes[-1][5] == comedi.comedi_from_phys(5.0, (-10.0, 10.0), 65535)
-    reads = [c for c in comedi.calls if c[0] == "data_read"]
-    assert reads[0] == ("data_read", 0, 0, 1, comedi.AREF_DIFF)
+    lists = [c[1] for c in comedi.calls if c[0] == "do_insnlist"]
+    zero = comedi.comedi_from_phys(0.0, (-10.0, 10.0), 65535)
+    half = comedi.comedi_from_phys(5.0, (-10.0, 10.0), 65535)
+    # safe value first, then per period one system call for the reads, one for the writes
+    assert lists[0] == [(comedi.INSN_WRITE, 1, (0, 0, comedi.AREF_DIFF), zero)]
+    reads = [lst for lst in lists if lst[0][0] == comedi.INSN_READ]
+    assert len(reads) == 3 and reads[0][0][1:3] == (0, (0, 1, comedi.AREF_DIFF))
+    assert lists[-1] == [(comedi.INSN_WRITE, 1, (0, 0, comedi.AREF_DIFF), half)]
+    assert not [c for c in comedi.calls if c[0] in ("data_read", "data_write")]
     plant.close()
-    last_write = [c for c in comedi.calls if c[0] == "data_write"][-1]
-    assert last_write[5] == comedi.comedi_from_phys(0.0, (-10.0, 10.0), 65535)
+    last = [c[1] for c in comedi.calls if c[0] == "do_insnlist"][-1]
+    assert last == [(comedi.INSN_WRITE, 1, (0, 0, comedi.AREF_DIFF), zero)]  # safe on close
     assert comedi.calls[-1] == ("close", "DEV")
+
+
+@pytest.mark.parametrize("how", ["option", "old bindings"])
+def test_comedi_per_channel_io(monkeypatch, tmp_path, how):
+    fake = FakeComedi(helpers=how != "old bindings")
+    pkg = types.ModuleType("comedi")
+    pkg.comedi = fake
+    monkeypatch.setitem(sys.modules, "comedi", pkg)
+    monkeypatch.setitem(sys.modules, "comedi.comedi", fake)
+    monkeypatch.setenv("TURRET_COSIM_STATE", str(tmp_path))
+    sec = {"board": "comedi", "channels": channels()}
+    if how == "option":
+        sec["comedi"] = {"batch": False}
+    plant = load_plant("comedi", sec, path="hil", rate_hz=1000.0, seed=0, out_dir=tmp_path)
+    plant.configure(["u_tr"], ["gyro_tr"])
+    plant.activate(0.0)
+    cycle(plant, n=3, u=0.5)
+    writes = [c for c in fake.calls if c[0] == "data_write"]
+    assert writes[0][5] == fake.comedi_from_phys(0.0, (-10.0, 10.0), 65535)  # safe first
+    assert writes[-1][5] == fake.comedi_from_phys(5.0, (-10.0, 10.0), 65535)
+    reads = [c for c in fake.calls if c[0] == "data_read"]
+    assert len(reads) == 3 and reads[0] == ("data_read", 0, 0, 0, fake.AREF_GROUND)
+    plant.close()
+    assert [c for c in fake.calls if c[0] == "data_write"][-1][5] == writes[0][5]
+    assert not [c for c in fake.calls if c[0] == "do_insnlist"]
 
 
 def test_comedi_scaling_of_readings(comedi, tmp_path):

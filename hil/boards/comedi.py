@@ -20,7 +20,7 @@ from hil.boards.base import Board
 
 INSTALL_HINT = ("the comedi board needs the Comedi library bindings: "
                 "apt-get install python3-comedilib (and the kernel driver for the board)")
-_KEYS = ("aref", "ai_subdevice", "ao_subdevice")
+_KEYS = ("aref", "ai_subdevice", "ao_subdevice", "batch")
 AREFS = {"ground": "AREF_GROUND", "common": "AREF_COMMON", "diff": "AREF_DIFF",
          "other": "AREF_OTHER"}
 
@@ -55,14 +55,16 @@ class ComediBoard(Board):
     def __init__(self, device: str, options: dict, *, path: str = "hil",
                  rate_hz: float = 1000.0):
         super().__init__(device, options, path=path)
-        from hil.config import _int, _str, _unknown_keys
+        from hil.config import _bool, _int, _str, _unknown_keys
 
         p = f"{path}.comedi"
         _unknown_keys(options, _KEYS, p)
         self.aref_name = _str(options, "aref", p, "ground", choices=tuple(AREFS))
         self.ai_subdevice = _int(options, "ai_subdevice", p, -1, lo=-1, hi=255)
         self.ao_subdevice = _int(options, "ao_subdevice", p, -1, lo=-1, hi=255)
+        self.batch = _bool(options, "batch", p, True)
         self.c = import_comedi()
+        self._read_list = self._write_list = None
         self.dev = None
         self._ai: list[tuple[int, int, object, int]] = []  # (chan, range index, range, maxdata)
         self._ao: list[tuple[int, int, object, int]] = []
@@ -124,9 +126,53 @@ class ComediBoard(Board):
         self.ao_sub = self._subdevice(self.ao_subdevice, "ao") if self.outputs else -1
         self._ai = self._setup(self.inputs, "ai", self.ai_sub)
         self._ao = self._setup(self.outputs, "ao", self.ao_sub)
+        c = self.c
+        if self.batch and all(hasattr(c, n) for n in ("insn_array", "lsampl_array",
+                                                      "comedi_insnlist_struct", "cr_pack",
+                                                      "comedi_do_insnlist")):
+            if self._ai:
+                self._read_list = self._insnlist(self._ai, self.ai_sub, c.INSN_READ)
+            if self._ao:
+                self._write_list = self._insnlist(self._ao, self.ao_sub, c.INSN_WRITE)
+
+    def _insnlist(self, entries, sub: int, kind: int):
+        """One instruction per channel, each with a one-sample data array (SWIG helpers)."""
+        c = self.c
+        il = c.comedi_insnlist_struct()
+        il.n_insns = len(entries)
+        arr = c.insn_array(len(entries))
+        arr.thisown = False
+        data = []
+        for i, (chan, r, _rng, _maxdata) in enumerate(entries):
+            insn = arr[i]
+            insn.insn = kind
+            insn.n = 1
+            d = c.lsampl_array(1)
+            d.thisown = False
+            d[0] = 0
+            insn.data = d.cast()
+            insn.subdev = sub
+            insn.chanspec = c.cr_pack(chan, r, self.aref)
+            arr[i] = insn
+            data.append(d)
+        il.insns = arr.cast()
+        return il, arr, data
+
+    def _do(self, lst, what: str) -> None:
+        il = lst[0]
+        ret = self.c.comedi_do_insnlist(self.dev, il)
+        if ret != il.n_insns:
+            raise self._error(what)
 
     def read(self, volts: np.ndarray) -> None:
-        c, dev, sub, aref = self.c, self.dev, self.ai_sub, self.aref
+        c = self.c
+        if self._read_list is not None:
+            self._do(self._read_list, "reading the inputs (comedi_do_insnlist)")
+            for i, (d, (_chan, _r, rng, maxdata)) in enumerate(zip(self._read_list[2], self._ai,
+                                                                   strict=True)):
+                volts[i] = c.comedi_to_phys(d[0], rng, maxdata)
+            return
+        dev, sub, aref = self.dev, self.ai_sub, self.aref
         for i, (chan, r, rng, maxdata) in enumerate(self._ai):
             res = c.comedi_data_read(dev, sub, chan, r, aref)
             ret, data = res if isinstance(res, list | tuple) else (0, res)
@@ -135,7 +181,14 @@ class ComediBoard(Board):
             volts[i] = c.comedi_to_phys(data, rng, maxdata)
 
     def write(self, volts: np.ndarray) -> None:
-        c, dev, sub, aref = self.c, self.dev, self.ao_sub, self.aref
+        c = self.c
+        if self._write_list is not None:
+            for v, d, (_chan, _r, rng, maxdata) in zip(volts, self._write_list[2], self._ao,
+                                                       strict=True):
+                d[0] = c.comedi_from_phys(float(v), rng, maxdata)
+            self._do(self._write_list, "writing the outputs (comedi_do_insnlist)")
+            return
+        dev, sub, aref = self.dev, self.ao_sub, self.aref
         for v, (chan, r, rng, maxdata) in zip(volts, self._ao, strict=True):
             data = c.comedi_from_phys(float(v), rng, maxdata)
             ret = c.comedi_data_write(dev, sub, chan, r, aref, data)
