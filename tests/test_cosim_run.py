@@ -375,3 +375,15 @@ value = 20.0
     assert len(b.summary["events"]) == len(a.summary["events"]) == 3
     assert (a.run_dir / "timeseries.f64").read_bytes() == \
         (b.run_dir / "timeseries.f64").read_bytes()
+
+
+@pytest.mark.parametrize("verb", [["run"], ["validate"], ["plot"], ["fmu"], ["fmu", "build"],
+                                  ["fmu", "info"]])
+def test_help_everywhere(verb, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([*verb, "--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert "usage: cosim" in out
+    if verb == ["run"]:
+        assert "130" in out and "--stop-time" in out and "--set" in out
