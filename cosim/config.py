@@ -38,6 +38,10 @@ MAPPING_KEYS = ("u", "feedback", "gyro", "rel_rate", "accel", "hull_rate", "fric
 CONTROLLER_OPTIONS = ("tuner_train", "tuner_enabled", "ident_train", "friction_enabled",
                       "friction_train", "ff_enabled", "supervisor_enabled")
 
+#: pseudo-option of controller events: fix the PID gains at the tuner's current values (the
+#: thesis' "fixed PID parameters" of 6.2.1): pid_kp/ki/kd := current gains, tuner_enabled off
+FREEZE_GAINS = "freeze_gains"
+
 #: defaults of [plant.mapping.<axis>] for the built-in plant; feedback depends on the mode
 DEFAULT_MAPPING = {
     "elevation": {"u": "u_el", "gyro": "gyro_el", "rel_rate": "rel_rate_el",
@@ -494,13 +498,18 @@ def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
                                   f"{did_you_mean(axis, AXES)}")
             if axis not in axes:
                 raise ConfigError(f"{p}.controller", f"axis {axis!r} is not enabled")
-            options = controller_options()
+            options = (*controller_options(), FREEZE_GAINS)
             if option not in options:
                 raise ConfigError(f"{p}.controller", f"expected an option, one of "
                                   f"{', '.join(options)}; found {option!r}"
                                   f"{did_you_mean(option, options)}")
-            default = getattr(base_axis_params(axis), option)
-            v = _check_param_value(option, v, default, f"{p}.value")
+            if option == FREEZE_GAINS:
+                if v is not True:
+                    raise ConfigError(f"{p}.value", f"expected true (freeze the gains), found "
+                                      f"{_type_name(v)}")
+            else:
+                default = getattr(base_axis_params(axis), option)
+                v = _check_param_value(option, v, default, f"{p}.value")
             r.update(controller=target, axis=axis, option=option, value=v)
         out.append(r)
     return out
@@ -592,8 +601,8 @@ def validate(cfg: dict, base_dir: str | Path | None = None) -> dict:
     if "freeze_gains_at_s" in ctrl:
         for axis in axes:
             events.append({"time_s": ctrl["freeze_gains_at_s"], "name": "freeze gains",
-                           "controller": f"{axis}.tuner_train", "axis": axis,
-                           "option": "tuner_train", "value": False})
+                           "controller": f"{axis}.{FREEZE_GAINS}", "axis": axis,
+                           "option": FREEZE_GAINS, "value": True})
     events.sort(key=lambda e: e["time_s"])  # stable: same-time events keep their order
     out["events"] = events
     out["recording"] = _recording(cfg)

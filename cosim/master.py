@@ -208,9 +208,21 @@ class Master:
             else:
                 self.plant.set_value(ev.target, float(ev.value))
                 self._plant_values[ev.target] = float(ev.value)
+        elif ev.option == "freeze_gains":
+            self._freeze_gains(ev.axis)
         else:
             self.controller.set_option(ev.axis, ev.option, ev.value)
         ev.fired_at_s = self.t0 + k * self.h
+
+    def _freeze_gains(self, axis: str) -> None:
+        """Fix the PID gains at the values the tuner gave in the last period (6.2.1)."""
+        ai = self.axes.index(axis)
+        names = self.signal_names[ai]
+        sig = self.controller.signals[ai]
+        ctrl = self.controller
+        for g in ("kp", "ki", "kd"):
+            ctrl.set_option(axis, f"pid_{g}", float(sig[names.index(g)]))
+        ctrl.set_option(axis, "tuner_enabled", False)
 
     def _plant_value(self, name: str) -> float:
         if name in self._plant_values:

@@ -164,7 +164,7 @@ def test_freeze_gains_option_adds_events(tmp_path):
                       + "[controller]\nfreeze_gains_at_s = 2.0\n"))
     ev = r["events"]
     assert len(ev) == 1 and ev[0]["time_s"] == 2.0
-    assert ev[0]["controller"] == "elevation.tuner_train" and ev[0]["value"] is False
+    assert ev[0]["controller"] == "elevation.freeze_gains" and ev[0]["value"] is True
 
 
 def test_toml_round_trip():

@@ -387,3 +387,21 @@ def test_help_everywhere(verb, capsys):
     assert "usage: cosim" in out
     if verb == ["run"]:
         assert "130" in out and "--stop-time" in out and "--set" in out
+
+
+def test_freeze_gains_fixes_the_pid_exactly(tmp_path):
+    text = SHORT.format(stop=1.0, seed=1) + """
+[controller]
+freeze_gains_at_s = 0.4
+"""
+    out = _run(tmp_path, "fixed", text)
+    run = load_run(out.run_dir)
+    t = run.time
+    k = int(np.flatnonzero(np.isclose(t, 0.4))[0])
+    for axis in ("elevation", "traverse"):
+        for g in ("kp", "ki", "kd"):
+            x = run[f"{axis}.{g}"]
+            assert np.all(x[k:] == x[k - 1]), (axis, g)  # the gains of the period before
+        assert np.ptp(run[f"{axis}.ki"][:k]) > 0.05  # they were being tuned
+    fired = run.summary["events"]
+    assert {e["target"] for e in fired} == {"elevation.freeze_gains", "traverse.freeze_gains"}
