@@ -81,6 +81,9 @@ def test_analyze_marks_the_unstable_interval(run_dir, tmp_path):
     # sensitivity figures are there (6.7 >= 6.8)
     s = ax["sensitivity"]
     assert s["max_error_pct_rms"] > s["std_pct_rms"] > 0
+    mc = ax["sensitivity_monte_carlo"]
+    assert mc["mc_max_abs"] <= mc["bound_6_7"]
+    assert mc["mc_std"] == pytest.approx(mc["std_6_8"], rel=0.05)
     on_disk = json.loads((tmp_path / "analysis.json").read_text())
     assert on_disk["axes"]["elevation"]["unstable_intervals"] == unstable
     for name in ("bode", "nyquist", "pzmap", "step", "margins", "sensitivity"):

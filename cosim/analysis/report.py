@@ -276,12 +276,24 @@ def analyze_run(
             pct = sens.percentages()
             ax_rep["sensitivity"] = pct
             if pct:
+                from cosim.sensitivity import monte_carlo
+
+                # the formulas against Monte-Carlo on the weights of the snapshot
+                ax_rep["sensitivity_monte_carlo"] = monte_carlo(
+                    ad.a[i], ad.b[i], errors, ad.y_scale, n=20000, seed=0)
+            if pct:
                 rows.append(("6.7 max error / output (thesis < 1 %)",
                              f"{pct['max_error_pct_rms']:.3g} % of RMS, "
                              f"{pct['max_error_pct_peak']:.3g} % of peak"))
                 rows.append(("6.8 std / output (thesis ~ 0 %)",
                              f"{pct['std_pct_rms']:.3g} % of RMS, "
                              f"{pct['std_pct_peak']:.3g} % of peak"))
+                mc = ax_rep["sensitivity_monte_carlo"]
+                rows.append(("6.7 / 6.8 vs Monte-Carlo at this time",
+                             f"bound {mc['bound_6_7'] * ad.y_scale:.4g} rad/s (MC max "
+                             f"{mc['mc_max_abs'] * ad.y_scale:.4g}), std "
+                             f"{mc['std_6_8'] * ad.y_scale:.4g} rad/s (MC "
+                             f"{mc['mc_std'] * ad.y_scale:.4g})"))
         ax_rep["table"] = rows
         # --- figures -------------------------------------------------------------------------
         if make_plots:
