@@ -141,6 +141,8 @@ class GainSupervisor:
         self.model_pole_tol = float(_get(params, "supervisor_model_pole_tol", 1e-3))
         self.sign = 1.0 if float(_get(params, "sign_dydu", 1.0)) >= 0 else -1.0
         self._hf_accepted: float | None = None
+        self._last_key: tuple | None = None
+        self._last_result = 1.0
         #: False when the last check found the identified model unusable (see model_ok)
         self.model_valid = True
         self.gm_min = 10.0 ** (self.gm_min_db / 20.0)
@@ -277,7 +279,14 @@ class GainSupervisor:
         ready : bool
             The identifier's model is usable (emulator readiness); without it the gains pass.
         """
-        s = self._decide(kp, ki, kd, arx_a, arx_b, ready)
+        a = np.asarray(arx_a, dtype=float)
+        b = np.asarray(arx_b, dtype=float)
+        key = (float(kp), float(ki), float(kd), bool(ready), a.tobytes(), b.tobytes())
+        if key == self._last_key:  # frozen tuner and identifier: same answer, no work
+            s = self._last_result
+        else:
+            s = self._decide(kp, ki, kd, a, b, ready)
+            self._last_key, self._last_result = key, s
         if s < 1.0:
             self.interventions += 1
         return s

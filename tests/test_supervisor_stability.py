@@ -137,6 +137,8 @@ def test_scaled_gains_meet_the_configured_margins():
         kp, ki, kd = 2 * kp, 2 * ki, 2 * kd
     s = sup.check(kp, ki, kd, a, b, True)
     assert s < 1 and sup.feasible and sup.interventions == 1
+    # unchanged gains and model (frozen tuner and identifier): the same answer again
+    assert sup.check(kp, ki, kd, a.copy(), b.copy(), True) == s and sup.interventions == 2
     la = analyze_loop(a, b, kp, ki, kd, DT, scale=s, y_scale=Y_SCALE)
     assert la.stable
     assert la.margins.gm_up_db >= 6.0 - 0.2
