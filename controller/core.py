@@ -35,7 +35,7 @@ def _field_sizes(p: AxisParams) -> list[int]:
         "scalars": K.N_SCALARS,
         "t_x": n, "t_w1": h * n, "t_b1": h, "t_w2": 3 * h, "t_b2": 3,
         "t_dw1": h * n, "t_db1": h, "t_dw2": 3 * h, "t_db2": 3, "t_h": h, "t_o": 3, "t_d": 3,
-        "i_u": r + 1, "i_y": r, "i_w": 2 * r + 1, "i_dw": 2 * r + 1,
+        "i_u": r + 1, "i_y": r, "i_w": 2 * r + 2, "i_dw": 2 * r + 2,
         "e_u": r + 1, "e_y": r,
         "f_x": fn, "f_w1": fh * fn, "f_b1": fh, "f_w2": fh, "f_b2": 1,
         "f_dw1": fh * fn, "f_db1": fh, "f_dw2": fh, "f_db2": 1, "f_h": fh, "f_o": 1,
@@ -188,7 +188,7 @@ class MultiAxisController:
             r = self.params[a].ident_order
             w = self.state[a]["i_w"]
             scale = float(sup.check(float(sc[K.S_KP]), float(sc[K.S_KI]), float(sc[K.S_KD]),
-                                    w[:r + 1].copy(), w[r + 1:].copy(),
+                                    w[:r + 1].copy(), w[r + 1:2 * r + 1].copy(),
                                     bool(sc[K.S_IREADY] > 0.5)))
             if not np.isfinite(scale) or scale <= 0.0:
                 scale = self.gain_scale[i]  # ignore an invalid answer, keep the last scale

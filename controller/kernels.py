@@ -25,17 +25,32 @@ Deviations from the thesis and readings of its open points (details: docs/contro
 - Tuner inputs are ``e / (2 * 0.05 rad/s)`` (3.2.2); ``e(k+1)`` and the rho factors of
   3.18-3.21 enter the update as ``e / 0.05 rad/s`` (the thesis gives no units; raw rad/s barely
   moves the gains, this reproduces 5.1.1's "Ki final within about 3 s").
-- Gains ``K = K_min + (K_max - K_min) * clip(out, 0, 1)``: zero output = lower limit; the
-  scale is merged into eta and the gradient passes through the clip.
+- Gains ``K = K_min + (K_max - K_min) * clip(out, 0, 1)``: zero output = lower limit. The
+  chain rule through this mapping keeps each gain's range in ``du/dout`` (3.9), expressed
+  relative to the range of Ki (``tuner_range_gradient``; Ki's step is as with the range merged
+  into eta): on the built-in plant the merged form left Kp at 0.25 after 60 s (elevation) and
+  the loop integral-dominated, with the ranges Kp rises within seconds (traverse) to a minute
+  (elevation), as 5.1.1 describes. The gradient passes through the clip inwards only: an
+  output at or beyond a limit is not pushed further out (projection), so a pinned output
+  cannot drift without bound and drag the shared hidden layer.
 - Updates at step k+1 use the activations of step k (e(k+1) timing).
 - The tuner trains while ``|sum|`` of 3.25 exceeds the threshold.
 - Identifier: output = feedback / 0.05 rad/s, input = command minus unbalance compensation,
   ``a_0`` pairs with ``u(k-1)`` (one sample transport delay); the LMS step is bounded by
-  ``1 / |q|^2`` when ``2 eta |q|^2 > 1`` (stability on large regressors).
+  ``1 / |q|^2`` when ``2 eta |q|^2 > 1`` (stability on large regressors). Two additions make
+  its DC behaviour right in closed loop (``ident_friction_term``, ``ident_leakage``): an offset
+  regressor ``sign(v(k-1))`` whose weight is the constant Coulomb torque while sliding (3.3.3:
+  "only a constant torque" above the activation speed - 3.27 has no term for it, so the fit
+  cancelled u's lasting effect, sum a ~ 0), and a ridge leak on the taps beyond first order
+  (``a_1..a_r``, ``b_2..b_r``) so that no pole-zero pair near z = 1 absorbs slow disturbances.
+  The emulator runs the model without the offset term.
 - Readiness: forgetting sum below the threshold after a minimum training time (the sum starts
   at zero), latched. The emulator starts from the real loop's state and re-synchronises when
   its output leaves ``emulator_y_limit``.
-- Friction inputs are divided by ``friction_speed_scale`` (0.5 deg/s); e~ is in command units;
+- Friction inputs are ``clip(v, +-friction_input_clip) / friction_speed_scale`` (1 deg/s,
+  0.5 deg/s): saturated at the edge of the training region, where Coulomb friction is constant
+  anyway, so the network is never evaluated where it does not learn (unclipped, its output at
+  3 deg/s drifted to 3.6 x the true friction with the wrong sign); e~ is in command units;
   the update sign is derived for the negated estimate being added (3.48 with its minus sign);
   it trains only while its output is applied and the emulator runs.
 - PID state clamped to the room the other contributions leave (no windup); gains applied as
@@ -65,6 +80,8 @@ PARAM_NAMES = (
     "friction_enabled", "friction_train", "friction_inputs", "friction_hidden", "friction_eta",
     "friction_alpha", "friction_gain", "friction_activation_speed", "friction_speed_scale",
     "ff_enabled", "ff_gain", "health_weight_max", "pid_gain_unit", "dt",
+    "friction_input_clip",
+    "ident_friction_term", "ident_leakage", "tuner_range_gradient",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -74,7 +91,9 @@ PARAM_NAMES = (
  P_I_MINTRAIN,
  P_E_ON, P_E_YLIM,
  P_F_ON, P_F_TRAIN, P_F_N, P_F_H, P_F_ETA, P_F_ALPHA, P_F_GAIN, P_F_VACT, P_F_VSCALE,
- P_FF_ON, P_FF_GAIN, P_WMAX, P_GUNIT, P_DT) = range(len(PARAM_NAMES))
+ P_FF_ON, P_FF_GAIN, P_WMAX, P_GUNIT, P_DT,
+ P_F_CLIP, P_I_FTERM, P_I_LEAK,
+ P_T_RANGE) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------
@@ -104,10 +123,11 @@ SCALAR_NAMES = (
     "step", "e1", "e2", "u_pid", "kp", "ki", "kd", "tuner_sum", "tuner_frozen", "ident_sum",
     "ident_frozen", "ident_trained_steps", "ident_ready", "emu_running", "emu_u", "emu_e1",
     "emu_e2", "friction_frozen", "friction_have_prev", "health_flags", "u", "tuner_have_prev",
+    "rel_prev",
 )
 (S_STEP, S_E1, S_E2, S_UPID, S_KP, S_KI, S_KD, S_TSUM, S_TFROZEN, S_ISUM, S_IFROZEN,
  S_ITRAINED, S_IREADY, S_ERUN, S_EU, S_EE1, S_EE2, S_FFROZEN, S_FPREV, S_FLAGS, S_U,
- S_TPREV) = range(len(SCALAR_NAMES))
+ S_TPREV, S_RELP) = range(len(SCALAR_NAMES))
 N_SCALARS = len(SCALAR_NAMES)
 
 # ---- health flag bits (latched until reset) --------------------------------------------------
@@ -258,16 +278,21 @@ def arx_predict(w, uh, yh, r):
 
 
 @njit(cache=True)
-def lms_update(w, dw, uh, yh, r, err, eta, alpha, wmax):
+def lms_update(w, dw, uh, yh, r, err, eta, alpha, wmax, q_off=0.0, n_off=0, leak=0.0):
     """LMS step of eq 3.31 with momentum (Table 8): ``w += 2 eta q err + alpha dw_prev``.
 
     When ``2 eta |q|^2 > 1`` the step ``2 eta`` is replaced by ``1 / |q|^2`` (a normalized-LMS
     bound) so that a large regressor cannot make the update diverge.
 
-    ``q`` is the regressor of :func:`arx_predict` (``uh`` then ``-yh``). Committed only if every
-    new weight is finite and within ``wmax``; returns False (weights untouched) otherwise.
+    ``q`` is the regressor of :func:`arx_predict` (``uh`` then ``-yh``), followed by ``n_off``
+    (0 or 1) offset regressor ``q_off`` whose weight is ``w[2r+1]`` (the constant friction
+    torque while sliding). ``leak`` > 0 adds the gradient of ``leak * |w_hi|^2`` (ridge) for the
+    taps beyond the first-order ones (``a_1..a_r``, ``b_2..b_r``): taps the data do not need
+    decay, so that no pole-zero pair near z = 1 can hide the integrating dynamics.
+    Committed only if every new weight is finite and within ``wmax``; returns False (weights
+    untouched) otherwise.
     """
-    qq = 0.0
+    qq = q_off * q_off * n_off
     for i in range(r + 1):
         qq += uh[i] * uh[i]
     for i in range(r):
@@ -279,16 +304,27 @@ def lms_update(w, dw, uh, yh, r, err, eta, alpha, wmax):
     ok = True
     for i in range(r + 1):
         d = g * uh[i] + alpha * dw[i]
+        if i > 0:
+            d -= mu * leak * w[i]
         dw[i] = d
         if not (abs(w[i] + d) <= wmax):
             ok = False
     for i in range(r):
         d = -g * yh[i] + alpha * dw[r + 1 + i]
+        if i > 0:
+            d -= mu * leak * w[r + 1 + i]
         dw[r + 1 + i] = d
         if not (abs(w[r + 1 + i] + d) <= wmax):
             ok = False
+    nw = 2 * r + 1
+    if n_off > 0:
+        d = g * q_off + alpha * dw[nw]
+        dw[nw] = d
+        if not (abs(w[nw] + d) <= wmax):
+            ok = False
+        nw += 1
     if ok:
-        for i in range(2 * r + 1):
+        for i in range(nw):
             w[i] += dw[i]
     else:
         dw[:] = 0.0
@@ -358,6 +394,11 @@ def axis_step(buf, off, p, meas, gscale, sig):
                 and abs(sc[S_TSUM]) > p[P_T_THR]):
             tuner_training = 1.0
             coef = p[P_T_ETA] * (e / elim) * sign  # eq 3.16: + eta e(k+1) sign(dy/du) rho out
+            # projection onto the gain limits: an output at or beyond a limit of its gain is not
+            # pushed further out (it may still move back in)
+            for m in range(3):
+                if (to[m] <= 0.0 and coef * td[m] < 0.0) or (to[m] >= 1.0 and coef * td[m] > 0.0):
+                    td[m] = 0.0
             ok = mlp_update(tx, th, to, td, coef, p[P_T_ALPHA], tw1, tb1, tw2, tb2,
                             _fld(buf, off, F_TDW1), _fld(buf, off, F_TDB1),
                             _fld(buf, off, F_TDW2), _fld(buf, off, F_TDB2), nin, nh, 3, wmax)
@@ -368,6 +409,13 @@ def axis_step(buf, off, p, meas, gscale, sig):
         td[0] = (e - e1) / elim  # du/dKp, eq 3.18
         td[1] = e / elim  # du/dKi, eq 3.19
         td[2] = (e - 2.0 * e1 + e2) / elim  # du/dKd, eq 3.21
+        if p[P_T_RANGE] > 0.5:
+            # chain rule through the gain mapping: du/dout_m = (K_max - K_min)_m du/dK_m,
+            # relative to the range of Ki (whose step therefore stays as it was)
+            rki = p[P_KI_MAX] - p[P_KI_MIN]
+            if rki > 0.0:
+                td[0] *= (p[P_KP_MAX] - p[P_KP_MIN]) / rki
+                td[2] *= (p[P_KD_MAX] - p[P_KD_MIN]) / rki
         mlp_forward(tx, tw1, tb1, tw2, tb2, th, to, nin, nh, 3)
         sc[S_TPREV] = 1.0
         kp = p[P_KP_MIN] + (p[P_KP_MAX] - p[P_KP_MIN]) * clip(to[0], 0.0, 1.0)
@@ -412,7 +460,10 @@ def axis_step(buf, off, p, meas, gscale, sig):
         _fld(buf, off, F_FXP)[:] = fx
         _fld(buf, off, F_FHP)[:] = fh
         _fld(buf, off, F_FOP)[:] = fo
-        shift_in(fx, fnin, rel / p[P_F_VSCALE])
+        # input saturated at the edge of the training region (Coulomb friction is constant
+        # beyond it): the network is never evaluated where it was not trained
+        vclip = p[P_F_CLIP]
+        shift_in(fx, fnin, clip(rel, -vclip, vclip) / p[P_F_VSCALE])
         mlp_forward(fx, _fld(buf, off, F_FW1), _fld(buf, off, F_FB1), _fld(buf, off, F_FW2),
                     _fld(buf, off, F_FB2), fh, fo, fnin, fnh, 1)
         f_est = p[P_F_GAIN] * fo[0]
@@ -450,6 +501,12 @@ def axis_step(buf, off, p, meas, gscale, sig):
         iy = _fld(buf, off, F_IY)
         yn = fb / yscale
         pred = arx_predict(iw, iu, iy, r)
+        n_off = 0
+        q_off = 0.0
+        if p[P_I_FTERM] > 0.5:  # constant friction torque while sliding (3.3: "only a
+            n_off = 1          # constant torque" at high speeds) -> offset regressor
+            q_off = 1.0 if sc[S_RELP] > 0.0 else (-1.0 if sc[S_RELP] < 0.0 else 0.0)
+            pred += iw[2 * r + 1] * q_off
         err_n = yn - pred
         ident_y = pred * yscale
         ident_err = err_n * yscale
@@ -458,7 +515,7 @@ def axis_step(buf, off, p, meas, gscale, sig):
                 and k > r):
             ident_training = 1.0
             ok = lms_update(iw, _fld(buf, off, F_IDW), iu, iy, r, err_n, p[P_I_ETA],
-                            p[P_I_ALPHA], wmax)
+                            p[P_I_ALPHA], wmax, q_off, n_off, p[P_I_LEAK])
             if ok:
                 sc[S_ITRAINED] += 1.0
             else:
@@ -471,6 +528,7 @@ def axis_step(buf, off, p, meas, gscale, sig):
         # (which cancels the unbalance torque) -> histories for the next prediction
         shift_in(iu, r + 1, u - u_unb)
         shift_in(iy, r, yn)
+        sc[S_RELP] = rel
 
         if p[P_E_ON] > 0.5 and sc[S_IREADY] > 0.5:
             eu = _fld(buf, off, F_EU)

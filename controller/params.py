@@ -67,6 +67,10 @@ class AxisParams:
     tuner_error_limit: float = _f(
         0.05, "rad/s", "maximum allowable error (3.2.2): inputs are e/(2*limit), updates e/limit"
     )
+    tuner_range_gradient: bool = _f(
+        True, "-", "keep the gain ranges in du/dout (chain rule through K = K_min + range*out), "
+        "relative to the range of Ki"
+    )
     tuner_lambda: float = _f(0.95, "-", "forgetting term of the error sum, eq 3.25")
     tuner_threshold: float = _f(
         0.015, "rad/s", "train while |forgetting sum of errors| exceeds this (5.1.1)"
@@ -82,6 +86,14 @@ class AxisParams:
         1.0 * DEG, "rad/s", "train only for |relative rate| above this (Table 8: 1 deg/s)"
     )
     ident_y_scale: float = _f(0.05, "rad/s", "rate that the model's output y is divided by")
+    ident_friction_term: bool = _f(
+        True, "-", "add an offset regressor sign(relative rate) to 3.27 (the constant Coulomb "
+        "torque while sliding); the emulator runs without it"
+    )
+    ident_leakage: float = _f(
+        0.1, "-", "ridge weight on the taps beyond first order (a_1..a_r, b_2..b_r) in the "
+        "LMS (0 = plain 3.31)"
+    )
     ident_lambda: float = _f(0.99, "-", "forgetting term of the |identification error| sum")
     ident_ready_threshold: float = _f(
         1.0, "rad/s", "identifier ready when the forgetting sum of |error| falls below this"
@@ -111,6 +123,10 @@ class AxisParams:
     friction_speed_scale: float = _f(
         0.5 * DEG, "rad/s", "relative rate that the network inputs are divided by"
     )
+    friction_input_clip: float = _f(
+        1.0 * DEG, "rad/s", "relative rate at which the network inputs saturate (the edge of "
+        "the training region: the network is not evaluated outside what it learns)"
+    )
 
     # --- disturbance feed-forward (thesis 2.2, second generation) ---------------------------
     ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
@@ -138,7 +154,7 @@ class AxisParams:
             if not getattr(self, lo_name) <= getattr(self, hi_name):
                 raise ValueError(f"AxisParams.{lo_name} must not exceed {hi_name}")
         for name in ("torque_max_nm", "tuner_error_limit", "ident_y_scale",
-                     "friction_speed_scale", "supervisor_rate_hz"):
+                     "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
         if self.sign_dydu not in (1.0, -1.0):
