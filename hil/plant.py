@@ -154,16 +154,21 @@ class BoardPlant(PlantBase):
             by_in.setdefault(c.name, i)
         path = f"{self.cfg.path}.channels"
         missing_in = [n for n in inputs if n not in by_out]
+        missing_out = [n for n in outputs if n not in by_in]
+        first = (missing_in or missing_out or [None])[0]
+        if first in self.key_paths:  # the mapping key that asked for it
+            path = self.key_paths[first]
         if missing_in:
             raise PlantConfigError(
-                path, f"no output channel (direction = \"out\") for plant input(s) "
+                path, f"no output channel (direction = \"out\") in {self.cfg.path}.channels "
+                      f"for plant input(s) "
                       f"{', '.join(map(repr, missing_in))}; output channels give: "
                       f"{', '.join(sorted(c.signal for c in self._outs))}")
-        missing_out = [n for n in outputs if n not in by_in]
         if missing_out:
             raise PlantConfigError(
-                path, f"no input channel for plant output(s) "
-                      f"{', '.join(map(repr, missing_out))}; input channels give: "
+                path, f"no input channel in {self.cfg.path}.channels for plant output(s) "
+                      f"{', '.join(map(repr, missing_out))} (add a channel with that signal, "
+                      f"or map a constant); input channels give: "
                       f"{', '.join(sorted(c.signal for c in (*self._ins, *self._diffs)))}")
         self._out_map = np.array([by_out[n] for n in inputs], dtype=np.intp)
         self._in_map = np.array([by_in[n] for n in outputs], dtype=np.intp)

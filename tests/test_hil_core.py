@@ -125,10 +125,16 @@ def test_scaling_and_difference_channel():
 
 def test_unknown_signal_is_a_plant_config_error():
     plant, _ = make()
-    with pytest.raises(PlantConfigError, match="gyro_el"):
+    with pytest.raises(PlantConfigError, match="gyro_el") as exc:
         plant.configure(["u_tr"], ["gyro_el"])
+    assert exc.value.path == "hil.channels"
     with pytest.raises(PlantConfigError, match="u_el"):
         plant.configure(["u_el"], ["gyro_tr"])
+    # the master tells which mapping key asked for the signal
+    plant.key_paths = {"accel_el": "plant.mapping.elevation.accel"}
+    with pytest.raises(PlantConfigError, match="map a constant") as exc:
+        plant.configure(["u_tr"], ["gyro_tr", "accel_el"])
+    assert exc.value.path == "plant.mapping.elevation.accel"
 
 
 # --------------------------------------------------------------------------- safety
