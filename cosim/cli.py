@@ -24,6 +24,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "fmu": ("cosim.commands.fmu", "built-in plant FMUs: build / export"),
     "analyze": ("cosim.commands.analyze", "linear analysis of the identified models of a run"),
     "identify": ("cosim.commands.identify", "measure a plant's frequency response on the FMU"),
+    "sweep": ("cosim.commands.sweep", "run a grid of scenario variants (local pool or Dask)"),
 }
 
 EXIT_INTERRUPTED = 130
