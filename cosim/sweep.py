@@ -394,8 +394,10 @@ def plot_sweep(result: dict, out_dir: Path) -> Path:
                     ax.add_patch(plt.Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False,
                                                hatch="xx", edgecolor="red", lw=0))
                 elif np.isfinite(z[i, j]):
+                    # viridis_r is bright at low values: dark text there, light text elsewhere
+                    dark = im.norm(z[i, j]) < 0.6
                     ax.text(j, i, f"{z[i, j]:.3f}", ha="center", va="center", fontsize=7,
-                            color="white")
+                            color="black" if dark else "white")
         ax.set_xticks(range(len(xs)), [str(x) for x in xs], rotation=45)
         ax.set_yticks(range(len(ys)), [str(y) for y in ys])
         ax.set_xlabel(keys[0])
