@@ -55,7 +55,8 @@ class BoardPlant(PlantBase):
     board : Board
         The backend.
     out_dir : Path, optional
-        Run directory: the timing log (``timing.npz``) and histogram (``timing_histogram.png``)
+        Run directory: the timing log (``timing.npz``, ``timing.json``) and histogram
+        (``plots/timing_histogram.png``)
         are written there on close.
     latch_dir : Path, optional
         Where the fault latch lives (default :func:`hil.safety.state_dir`).
@@ -434,7 +435,7 @@ class BoardPlant(PlantBase):
             s = self._summary_cache or self._build_summary()
             (self.out_dir / "timing.json").write_text(json.dumps(s["hil"]["timing"], indent=1))
             if len(arr) >= HISTOGRAM_MIN_PERIODS:
-                plot_histogram(arr, self.period, self.out_dir / "timing_histogram.png")
+                plot_histogram(arr, self.period, self.out_dir / "plots" / "timing_histogram.png")
         except OSError as exc:
             warnings.warn(f"hil: could not write the timing files: {exc}", RuntimeWarning,
                           stacklevel=2)

@@ -288,7 +288,7 @@ def test_mean_period_equals_configured(tmp_path):
     assert s["periods"] == 999  # the start-up period is reported apart
     assert plant.summary()["hil"]["startup_period_ms"] is not None
     assert (tmp_path / "timing.npz").is_file()
-    assert (tmp_path / "timing_histogram.png").is_file()
+    assert (tmp_path / "plots" / "timing_histogram.png").is_file()
     assert "period jitter" in plant.report()
 
 

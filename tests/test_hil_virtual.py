@@ -91,7 +91,7 @@ def test_bench_run_completes_with_timing_report(bench_run):
     for key in ("period_jitter_p50_us", "period_jitter_p99_us", "period_jitter_max_us",
                 "overruns", "worst_overrun_streak", "compute_p99_us", "latency_p99_us"):
         assert key in hil["timing"]
-    assert (out / "timing_histogram.png").is_file()
+    assert (out / "plots" / "timing_histogram.png").is_file()
     assert hil["fault"] is None
 
 
