@@ -349,8 +349,10 @@ def test_realtime_options_degrade_with_a_warning(tmp_path, monkeypatch):
     plant, _ = make(tmp_path=tmp_path, realtime={"sched_fifo_priority": 50,
                                                  "cpu_affinity": [0]})
     plant.configure(["u_tr"], ["gyro_tr"])
-    with pytest.warns(RuntimeWarning, match="SCHED_FIFO"):
+    with pytest.warns(RuntimeWarning) as rec:
         plant.activate(0.0)
+    msgs = " ".join(str(w.message) for w in rec)
+    assert "SCHED_FIFO" in msgs and "affinity" in msgs
     run_cycles(plant, 10)
     plant.close()
     s = plant.summary()["hil"]
