@@ -6,9 +6,10 @@ the elevation example) for a fixed simulated time and prints:
 
 1. the whole run as ``cosim run`` does it (recording as configured; exports and plots are timed
    separately because they do not scale with the loop): wall time and real-time factor;
-2. the split per period: controller (timed around ``controller.step``), FMU (the same run with
-   the recorder detached: set inputs + doStep + get outputs + gather) and recording (the
-   difference between the two, plus any wait for the writer thread);
+2. the split per period from the run's own timers: controller (timed around
+   ``controller.step``), FMU + recording (the compiled glue call) and the loop; the FMU alone is
+   the same run with the recorder detached (set inputs + doStep + get outputs + gather), the
+   recording's marginal cost (sample copy and flushes) is measured apart;
 3. the FMU alone: the master with a null controller, next to ``fmpy.simulate_fmu`` stepping the
    same FMU with the same step, so the master's overhead is a ratio measured in one run.
 
@@ -64,6 +65,41 @@ def _master(cfg, prep, ctrl, with_recorder: bool, run_dir: Path | None):
         m.recorder = Recorder(run_dir, m.recorded_names, chunk_rows=max(1, int(rate / every)),
                               sample_dt=every / rate)
     return m
+
+
+def _recording_cost_us(cfg, run_dir: Path, reps: int = 200000) -> float:
+    """Per-period cost of recording: sample copy (record=True minus False) and flushes."""
+    from cosim import _fastloop as F
+    from cosim import scenario
+
+    prep = scenario.prepare(cfg)
+    try:
+        ctrl = scenario.make_controller(prep)
+        m = _master(cfg, prep, ctrl, True, run_dir)
+        rec = m.recorder
+        ix = m._int_layout()
+        sig, _ = m._signal_matrix()
+        ts = np.zeros((2, 2 * len(prep.axes)))
+        u = np.zeros(len(prep.axes))
+        frame, buf, chunk = m.frame, rec.buf, rec.chunk_rows
+        cost = {}
+        for flag in (False, True, False, True):
+            t0 = time.perf_counter()
+            for i in range(reps):
+                F._record(frame, ts, ix, u, buf, sig, 0, i % chunk, 0.0, flag)
+            cost[flag] = min(cost.get(flag, 1e9), time.perf_counter() - t0)
+        copy_us = max(0.0, cost[True] - cost[False]) / reps * 1e6
+        nflush = 50
+        t0 = time.perf_counter()
+        for _ in range(nflush):
+            rec.row = chunk
+            rec.flush()
+        flush_us = (time.perf_counter() - t0) / nflush / chunk * 1e6
+        rec.close()
+    finally:
+        prep.close()
+    every = cfg["recording"]["every"]
+    return (copy_us + flush_us) / every
 
 
 def main() -> None:
@@ -128,12 +164,16 @@ def main() -> None:
         if r_norec is None or r.wall_s < r_norec.wall_s:
             r_norec = r
     per = 1e6 / n
-    ctrl_us = r_norec.timing["controller_s"] * per
-    fmu_us = r_norec.timing["plant_s"] * per
-    rec_us = max(0.0, (s["timing"]["plant_s"] + s["timing"]["recording_s"]
-                       - r_norec.timing["plant_s"]) * per)
+    # split from the run's own timers (the same periods, so load changes cannot skew it)
+    ctrl_us = s["timing"]["controller_s"] * per
+    glue_us = (s["timing"]["plant_s"] + s["timing"]["recording_s"]) * per
     step_us = loop_wall * per
-    other_us = max(0.0, step_us - ctrl_us - fmu_us - rec_us)
+    other_us = max(0.0, step_us - ctrl_us - glue_us)
+    # FMU without the recorder (a second run)
+    fmu_us = r_norec.timing["plant_s"] * per
+    # recording: marginal cost of the sample copy in the compiled glue plus the flushes,
+    # measured directly (a difference of two runs drowns in the load of a shared machine)
+    rec_us = _recording_cost_us(cfg, tmp / "rec")
 
     # 3. the FMU alone: master with a null controller vs fmpy.simulate_fmu, same step
     r_null = None
@@ -165,10 +205,11 @@ def main() -> None:
           f"{rtf:6.1f}, {step_us:6.2f} us/period")
     print(f"  incl. set-up and summary:      {wall_total:8.2f} s")
     print(f"  exports: csv {t_csv:.2f} s, mat {t_mat:.2f} s; {nplots} plots {t_plots:.2f} s")
-    print("split per period:")
+    print("split per period (timers of the run):")
     print(f"  controller (step, {len(prep.axes)} axes)      {ctrl_us:6.2f} us")
-    print(f"  FMU (set + doStep + get)       {fmu_us:6.2f} us")
-    print(f"  recording                      {rec_us:6.2f} us")
+    print(f"  FMU + recording (compiled)     {glue_us:6.2f} us")
+    print(f"    of which FMU (set + doStep + get, run without recorder) {fmu_us:6.2f} us")
+    print(f"    of which recording (sample copy + flush, measured apart) {rec_us:6.2f} us")
     print(f"  loop, events, timers           {other_us:6.2f} us")
     print("FMU alone:")
     print(f"  master, null controller        {master_fmu_us:6.2f} us/period "
@@ -180,6 +221,7 @@ def main() -> None:
     print(f"RESULT run_wall_s={loop_wall:.2f} s")
     print(f"RESULT period_us={step_us:.2f} us")
     print(f"RESULT controller_us={ctrl_us:.2f} us")
+    print(f"RESULT fmu_and_recording_us={glue_us:.2f} us")
     print(f"RESULT fmu_us={fmu_us:.2f} us")
     print(f"RESULT recording_us={rec_us:.2f} us")
     print(f"RESULT master_fmu_only_us={master_fmu_us:.2f} us")
