@@ -46,6 +46,7 @@ class Prepared:
     commands: np.ndarray
     n_steps: int
     resolved: dict = field(default_factory=dict)
+    skipped_events: list = field(default_factory=list)  # after the stop time
 
     def close(self) -> None:
         try:
@@ -141,12 +142,14 @@ def _prepare(cfg: dict, plant) -> Prepared:
 
     # events
     events: list[Event] = []
+    skipped: list[str] = []
     check = getattr(plant, "check_settable", None)
     src_events = cfg.get("events", [])
     for i, e in enumerate(src_events):
         p = f"events[{i}]"
         step = int(round((e["time_s"] - sim["start_time_s"]) / h))
         if step >= n_steps:
+            skipped.append(e.get("name") or e.get("plant") or e.get("controller"))
             continue  # after the stop time: never fires
         if "plant" in e:
             name = e["plant"]
@@ -209,7 +212,8 @@ def _prepare(cfg: dict, plant) -> Prepared:
     return Prepared(cfg=cfg, plant=plant, axes=axes, inputs=inputs, outputs=outputs,
                     meas_sources=meas_sources, gyro_sources=gyro_sources,
                     friction_truth=friction_truth, params=params, events=events,
-                    commands=commands, n_steps=n_steps, resolved=resolved)
+                    commands=commands, n_steps=n_steps, resolved=resolved,
+                    skipped_events=skipped)
 
 
 def make_controller(prep: Prepared):
@@ -368,6 +372,7 @@ def build_summary(cfg: dict, prep: Prepared, master: Master, result: MasterResul
         "record_every": cfg["recording"]["every"],
         "axes": axes,
         "events": fired,
+        "events_after_stop": prep.skipped_events,
         "plant": {},
     }
     plant = prep.plant

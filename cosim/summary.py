@@ -212,6 +212,10 @@ def format_table(summary: dict) -> str:
             if a.get("friction_start_s") is not None:
                 lines.append(f"  {name} friction compensator active from "
                              f"{a['friction_start_s']:.2f} s")
+    late = summary.get("events_after_stop") or []
+    if late:
+        lines.append(f"note: {len(late)} event(s) after the stop time did not fire: "
+                     + ", ".join(str(x) for x in late))
     t = summary.get("timing", {})
     if t:
         lines.append("time split: " + ", ".join(
