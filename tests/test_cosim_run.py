@@ -14,8 +14,12 @@ from cosim import scenario
 from cosim.cli import main
 from cosim.recording import load_run
 
-EXAMPLES = sorted(p for p in (Path(__file__).parent.parent / "examples").glob("*.toml")
-                  if not p.name.startswith(("bench_", "supervisor_")))
+#: the scenario examples of thesis chapters 5.1 and 6.2 (bench, supervisor and sweep
+#: examples are tested with their own packages)
+NAMES = ("elevation_apg_tuner", "traverse_sinus_tuner", "elevation_apg_friction",
+         "traverse_sinus_friction", "two_axis_friction", "speed_steps", "inertia_increase",
+         "friction_decrease", "friction_increase")
+EXAMPLES = [Path(__file__).parent.parent / "examples" / f"{n}.toml" for n in NAMES]
 
 
 def _cfg(tmp_path: Path, text: str, name: str = "scenario.toml") -> Path:
@@ -25,10 +29,8 @@ def _cfg(tmp_path: Path, text: str, name: str = "scenario.toml") -> Path:
 
 
 def test_examples_exist():
-    names = {p.stem for p in EXAMPLES}
-    assert {"elevation_apg_tuner", "traverse_sinus_tuner", "elevation_apg_friction",
-            "traverse_sinus_friction", "two_axis_friction", "speed_steps", "inertia_increase",
-            "friction_decrease", "friction_increase"} <= names
+    for p in EXAMPLES:
+        assert p.is_file(), p
 
 
 @pytest.mark.parametrize("example", EXAMPLES, ids=[p.stem for p in EXAMPLES])
