@@ -225,14 +225,14 @@ def _submit_local(jobs: list[tuple], workers: int) -> Iterable:
             raise
 
 
-def _submit_dask(jobs: list[tuple], scheduler: str) -> Iterable:
+def _submit_dask(jobs: list[tuple], scheduler: str, timeout_s: float) -> Iterable:
     try:
         from distributed import Client, as_completed
     except ImportError as exc:  # pragma: no cover - dask[distributed] is a dependency
         raise ConfigError("--scheduler", "needs dask.distributed: pip install "
                           "'dask[distributed]'") from exc
     try:
-        client = Client(scheduler, timeout="10s")
+        client = Client(scheduler, timeout=f"{timeout_s}s")
     except OSError as exc:
         raise ConfigError("--scheduler", f"cannot reach the Dask scheduler at {scheduler}: "
                           f"{exc}") from exc
@@ -252,6 +252,7 @@ def _submit_dask(jobs: list[tuple], scheduler: str) -> Iterable:
 
 def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
               scheduler: str | None = None, base_seed: int | None = None,
+              connect_timeout_s: float = 10.0,
               progress: Callable[[int, int, dict], None] | None = None) -> dict:
     """Run every point of ``sweep`` into ``out_dir``; returns the sweep summary.
 
@@ -273,7 +274,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
     jobs = [(str(sweep.base), point_overrides(sweep, p, seed), sweep.stop_time_s,
              str(out_dir / "points" / f"{p['index']:04d}")) for p in points]
     workers = workers or os.cpu_count() or 1
-    source = (_submit_dask(jobs, scheduler) if scheduler
+    source = (_submit_dask(jobs, scheduler, connect_timeout_s) if scheduler
               else _submit_local(jobs, min(workers, len(jobs))))
     writer = _Writer(out_dir / RESULT_FILE, sweep.keys)
     rows: list[dict] = []

@@ -104,5 +104,6 @@ def test_local_pool_and_dask_cluster_give_the_same_table(tmp_path):
 def test_unreachable_scheduler_is_a_clear_error(tmp_path):
     sweep = load_sweep(write_sweep(tmp_path, GRID))
     with pytest.raises(ConfigError) as exc:
-        run_sweep(sweep, tmp_path / "out", scheduler="tcp://127.0.0.1:9")
+        run_sweep(sweep, tmp_path / "out", scheduler="tcp://127.0.0.1:9",
+                  connect_timeout_s=1.0)
     assert exc.value.path == "--scheduler"
