@@ -8,7 +8,8 @@ one JSON line (its spec) on stdin, attaches the shared-memory block, loads the F
 2. amplifier: disabled (0 V) until enabled, and again when the watchdog trips;
 3. transport delay line (whole periods) between DAC and amplifier;
 4. FMU ``doStep``; sensors: bounded gyro noise (thesis 6.1), converter noise, ADC codes;
-5. publish codes and status under a sequence lock.
+5. publish codes and status into the slot of the frame, then its counter (two slots: a reader
+   never waits for a stalled writer).
 
 Control messages on stdin (JSON lines): ``enable``, ``disable``, ``set`` (an FMU input or
 parameter), ``exit``. End of stdin means the controller process is gone: the amplifier keeps
@@ -314,16 +315,16 @@ def serve(spec: dict) -> int:
             codes = quantize(v, adc_bits, ai_lo, ai_hi)
 
             # ---- publish (sequence lock)
-            buf[H_STATE_SEQ] += 1
-            buf[lay["ai"]] = codes
-            buf[lay["applied"]] = applied
+            slot = lay["slots"][(k + 1) % 2]
+            buf[slot["ai"]] = codes
+            buf[slot["applied"]] = applied
             buf[H_K] = k + 1
             buf[H_TIME] = t
             buf[H_TRIPPED] = float(tripped)
             buf[H_ENABLED] = float(enabled)
             buf[H_OVERRUNS] = overruns
             buf[H_LAST_CMD_K] = last_cmd_k
-            buf[H_STATE_SEQ] += 1
+            buf[H_STATE_SEQ] = k + 1  # frame k + 1 is complete
             k += 1
             if tripped and not logged_zero:
                 logged_zero = True

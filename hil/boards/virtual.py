@@ -62,15 +62,20 @@ _OPTION_KEYS = (
 )
 
 
-def layout(n_ai: int, n_ao: int) -> dict[str, slice]:
-    """Slices of the shared block: commanded DAC codes, ADC codes, applied volts, monitors."""
+def layout(n_ai: int, n_ao: int) -> dict[str, Any]:
+    """Slices of the shared block: commanded DAC codes, and two published frames.
+
+    The server publishes frame ``n`` (ADC codes, applied volts) into slot ``n % 2`` and only
+    then sets the counter ``H_STATE_SEQ`` to ``n``: a reader takes the slot of the last
+    complete frame and never waits for a writer that the machine stalled mid-write.
+    """
     a = HEADER
-    return {
-        "ao": slice(a, a + n_ao),
-        "ai": slice(a + n_ao, a + n_ao + n_ai),
-        "applied": slice(a + n_ao + n_ai, a + 2 * n_ao + n_ai),
-        "size": slice(0, a + 2 * n_ao + n_ai),
-    }
+    frame = n_ai + n_ao
+    slots = []
+    for i in range(2):
+        b = a + n_ao + i * frame
+        slots.append({"ai": slice(b, b + n_ai), "applied": slice(b + n_ai, b + frame)})
+    return {"ao": slice(a, a + n_ao), "slots": slots, "size": slice(0, a + n_ao + 2 * frame)}
 
 
 def parse_virtual_options(opts: dict, cfg: BenchConfig) -> dict[str, Any]:
@@ -84,7 +89,7 @@ def parse_virtual_options(opts: dict, cfg: BenchConfig) -> dict[str, Any]:
         "fmu": _str(opts, "fmu", p, default="builtin"),
         "fmi_version": _int(opts, "fmi_version", p, 2, lo=2, hi=3),
         "transport_delay_s": _number(opts, "transport_delay_s", p, period, lo=0.0, hi=1.0),
-        "watchdog_timeout_s": _number(opts, "watchdog_timeout_s", p, 0.05, lo=period,
+        "watchdog_timeout_s": _number(opts, "watchdog_timeout_s", p, 0.2, lo=period,
                                       hi=60.0),
         "adc_bits": _int(opts, "adc_bits", p, 16, lo=8, hi=24),
         "dac_bits": _int(opts, "dac_bits", p, 12, lo=8, hi=24),
@@ -229,7 +234,7 @@ class VirtualBoard(Board):
         from multiprocessing import shared_memory
 
         self._lay = lay = layout(len(ai_spec), len(ao_spec))
-        self._ai_slice = (lay["ai"].start, lay["ai"].stop)
+        self._ai_slots = [(sl["ai"].start, sl["ai"].stop) for sl in lay["slots"]]
         self._ao_slice = (lay["ao"].start, lay["ao"].stop)
         self._n_writes = 0
         nbytes = 8 * lay["size"].stop
@@ -285,12 +290,21 @@ class VirtualBoard(Board):
                                            msg["error"])
                 if msg.get("ready"):
                     self.server_info = msg
+                    self._wait_first_frame(deadline)
                     return
             elif self.proc.poll() is not None:
                 code = self.proc.returncode
                 self.close()
                 raise PlantError(f"virtual board server exited during start-up "
                                  f"(exit code {code})")
+
+    def _wait_first_frame(self, deadline: float) -> None:
+        """Return once the server has published its first frame of converter codes."""
+        while self.buf[H_STATE_SEQ] < 1:
+            if time.monotonic() > deadline or self.proc.poll() is not None:
+                self.close()
+                raise PlantError("virtual board server published no data")
+            time.sleep(0.001)
 
     def _send(self, msg: dict) -> None:
         if self.proc is None or self.proc.stdin is None or self.proc.stdin.closed:
@@ -310,15 +324,14 @@ class VirtualBoard(Board):
 
     def read(self, volts: np.ndarray) -> None:
         buf, codes = self.buf, self._ai_codes
-        a, b = self._ai_slice
-        for _ in range(100000):
-            s1 = buf[H_STATE_SEQ]
-            if s1 % 2 == 0:
-                codes[:] = buf[a:b]
-                if buf[H_STATE_SEQ] == s1:
-                    break
+        for _ in range(1000):
+            n = buf[H_STATE_SEQ]
+            a, b = self._ai_slots[int(n) % 2]
+            codes[:] = buf[a:b]
+            if buf[H_STATE_SEQ] - n < 2:  # the slot was not rewritten meanwhile
+                break
         else:
-            raise PlantError("virtual board: shared memory never consistent (server stuck?)")
+            raise PlantError("virtual board: shared memory never consistent (server racing?)")
         dequantize_into(codes, self._ai_lo, self._ai_step, volts)
         if buf[H_TRIPPED]:
             raise PlantFault(
@@ -347,7 +360,7 @@ class VirtualBoard(Board):
     def applied_volts(self) -> np.ndarray | None:
         if self.buf is None:
             return None
-        return self.buf[self._lay["applied"]].copy()
+        return self.buf[self._lay["slots"][int(self.buf[H_STATE_SEQ]) % 2]["applied"]].copy()
 
     def status(self) -> dict:
         b = self.buf
