@@ -9,6 +9,10 @@ quote the figures.
 
     python benchmarks/hil_timing.py                       # 600 s, SCHED_FIFO 80 if permitted
     python benchmarks/hil_timing.py --duration 60 --fifo 0  # normal scheduling
+
+Before the run a bare pacing loop (same real-time settings, nothing else) runs for
+``--baseline-s`` seconds: its figures are what the machine itself allows at that moment (a VM
+whose host is busy stalls every process for milliseconds, whatever its priority).
 """
 
 from __future__ import annotations
@@ -38,6 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cpu", type=int, action="append", default=[],
                     help="pin the controller loop to this CPU (repeatable)")
     ap.add_argument("--out", type=Path, default=None, help="run directory (default: temporary)")
+    ap.add_argument("--baseline-s", type=float, default=30.0,
+                    help="first time a bare pacing loop (same real-time settings, no controller, "
+                         "no board) for this long: what the machine itself does (0 = skip)")
     args = ap.parse_args(argv)
 
     from cosim import config as C
@@ -66,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.duration:g} s at {args.rate:g} Hz; SCHED_FIFO {args.fifo or 'off'}, "
           f"spin {args.spin_us:g} us, mlockall {args.mlockall}, cpus {args.cpu or 'any'}; "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f} at start", flush=True)
+    base = baseline(args) if args.baseline_s > 0 else None
     wall0 = time.perf_counter()
     outcome = scenario.run(cfg, run_dir, progress=False, plots=False)
     wall = time.perf_counter() - wall0
@@ -82,6 +90,10 @@ def main(argv: list[str] | None = None) -> int:
     if t.get("periods", 0) < 2:
         print("RESULT overruns=nan count")
         return 1
+    if base is not None:
+        print(f"RESULT baseline_jitter_p99_us={base['p99']:.1f} us")
+        print(f"RESULT baseline_jitter_max_us={base['max']:.1f} us")
+        print(f"RESULT baseline_periods_over_2ms={base['over2']} count")
     print(f"RESULT period_jitter_p50_us={t['period_jitter_p50_us']:.1f} us")
     print(f"RESULT period_jitter_p99_us={t['period_jitter_p99_us']:.1f} us")
     print(f"RESULT period_jitter_max_us={t['period_jitter_max_us']:.1f} us")
@@ -95,6 +107,34 @@ def main(argv: list[str] | None = None) -> int:
     if tmp is not None:
         tmp.cleanup()
     return 0 if s["status"] == "completed" else 1
+
+
+def baseline(args) -> dict:
+    """A bare loop on the same pacer and real-time settings: the machine's own stalls."""
+    import numpy as np
+
+    from hil.config import RealtimeConfig
+    from hil.rt import Pacer, enter_realtime, leave_realtime
+
+    st = enter_realtime(RealtimeConfig(sched_fifo_priority=args.fifo, mlockall=args.mlockall,
+                                       cpu_affinity=tuple(args.cpu), spin_us=args.spin_us))
+    try:
+        pacer = Pacer(1.0 / args.rate, args.spin_us * 1e-6)
+        n = int(args.baseline_s * args.rate)
+        wake = np.empty(n, dtype=np.int64)
+        pacer.start()
+        for k in range(n):
+            wake[k] = pacer.wait()[1]
+    finally:
+        leave_realtime(st)
+    per = np.diff(wake) * 1e-3
+    jit = np.abs(per - 1e6 / args.rate)
+    out = {"p99": float(np.percentile(jit, 99)), "max": float(jit.max()),
+           "over2": int((per > 2000.0).sum())}
+    print(f"baseline: bare pacing loop {args.baseline_s:g} s: jitter p50 "
+          f"{np.percentile(jit, 50):.1f} p99 {out['p99']:.1f} max {out['max']:.0f} us, "
+          f"{out['over2']} periods > 2 ms", flush=True)
+    return out
 
 
 def sum_over(run_dir: Path, limit_us: float) -> int:
