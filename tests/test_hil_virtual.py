@@ -80,6 +80,7 @@ def bench_run(tmp_path_factory):
     return proc, out
 
 
+@pytest.mark.slow  # a bench run of several seconds in real time
 def test_bench_run_completes_with_timing_report(bench_run):
     proc, out = bench_run
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -95,6 +96,7 @@ def test_bench_run_completes_with_timing_report(bench_run):
     assert hil["fault"] is None
 
 
+@pytest.mark.slow  # a bench run of several seconds in real time
 def test_converter_quantization_and_gyro_noise_visible(bench_run):
     from cosim.recording import load_run
 
@@ -119,6 +121,7 @@ def test_converter_quantization_and_gyro_noise_visible(bench_run):
     assert np.abs(d2).max() < 4 * 0.95  # bounded noise
 
 
+@pytest.mark.slow  # a bench run of several seconds in real time
 def test_controller_learns_on_the_virtual_board(bench_run):
     from cosim.recording import load_run
 
@@ -221,6 +224,7 @@ def test_watchdog_zeroes_torque_when_the_controller_dies(tmp_path):
     assert after["k"] - wd["k"] <= 1
 
 
+@pytest.mark.slow  # a bench run in real time, interrupted
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_leaves_outputs_safe_and_data_on_disk(tmp_path, sig):
     from cosim.recording import load_run
@@ -256,6 +260,7 @@ def test_signal_leaves_outputs_safe_and_data_on_disk(tmp_path, sig):
     assert np.isfinite(run.signals["plant.gyro_tr"]).all()
 
 
+@pytest.mark.slow  # a bench run of several seconds in real time
 def test_safety_fault_exit_code_latch_and_explicit_reset(tmp_path):
     e = env(tmp_path)
 

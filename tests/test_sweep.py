@@ -79,6 +79,7 @@ def test_metric_of_reads_windows():
     assert metric_of({"status": "failed"}, None) != metric_of({"status": "failed"}, None)  # NaN
 
 
+@pytest.mark.slow  # starts a process pool and a Dask cluster
 def test_local_pool_and_dask_cluster_give_the_same_table(tmp_path):
     distributed = pytest.importorskip("distributed")
     sweep = load_sweep(write_sweep(tmp_path, "unstable_above_mrad = 1e-6\n" + GRID))
