@@ -6,18 +6,26 @@ the other to a PID-only controller). The identifier is made ready from the first
 the emulator and the friction network's training run too; the relative rate alternates
 around the activation speed so that both the identifier and the friction network train.
 
-Run: ``python benchmarks/controller_step.py [--steps N]``.
+Gain supervisor: the cost of one check (compiled path against the numpy reference, which is
+the earlier implementation) for passing and intervening gain sets, the cost of one
+``work()`` slice, and the two-axis step with the supervisor on at 50 Hz on both axes, the
+tuner training in a Kp band past the stability limit of a preset identified model (so that
+checks intervene), amortised against the earlier synchronous call on the reference path.
+
+Run: ``python benchmarks/controller_step.py [--steps N] [--no-supervisor]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 import numpy as np
 
 from controller import AxisParams, TwoAxisController
 from controller import kernels as K
+from controller.supervisor import GainSupervisor
 
 
 def _measurements(n: int, seed: int = 0) -> np.ndarray:
@@ -65,9 +73,160 @@ def _axes(**flags) -> tuple[AxisParams, AxisParams]:
     return AxisParams.elevation(**common), AxisParams.traverse(**common)
 
 
+# ------------------------------------------------------------------------- gain supervisor
+SUP_RATE_HZ = 50.0
+
+
+def _plant_model(rng, order: int, y_scale: float, dt: float = 1e-3):
+    """An order-r ARX model near the elevation rate plant (normalised output), 3.27."""
+    tm_j = rng.uniform(1.0, 6.0)
+    p = math.exp(-rng.uniform(0.0, 2.0) * dt)
+    den = np.real(np.poly(np.r_[p, rng.uniform(0.0, 0.95, size=2)]))
+    num = np.real(np.poly(rng.uniform(-0.5, 0.5, size=2)))
+    num = num * (tm_j * dt / y_scale / (1 - p)) * np.polyval(den, 1.0) / np.polyval(num, 1.0)
+    a = np.zeros(order + 1)
+    b = np.zeros(order)
+    a[: len(num)] = num
+    b[: len(den) - 1] = den[1:]
+    a[len(num):] += rng.normal(0, 1e-4, size=order + 1 - len(num))
+    return a, b
+
+
+def _time_checks(n: int = 200):
+    """Per-check cost (compiled and reference) and per-slice cost on random loops."""
+    rng = np.random.default_rng(7)
+    p = AxisParams.elevation()
+    ref, new, sl = (GainSupervisor(p, 1e-3) for _ in range(3))  # same sequence each
+    clock = time.perf_counter_ns
+    t = {"pass_new": [], "pass_ref": [], "int_new": [], "int_ref": [], "slice": [],
+         "slices": []}
+    for _ in range(n):
+        a, b = _plant_model(rng, p.ident_order, p.ident_y_scale)
+        gains = (rng.uniform(0, 3000), rng.uniform(0, 2), rng.uniform(0, 20))
+        t0 = clock()
+        s_ref = ref.check_reference(*gains, a, b, True)
+        t1 = clock()
+        t2 = clock()
+        s_new = new.check(*gains, a, b, True)
+        t3 = clock()
+        assert s_new == s_ref, "compiled and reference checks disagree"
+        kind = "int" if s_new < 1 else "pass"
+        t[kind + "_ref"].append((t1 - t0) / 1e3)
+        t[kind + "_new"].append((t3 - t2) / 1e3)
+        sl.start(*gains, a, b, True)
+        k = 0
+        while True:
+            t0 = clock()
+            r = sl.work()
+            t["slice"].append((clock() - t0) / 1e3)
+            k += 1
+            if r is not None:
+                break
+        t["slices"].append(k)
+    # the pieces, on the last loop: frequency response and one factor's evaluation
+    kp, ki, kd = gains
+    p0, p1, lnum, lden = sl.loop_polys(kp, ki, kd, a, b)
+    sl._p0, sl._p1 = p0, p1
+    out = np.zeros((len(sl._ladder), 5))
+    prep = sl._prepare_reference(kp, ki, kd, a, b)
+    for key, fn in (
+        ("prep_new", lambda: sl._freq_response(lnum, lden)),
+        ("prep_ref", lambda: sl._prepare_reference(kp, ki, kd, a, b)),
+        ("factor_new", lambda: sl._eval_nb(sl._ladder, 0, len(sl._ladder), 0, out)),
+        ("factor_ref", lambda: sl._eval_reference(prep, sl._ladder)),
+        ("model_new", lambda: sl.model_ok(a, b)),
+        ("model_ref", lambda: sl._model_ok_reference(a, b)),
+    ):
+        sl._freq_response(lnum, lden)
+        ts = []
+        for _ in range(300):
+            t0 = clock()
+            fn()
+            ts.append((clock() - t0) / 1e3)
+        t[key] = [x / len(sl._ladder) for x in ts] if key.startswith("factor") else ts
+    return {key: np.array(v) for key, v in t.items()}
+
+
+class _SynchronousReference:
+    """The earlier hook: the whole check on the numpy path in the step that starts it."""
+
+    def __init__(self, sup: GainSupervisor):
+        self.check = sup.check_reference
+
+
+def _supervised(amortised: bool) -> TwoAxisController:
+    axes = []
+    rng = np.random.default_rng(3)
+    for make in (AxisParams.elevation, AxisParams.traverse):
+        axes.append(make(supervisor_enabled=True, supervisor_rate_hz=SUP_RATE_HZ,
+                         tuner_kp_min=1000.0, tuner_kp_max=2000.0, ident_train=False,
+                         ident_ready_min_train_s=0.0, ident_ready_threshold=1e9,
+                         ff_enabled=True))
+    ctrl = TwoAxisController(elevation=axes[0], traverse=axes[1])
+    for i, name in enumerate(ctrl.axis_names):
+        p = ctrl.params[name]
+        a, b = _plant_model(rng, p.ident_order, p.ident_y_scale)
+        w = ctrl.state[name]["i_w"]
+        w[: p.ident_order + 1] = a
+        w[p.ident_order + 1: 2 * p.ident_order + 1] = b
+        if not amortised:
+            ctrl._supervisors[i] = _SynchronousReference(ctrl._supervisors[i])
+    return ctrl
+
+
+def _pct(x: np.ndarray) -> str:
+    return (f"median {np.median(x):.2f} us, p99 {np.percentile(x, 99):.2f} us, "
+            f"max {x.max():.1f} us")
+
+
+def bench_supervisor(meas: np.ndarray) -> dict[str, float]:
+    chk = _time_checks()
+    runs = {}
+    for amortised in (True, False):
+        ctrl = _supervised(amortised)
+        t = _time_steps(ctrl, meas)
+        runs[amortised] = (t, ctrl._sup_count.copy())
+    t_new, n_new = runs[True]
+    t_ref, n_ref = runs[False]
+    checks = len(meas) // int(round(1.0 / (SUP_RATE_HZ * 1e-3)))
+    print(f"gain supervisor, order-{AxisParams.elevation().ident_order} models, "
+          f"{len(chk['slices'])} random loops:")
+    for kind, label in (("pass", "gains pass"), ("int", "intervention")):
+        new, ref = chk[kind + "_new"], chk[kind + "_ref"]
+        if len(new):
+            print(f"  check(), {label:12s} ({len(new):3d}): compiled median {np.median(new):.1f}"
+                  f" us (max {new.max():.1f}), numpy reference median {np.median(ref):.1f} us "
+                  f"(max {ref.max():.1f})")
+    for key, label in (("model", "model test"), ("prep", "frequency response"),
+                       ("factor", "one factor (of 11 in one call)")):
+        print(f"  {label:31s}: compiled median {np.median(chk[key + '_new']):.1f} us, "
+              f"numpy reference median {np.median(chk[key + '_ref']):.1f} us")
+    print(f"  work() slice: {_pct(chk['slice'])}; slices per check: median "
+          f"{np.median(chk['slices']):.0f}, max {chk['slices'].max()}")
+    print(f"two-axis step, supervisor on both axes at {SUP_RATE_HZ:.0f} Hz, tuner Kp band "
+          f"past the stability limit, {len(meas)} steps (~{checks} checks per axis):")
+    print(f"  amortised, compiled:             {_pct(t_new)}; interventions {n_new.tolist()}")
+    print(f"  synchronous, numpy (earlier):    {_pct(t_ref)}; interventions {n_ref.tolist()}")
+    return {
+        "supervisor_check_us_median_intervention": float(np.median(chk["int_new"])),
+        "supervisor_check_ref_us_median_intervention": float(np.median(chk["int_ref"])),
+        "supervisor_factor_us_median": float(np.median(chk["factor_new"])),
+        "supervisor_factor_ref_us_median": float(np.median(chk["factor_ref"])),
+        "supervisor_slice_us_p99": float(np.percentile(chk["slice"], 99)),
+        "supervisor_slice_us_max": float(chk["slice"].max()),
+        "supervisor_step_us_median": float(np.median(t_new)),
+        "supervisor_step_us_p99": float(np.percentile(t_new, 99)),
+        "supervisor_step_us_max": float(t_new.max()),
+        "supervisor_sync_ref_step_us_p99": float(np.percentile(t_ref, 99)),
+        "supervisor_sync_ref_step_us_max": float(t_ref.max()),
+    }
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=50000)
+    ap.add_argument("--no-supervisor", action="store_true",
+                    help="skip the gain supervisor figures")
     args = ap.parse_args()
     meas = _measurements(args.steps)
 
@@ -115,6 +274,9 @@ def main() -> int:
     print(f"RESULT two_axis_kernel_us_median={np.median(t_kern):.2f} us")
     for name, d, _cum in per_block:
         print(f"RESULT block_{name}_us_median={d:.2f} us")
+    if not args.no_supervisor:
+        for name, v in bench_supervisor(meas).items():
+            print(f"RESULT {name}={v:.2f} us")
     return 0
 
 

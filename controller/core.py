@@ -135,10 +135,15 @@ class MultiAxisController:
                 if p.tuner_enabled else (p.pid_kp, p.pid_ki, p.pid_kd)
 
     def _configure_supervisors(self) -> None:
-        self._sup_period = np.ones(len(self.axis_names), dtype=np.int64)
+        naxes = len(self.axis_names)
+        self._sup_period = np.ones(naxes, dtype=np.int64)
+        self._sup_phase = np.zeros(naxes, dtype=np.int64)
         for i, a in enumerate(self.axis_names):
             p = self.params[a]
             self._sup_period[i] = max(1, int(round(1.0 / (p.supervisor_rate_hz * self.dt))))
+            # axis i starts its checks i/naxes of a period later: the axes' slices do not
+            # fall into the same steps
+            self._sup_phase[i] = (i * int(self._sup_period[i])) // naxes
             if p.supervisor_enabled and self._supervisors[i] is None:
                 from controller.supervisor import GainSupervisor
 
@@ -178,25 +183,59 @@ class MultiAxisController:
         return self._u.copy()
 
     def _run_supervisors(self) -> None:
+        """The gain supervisor hook, amortised over the steps of a check period.
+
+        At the first step of each period (axis ``i`` of ``n`` offset by ``i/n`` of a period,
+        so that the axes' checks do not overlap) a check of the axis' current gains and model
+        is started (one still running from the previous period is finished first); every step
+        then runs one bounded slice (:meth:`GainSupervisor.work`) while the check is in
+        progress, and the factor goes into ``gain_scale`` when it completes. A supervisor
+        without ``start``/``work`` is called synchronously (``check``) at the period.
+        """
         for i, a in enumerate(self.axis_names):
             sup = self._supervisors[i]
             if sup is None or not self.params[a].supervisor_enabled:
                 continue
-            if (self._nstep - 1) % self._sup_period[i]:
-                continue
-            sc = self.state[a]["scalars"]
-            r = self.params[a].ident_order
-            w = self.state[a]["i_w"]
-            scale = float(sup.check(float(sc[K.S_KP]), float(sc[K.S_KI]), float(sc[K.S_KD]),
-                                    w[:r + 1].copy(), w[r + 1:2 * r + 1].copy(),
-                                    bool(sc[K.S_IREADY] > 0.5)))
-            if not np.isfinite(scale) or scale <= 0.0:
-                scale = self.gain_scale[i]  # ignore an invalid answer, keep the last scale
-            scale = min(scale, 1.0)
-            if scale < 1.0:
-                self._sup_count[i] += 1
-            self.gain_scale[i] = scale
-            self.signals[i][K.G_SUPN] = self._sup_count[i]
+            amortised = hasattr(sup, "start")
+            if (self._nstep - 1 - self._sup_phase[i]) % self._sup_period[i] == 0:
+                if not amortised:
+                    self._apply_scale(i, sup.check(*self._supervisor_inputs(i)))
+                    continue
+                if sup.in_progress:  # longer than a period: finish it before the next one
+                    s = sup.work()
+                    while s is None:
+                        s = sup.work()
+                    self._apply_scale(i, s)
+                sup.start(*self._supervisor_inputs(i))
+            if amortised and sup.in_progress:
+                s = sup.work()
+                if s is not None:
+                    self._apply_scale(i, s)
+
+    def _supervisor_inputs(self, i: int) -> tuple:
+        a = self.axis_names[i]
+        sc = self.state[a]["scalars"]
+        r = self.params[a].ident_order
+        w = self.state[a]["i_w"]
+        return (float(sc[K.S_KP]), float(sc[K.S_KI]), float(sc[K.S_KD]),
+                w[:r + 1].copy(), w[r + 1:2 * r + 1].copy(), bool(sc[K.S_IREADY] > 0.5))
+
+    def _apply_scale(self, i: int, scale) -> None:
+        scale = float(scale)
+        if not np.isfinite(scale) or scale <= 0.0:
+            scale = self.gain_scale[i]  # ignore an invalid answer, keep the last scale
+        scale = min(scale, 1.0)
+        if scale < 1.0:
+            self._sup_count[i] += 1
+        self.gain_scale[i] = scale
+        self.signals[i][K.G_SUPN] = self._sup_count[i]
+
+    def _cancel_supervisor_checks(self, only_disabled: bool = False) -> None:
+        for i, a in enumerate(self.axis_names):
+            sup = self._supervisors[i]
+            if sup is not None and hasattr(sup, "cancel") and (
+                    not only_disabled or not self.params[a].supervisor_enabled):
+                sup.cancel()
 
     # ------------------------------------------------------------------------------------
     def set_option(self, axis: str | int, name: str, value) -> None:
@@ -217,6 +256,7 @@ class MultiAxisController:
             if not p.supervisor_enabled:
                 self.gain_scale[i] = 1.0
             self._configure_supervisors()
+            self._cancel_supervisor_checks(only_disabled=True)
 
     def reset(self) -> None:
         """Back to the state right after construction (same seed, same initial weights)."""
@@ -226,6 +266,7 @@ class MultiAxisController:
         self._u[:] = 0.0
         self._sup_count[:] = 0
         self._nstep = 0
+        self._cancel_supervisor_checks()
 
     def snapshot(self) -> dict:
         """Picklable copy of the whole state (weights, histories, momenta, options)."""
@@ -242,7 +283,12 @@ class MultiAxisController:
         }
 
     def restore(self, snap: dict) -> None:
-        """Restore a :meth:`snapshot` taken from a controller of the same structure."""
+        """Restore a :meth:`snapshot` taken from a controller of the same structure.
+
+        A gain-supervisor check that was in progress at the snapshot continues from where it
+        was (the supervisors are part of the snapshot), so a restored run repeats the
+        original one step for step.
+        """
         if tuple(snap["axis_names"]) != self.axis_names or snap["buf"].shape != self._buf.shape:
             raise ValueError("restore: snapshot is of a controller with different axes/sizes")
         self._buf[:] = snap["buf"]

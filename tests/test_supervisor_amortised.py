@@ -1,0 +1,291 @@
+"""GainSupervisor in slices (start/work) and compiled: same decisions as the synchronous check
+and as the numpy reference; the controller hook applies them within a bounded number of steps."""
+
+from __future__ import annotations
+
+import math
+import pickle
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from controller import AxisParams, MultiAxisController
+from controller.supervisor import (
+    GainSupervisor,
+    _schur_one,
+    bisection_candidates_nb,
+    schur_one_nb,
+)
+
+DT = 1e-3
+Y_SCALE = 0.05
+
+
+def params(**kw):
+    base = dict(supervisor_gain_margin_db=6.0, supervisor_phase_margin_deg=45.0,
+                ident_y_scale=Y_SCALE)
+    base.update(kw)
+    return SimpleNamespace(**base)
+
+
+def random_model(rng, order=10):
+    """An order-r ARX model near the elevation rate plant (normalised output), 3.27."""
+    tm_j = rng.uniform(1.0, 6.0)
+    p = math.exp(-rng.uniform(0.0, 2.0) * DT)
+    den = np.real(np.poly(np.r_[p, rng.uniform(0.0, 0.95, size=2)]))
+    num = np.real(np.poly(rng.uniform(-0.5, 0.5, size=2)))
+    num = num * (tm_j * DT / Y_SCALE / (1 - p)) * np.polyval(den, 1.0) / np.polyval(num, 1.0)
+    a = np.zeros(order + 1)
+    b = np.zeros(order)
+    a[: len(num)] = num
+    b[: len(den) - 1] = den[1:]
+    a[len(num):] += rng.normal(0, 1e-4, size=order + 1 - len(num))
+    return a, b
+
+
+def loop_sequence(seed, n=150):
+    """Random loops, many unstable, with the cases that take the other branches mixed in:
+    repeated inputs (cached answer), no model, zero gains, wrong-sign and unstable models, and
+    models whose loop no factor stabilises."""
+    rng = np.random.default_rng(seed)
+    seq = []
+    for k in range(n):
+        a, b = random_model(rng)
+        kp = rng.uniform(0, 5) * rng.choice([1, 20, 200, 2000])
+        ki = rng.uniform(0, 1) * rng.choice([0.0, 0.1, 1, 10])
+        kd = rng.uniform(0, 1) * rng.choice([0, 1, 50])
+        kind = k % 10
+        if kind == 3:
+            a = -a  # wrong-sign DC gain: model unusable
+        elif kind == 5:
+            b = np.zeros_like(b)
+            b[0] = -1.01  # open-loop unstable model
+        elif kind == 1:
+            a, b = -a, np.zeros_like(b)  # pole at 1.0005, negative gain: no factor
+            b[0] = -1.0005  # stabilises the loop (infeasible, the HF gain is held)
+        elif kind == 7 and seq:
+            seq.append(seq[-1])  # frozen tuner and identifier: the same inputs again
+            continue
+        seq.append((kp, ki, kd, a, b, kind != 9 or k % 20 != 9))
+    seq.insert(5, (0.0, 0.0, 0.0, seq[0][3], seq[0][4], True))
+    return seq
+
+
+def run_amortised(sup, args):
+    sup.start(*args)
+    slices = 0
+    while True:
+        slices += 1
+        s = sup.work()
+        if s is not None:
+            return s, slices
+        assert sup.in_progress
+
+
+@pytest.mark.parametrize("k", [1, 3, 4, 16])
+def test_slices_give_the_same_factors_as_check(k):
+    ref = GainSupervisor(params(), DT)
+    sliced = GainSupervisor(params(), DT, factors_per_slice=k)
+    bound = 3 + math.ceil(len(ref._ladder) / k) + 2 * math.ceil(8 / k)
+    kinds = {"intervened": 0, "infeasible": 0, "invalid": 0, "bisected": 0}
+    for args in loop_sequence(21):
+        s_ref = ref.check(*args)
+        s, slices = run_amortised(sliced, args)
+        assert s == s_ref, args[:3]
+        assert slices <= bound
+        assert not sliced.in_progress
+        assert (sliced.feasible, sliced.model_valid) == (ref.feasible, ref.model_valid)
+        assert sliced.last == ref.last
+        assert sliced.interventions == ref.interventions
+        kinds["intervened"] += s < 1
+        kinds["infeasible"] += not ref.feasible and ref.model_valid
+        kinds["invalid"] += not ref.model_valid
+        kinds["bisected"] += s not in ref._ladder.tolist()
+    assert kinds["intervened"] >= 30 and kinds["bisected"] >= 15
+    assert kinds["invalid"] >= 20 and kinds["infeasible"] >= 1
+
+
+def test_compiled_check_decides_as_the_numpy_reference():
+    new = GainSupervisor(params(), DT)
+    old = GainSupervisor(params(), DT)
+    intervened = 0
+    for seed in (1, 2, 3):
+        for args in loop_sequence(seed):
+            s_new = new.check(*args)
+            s_old = old.check_reference(*args)
+            assert s_new == s_old, args[:3]
+            assert (new.feasible, new.model_valid) == (old.feasible, old.model_valid)
+            assert new.last.keys() == old.last.keys()
+            # figures: the frequency response is summed in another order (rounding, amplified
+            # by the cancellation of (1 - q) B(q) near z = 1); the decisions are identical
+            for key, v in old.last.items():
+                assert new.last[key] == pytest.approx(v, rel=1e-6, abs=1e-12), key
+            intervened += s_new < 1
+    assert new.interventions == old.interventions == intervened
+    assert intervened >= 60
+
+
+def test_compiled_evaluation_matches_the_reference_figures():
+    rng = np.random.default_rng(4)
+    sup = GainSupervisor(params(), DT)
+    scales = np.r_[1.0, np.geomspace(0.5, 1e-3, 12)]
+    unstable = 0
+    for _ in range(40):
+        a, b = random_model(rng)
+        gains = (rng.uniform(0, 5000), rng.uniform(0, 10), rng.uniform(0, 50))
+        got = sup.evaluate(*gains, a, b, scales)
+        exp = sup.evaluate(*gains, a, b, scales, reference=True)
+        for g, e in zip(got, exp, strict=True):
+            assert (g["stable"], g["ok"], g["scale"]) == (e["stable"], e["ok"], e["scale"])
+            for key in ("gm_db", "pm_deg", "ms"):
+                assert g[key] == pytest.approx(e[key], rel=1e-6), key
+            unstable += not e["stable"]
+    assert unstable >= 20
+
+
+def test_compiled_schur_cohn_matches_the_python_recursion():
+    rng = np.random.default_rng(9)
+    work = np.zeros((2, 16))
+    results = []
+    for _ in range(500):
+        n = int(rng.integers(1, 15))
+        p = rng.normal(size=n + 1) * rng.choice([0.1, 1.0, 10.0], size=n + 1)
+        p[0] = 1.0 if rng.random() < 0.9 else 0.0
+        work[0, : n + 1] = p
+        got = schur_one_nb(work[0], n + 1, work[1])
+        assert got == _schur_one(p.tolist())
+        results.append(got)
+    assert 20 < sum(results) < 480
+
+
+def test_compiled_model_test_and_candidates_match_the_reference():
+    rng = np.random.default_rng(12)
+    sup = GainSupervisor(params(), DT)
+    verdicts = []
+    for k in range(300):
+        a, b = random_model(rng)
+        if k % 3 == 0:
+            a = -a
+        if k % 4 == 0:
+            b = b + rng.normal(0, 0.3, size=b.size)
+        if k % 25 == 0:
+            a = np.zeros_like(a) if k % 50 == 0 else a * np.inf
+        got = sup.model_ok(a, b)
+        assert got == sup._model_ok_reference(a, b)
+        verdicts.append(got)
+    assert 30 < sum(verdicts) < 270
+    out = np.zeros(8)
+    for lo, hi in [(0.5, 1.0), (1e-3, 2e-3), (0.1234, 0.1234), (0.25, 0.2500000001)]:
+        bisection_candidates_nb(lo, hi, out)
+        assert out.tolist() == np.linspace(lo, hi, 10)[1:-1].tolist()
+
+
+def test_work_needs_a_started_check_and_cancel_drops_it():
+    sup = GainSupervisor(params(), DT, factors_per_slice=2)
+    with pytest.raises(RuntimeError, match="no check in progress"):
+        sup.work()
+    a, b = random_model(np.random.default_rng(0))
+    sup.start(50000.0, 2.0, 40.0, a, b, True)
+    assert sup.work() is None and sup.in_progress
+    with pytest.raises(RuntimeError, match="in progress"):
+        sup.evaluate(1.0, 0.0, 0.0, a, b, [1.0])
+    sup.cancel()
+    assert not sup.in_progress and sup.interventions == 0
+    # the check restarted from scratch gives the synchronous answer
+    s, _ = run_amortised(sup, (50000.0, 2.0, 40.0, a, b, True))
+    assert s == GainSupervisor(params(), DT).check(50000.0, 2.0, 40.0, a, b, True) < 1.0
+    with pytest.raises(ValueError, match="factors_per_slice"):
+        GainSupervisor(params(), DT, factors_per_slice=0)
+
+
+# ------------------------------------------------------------------------- controller hook
+RATE_HZ = 50.0
+PERIOD = int(round(1.0 / (RATE_HZ * DT)))
+
+
+def hooked_controller(kp=50000.0, rate_hz=RATE_HZ):
+    """One elevation axis with fixed gains far past the stability limit of a preset, frozen
+    identified model (ready from the first step), supervisor at 50 Hz."""
+    p = AxisParams.elevation(
+        supervisor_enabled=True, supervisor_rate_hz=rate_hz, tuner_enabled=False, pid_kp=kp,
+        pid_ki=2.0, pid_kd=40.0, ident_train=False, ident_ready_threshold=1e9,
+        ident_ready_min_train_s=0.0, friction_enabled=False)
+    c = MultiAxisController({"elevation": p}, dt=DT)
+    a, b = random_model(np.random.default_rng(8), order=p.ident_order)
+    w = c.state["elevation"]["i_w"]
+    r = p.ident_order
+    w[: r + 1] = a
+    w[r + 1: 2 * r + 1] = b
+    return c, p, a, b
+
+
+def _meas(fb=0.0):
+    m = np.zeros((1, 5))
+    m[0] = (0.0, fb, 0.0, 9.81, 0.0)
+    return m
+
+
+def _sig(c, name):
+    return c.signals[0][c.signal_names["elevation"].index(name)]
+
+
+def test_hook_writes_the_checked_factor_within_the_bound():
+    c, p, a, b = hooked_controller()
+    expected = GainSupervisor(p, DT).check(p.pid_kp, p.pid_ki, p.pid_kd, a, b, True)
+    assert expected < 0.1
+    bound = 3 + math.ceil(11 / 4) + 2 * math.ceil(8 / 4)  # slices of one intervention
+    written = None
+    for k in range(1, PERIOD + 1):
+        c.step(_meas())
+        if c.gain_scale[0] != 1.0 and written is None:
+            written = k
+            assert c.gain_scale[0] == expected
+            assert _sig(c, "supervisor_interventions") == 1
+    sup = c._supervisors[0]
+    assert written is not None and 2 <= written <= bound
+    assert written == sup.last_slices  # one slice per step, the first in the start step
+    # the next period: the same inputs, the cached answer, applied in its start step
+    c.step(_meas())
+    assert c.gain_scale[0] == expected and _sig(c, "supervisor_interventions") == 2
+    assert not sup.in_progress
+
+
+def test_hook_finishes_a_check_longer_than_its_period():
+    c, p, a, b = hooked_controller(rate_hz=500.0)  # a period of 2 steps
+    expected = GainSupervisor(p, DT).check(p.pid_kp, p.pid_ki, p.pid_kd, a, b, True)
+    c.step(_meas())
+    c.step(_meas())
+    assert c.gain_scale[0] == 1.0 and c._supervisors[0].in_progress
+    c.step(_meas())  # next period: the running check is completed first, then restarted
+    assert c.gain_scale[0] == expected < 1.0
+    assert _sig(c, "supervisor_interventions") == 2  # the restarted one: cached answer
+
+
+def test_snapshot_mid_check_restores_and_continues_identically():
+    c, p, _, _ = hooked_controller()
+    c.step(_meas(0.01))
+    assert c._supervisors[0].in_progress
+    snap = pickle.loads(pickle.dumps(c.snapshot()))
+
+    def trace(ctrl, n=3 * PERIOD):
+        out = []
+        for k in range(n):
+            u = ctrl.step(_meas(0.01 * math.sin(0.05 * k)))
+            out.append((float(ctrl.gain_scale[0]), float(u[0]),
+                        float(_sig(ctrl, "supervisor_interventions"))))
+        return out
+
+    first = trace(c)
+    assert min(g for g, _, _ in first) < 1.0
+    c.restore(snap)
+    assert trace(c) == first
+    # a restore into a fresh controller behaves the same
+    other, _, _, _ = hooked_controller()
+    other.restore(snap)
+    assert trace(other) == first
+    # reset drops a running check
+    c.restore(snap)
+    assert c._supervisors[0].in_progress
+    c.reset()
+    assert not c._supervisors[0].in_progress and c.gain_scale[0] == 1.0
