@@ -19,14 +19,15 @@ returns 1 after one evaluation; otherwise it evaluates a geometric ladder of fac
 the first passing one and refines it in two rounds of eight candidates.
 
 Amortised form: :meth:`GainSupervisor.start` begins a check and each call of
-:meth:`GainSupervisor.work` does one bounded slice of it (the model test, the frequency
-response, or at most ``factors_per_slice`` candidate factors), returning ``None`` until the
-factor is known. :meth:`GainSupervisor.check` is the synchronous form (start, then work until
-done) and returns the same factor. The per-factor numerics (Schur-Cohn recursion, crossover
-search, sensitivity peak) and the frequency response are compiled with numba; the numpy
-reference paths (:func:`schur_stable`, ``evaluate(..., reference=True)``,
-:meth:`GainSupervisor.check_reference`) are the original implementation that the tests
-cross-check against python-control and against the compiled path.
+:meth:`GainSupervisor.work` does one bounded slice of it (the model test, the loop
+polynomials, the frequency response, or at most ``factors_per_slice`` candidate factors),
+returning ``None`` until the factor is known. :meth:`GainSupervisor.check` is the
+synchronous form (start, then work until done) and returns the same factor. The per-factor
+numerics (Schur-Cohn recursion, crossover search, sensitivity peak) and the frequency
+response are compiled with numba; the numpy reference paths (:func:`schur_stable`,
+``evaluate(..., reference=True)``, :meth:`GainSupervisor.check_reference`) are the original
+implementation that the tests cross-check against python-control and against the compiled
+path.
 
 Conventions and deviations (written down here as the project asks):
 
@@ -331,7 +332,7 @@ class GainSupervisor:
         Reads ``supervisor_gain_margin_db`` (default 6 dB), ``supervisor_phase_margin_deg``
         (default 30 deg) and, when present, ``supervisor_min_scale`` (default 1e-3),
         ``supervisor_max_ms`` (sensitivity peak limit, default none), ``ident_delay``
-        (samples between the command written and the identifier's ``u(k)``, default 0) and
+        (samples between the command written and the identifier's ``u(k)``, default 1) and
         ``pid_error_scale`` (factor between the loop's rate error and the PID's error input,
         default 1).
     dt : float
