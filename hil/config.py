@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 from difflib import get_close_matches
 from typing import Any
 
+from cosim.config import _MISSING, check_keys, get_bool, get_number, get_str, get_table
 from cosim.errors import ConfigError
 
 BOARDS = ("virtual", "nidaqmx", "comedi", "labjack")
@@ -51,21 +52,16 @@ DIRECTIONS = ("in", "out", "difference")
 # ----------------------------------------------------------------------------- helpers
 
 
+# The bench's tables are checked with the scenario config's own helpers, so key paths,
+# did-you-mean hints and messages read the same in every section of a config.
+
+
 def _unknown_keys(table: dict, allowed: tuple[str, ...], path: str) -> None:
-    for key in table:
-        if key not in allowed:
-            close = get_close_matches(key, allowed, n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ConfigError(
-                f"{path}.{key}", f"unknown key{hint}; allowed: {', '.join(allowed)}"
-            )
+    check_keys(table, allowed, path)
 
 
 def _table(section: dict, key: str, path: str) -> dict:
-    value = section.get(key, {})
-    if not isinstance(value, dict):
-        raise ConfigError(f"{path}.{key}", f"expected a table, got {type(value).__name__}")
-    return value
+    return get_table(section, key, path)
 
 
 def _number(
@@ -79,57 +75,23 @@ def _number(
     lo_open: bool = False,
     nonzero: bool = False,
 ) -> float:
-    p = f"{path}.{key}"
-    if key not in table:
-        if default is None:
-            raise ConfigError(p, "missing required number")
-        return float(default)
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(p, f"expected a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(p, f"expected a finite number, got {value!r}")
+    value = float(get_number(table, key, path, _MISSING if default is None else default,
+                             minimum=lo, exclusive_min=lo_open, maximum=hi))
     if nonzero and value == 0.0:
-        raise ConfigError(p, "must not be zero")
-    if lo is not None and (value <= lo if lo_open else value < lo):
-        raise ConfigError(p, f"must be {'>' if lo_open else '>='} {lo:g}, got {value:g}")
-    if hi is not None and value > hi:
-        raise ConfigError(p, f"must be <= {hi:g}, got {value:g}")
+        raise ConfigError(f"{path}.{key}", "must not be zero")
     return value
 
 
 def _int(table: dict, key: str, path: str, default: int, *, lo: int, hi: int) -> int:
-    p = f"{path}.{key}"
-    value = table.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ConfigError(p, f"expected an integer, got {value!r}")
-    if not lo <= value <= hi:
-        raise ConfigError(p, f"must be in [{lo}, {hi}], got {value}")
-    return value
+    return get_number(table, key, path, default, minimum=lo, maximum=hi, integer=True)
 
 
 def _bool(table: dict, key: str, path: str, default: bool) -> bool:
-    value = table.get(key, default)
-    if not isinstance(value, bool):
-        raise ConfigError(f"{path}.{key}", f"expected true or false, got {value!r}")
-    return value
+    return get_bool(table, key, path, default)
 
 
 def _str(table: dict, key: str, path: str, default: str | None = None, choices=None) -> str:
-    p = f"{path}.{key}"
-    if key not in table:
-        if default is None:
-            raise ConfigError(p, "missing required string")
-        return default
-    value = table[key]
-    if not isinstance(value, str):
-        raise ConfigError(p, f"expected a string, got {value!r}")
-    if choices is not None and value not in choices:
-        close = get_close_matches(value, choices, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ConfigError(p, f"{value!r} is not one of {', '.join(choices)}{hint}")
-    return value
+    return get_str(table, key, path, _MISSING if default is None else default, choices)
 
 
 def _pair(table: dict, key: str, path: str, default: tuple[float, float] | None):
