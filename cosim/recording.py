@@ -25,6 +25,7 @@ import json
 import queue
 import threading
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -286,17 +287,21 @@ def export_mat(run_dir: Path) -> Path:
     return out
 
 
-def _jsonable(x: Any) -> Any:
+def jsonable(x: Any, nonfinite: Callable[[float], Any] | None = None) -> Any:
+    """``x`` with numpy values as plain Python, ready for ``json.dumps``.
+
+    JSON has no inf or nan: a non-finite float becomes ``nonfinite(x)``, or None by default.
+    """
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v, nonfinite) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v, nonfinite) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist(), nonfinite)
     if isinstance(x, np.generic):
         x = x.item()
     if isinstance(x, float) and not np.isfinite(x):
-        return None
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
+        return None if nonfinite is None else nonfinite(x)
     return x
 
 
@@ -304,6 +309,6 @@ def write_summary(run_dir: Path, summary: dict) -> Path:
     """Write ``summary.json`` atomically (a kill never leaves half a file)."""
     run_dir = Path(run_dir)
     tmp = run_dir / (SUMMARY_FILE + ".tmp")
-    tmp.write_text(json.dumps(_jsonable(summary), indent=2))
+    tmp.write_text(json.dumps(jsonable(summary), indent=2))
     tmp.replace(run_dir / SUMMARY_FILE)
     return run_dir / SUMMARY_FILE

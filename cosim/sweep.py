@@ -38,6 +38,7 @@ from typing import Any
 
 from cosim.config import check_keys, get_number, get_str, load_toml
 from cosim.errors import ConfigError
+from cosim.recording import jsonable
 
 SWEEP_KEYS = ("title", "base", "stop_time_s", "repeats", "metric", "unstable_above_mrad",
               "set", "grid")
@@ -301,7 +302,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
         "runs": len(points), "finished": len(rows), "wall_s": time.perf_counter() - t0,
         "rows": rows,
     }
-    (out_dir / SUMMARY_FILE).write_text(json.dumps(result, indent=2, default=float))
+    (out_dir / SUMMARY_FILE).write_text(json.dumps(jsonable(result), indent=2))
     if rows and len(sweep.keys) <= 2:
         result["plot"] = str(plot_sweep(result, out_dir))
     return result

@@ -32,6 +32,7 @@ from cosim.analysis.run import (
     table_rows,
     trajectory_summary,
 )
+from cosim.recording import jsonable
 from cosim.sensitivity import SensorErrors, sensitivity_series
 
 #: operating point of the frequency-response experiment per axis (built-in plant)
@@ -42,19 +43,8 @@ EXPERIMENT_DEFAULTS = {
 
 
 def _clean(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
-    if isinstance(x, np.bool_ | bool):
-        return bool(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, float | np.floating):
-        return _jsonable(float(x))
-    return x
+    """JSON-ready; infinite margins are kept as the strings "inf" / "-inf" (and "nan")."""
+    return jsonable(x, nonfinite=_jsonable)
 
 
 def measure_for_run(run, axis: str, *, amplitude: float = 0.1, periods: int = 3) -> tuple:
