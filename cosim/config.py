@@ -636,7 +636,8 @@ def _toml_key(k: str) -> str:
     return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else '"' + k.replace('"', '\\"') + '"'
 
 
-def _toml_value(v: Any) -> str:
+def toml_value(v: Any) -> str:
+    """One value in TOML syntax (also the form `--set` takes)."""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, int):
@@ -650,9 +651,9 @@ def _toml_value(v: Any) -> str:
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
     if isinstance(v, list | tuple):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()
+        return "{" + ", ".join(f"{_toml_key(k)} = {toml_value(x)}" for k, x in v.items()
                                if x is not None) + "}"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
@@ -670,7 +671,7 @@ def dumps_toml(data: dict) -> str:
         if prefix and (scalars or not (subs or arrays)):
             lines.append(f"\n[{prefix}]")
         for k, v in scalars:
-            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+            lines.append(f"{_toml_key(k)} = {toml_value(v)}")
         for k, v in subs:
             table(v, f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k))
         for k, v in arrays:
@@ -679,7 +680,7 @@ def dumps_toml(data: dict) -> str:
                 lines.append(f"\n[[{name}]]")
                 for ik, iv in item.items():
                     if iv is not None:
-                        lines.append(f"{_toml_key(ik)} = {_toml_value(iv)}")
+                        lines.append(f"{_toml_key(ik)} = {toml_value(iv)}")
 
     table(data, "")
     return "\n".join(lines).lstrip("\n") + "\n"

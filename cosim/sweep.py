@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cosim.config import check_keys, get_number, get_str, load_toml
+from cosim.config import check_keys, get_number, get_str, load_toml, toml_value
 from cosim.errors import ConfigError
 from cosim.recording import jsonable
 
@@ -76,14 +76,6 @@ class Sweep:
         return out
 
 
-def _toml_literal(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)
-    return repr(v)
-
-
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file; errors name the key path like scenario configs do."""
     path = Path(path)
@@ -121,7 +113,7 @@ def load_sweep(path: str | Path) -> Sweep:
 def point_overrides(sweep: Sweep, point: dict, base_seed: int) -> list[str]:
     """The ``--set`` overrides of one run."""
     items = {**sweep.fixed, **point["values"]}
-    sets = [f"{k}={_toml_literal(v)}" for k, v in items.items()]
+    sets = [f"{k}={toml_value(v)}" for k, v in items.items()]
     sets.append(f"simulation.seed={base_seed + point['trial']}")
     return [*LEAN, *sets]
 
@@ -266,7 +258,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     # check the base and every override once here, before any worker starts
-    base_cfg = C.load(sweep.base, [f"{k}={_toml_literal(v)}" for k, v in sweep.fixed.items()],
+    base_cfg = C.load(sweep.base, [f"{k}={toml_value(v)}" for k, v in sweep.fixed.items()],
                       sweep.stop_time_s)
     seed = base_cfg["simulation"]["seed"] if base_seed is None else base_seed
     points = sweep.points()
