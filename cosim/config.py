@@ -14,17 +14,25 @@ tuner] eta = 0.025`` -> ``AxisParams.tuner_eta``), ``[command.<axis>]``, ``[[eve
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
-import re
-import tomllib
 from collections.abc import Iterable
-from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
 
 from cosim.errors import ConfigError
+from cosim.tomlio import apply_overrides, load_toml
+from cosim.validation import (
+    check_keys,
+    check_like,
+    did_you_mean,
+    get_bool,
+    get_number,
+    get_str,
+    get_table,
+    join_path,
+    type_name,
+)
 
 AXES = ("elevation", "traverse")
 #: AxisParams field prefixes that become nested tables
@@ -59,182 +67,6 @@ DEG = math.pi / 180.0
 
 
 # --------------------------------------------------------------------------------------------
-# small helpers
-
-
-def did_you_mean(key: str, candidates: Iterable[str]) -> str:
-    close = get_close_matches(key, list(candidates), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
-def _type_name(v: Any) -> str:
-    if isinstance(v, bool):
-        return f"boolean {str(v).lower()}"
-    if isinstance(v, int):
-        return f"integer {v}"
-    if isinstance(v, float):
-        return f"number {v:g}"
-    if isinstance(v, str):
-        return f"string {v!r}"
-    if isinstance(v, dict):
-        return "a table"
-    if isinstance(v, list):
-        return "an array"
-    return type(v).__name__
-
-
-def _join(path: str, key: str | int) -> str:
-    return f"{path}[{key}]" if isinstance(key, int) else (f"{path}.{key}" if path else key)
-
-
-def check_keys(table: dict, allowed: Iterable[str], path: str) -> None:
-    allowed = list(allowed)
-    for key in table:
-        if key not in allowed:
-            raise ConfigError(
-                _join(path, key),
-                f"unknown key{did_you_mean(key, allowed)}; expected one of: "
-                + ", ".join(sorted(allowed)),
-            )
-
-
-def get_table(cfg: dict, key: str, path: str, required: bool = False) -> dict:
-    if key not in cfg:
-        if required:
-            raise ConfigError(_join(path, key), "missing table: expected a table")
-        return {}
-    v = cfg[key]
-    if not isinstance(v, dict):
-        raise ConfigError(_join(path, key), f"expected a table, found {_type_name(v)}")
-    return v
-
-
-_MISSING = object()
-
-
-def get_number(t: dict, key: str, path: str, default: Any = _MISSING, *, minimum=None,
-               exclusive_min: bool = False, maximum=None, integer: bool = False):
-    p = _join(path, key)
-    if key not in t:
-        if default is _MISSING:
-            kind = "an integer" if integer else "a number"
-            raise ConfigError(p, f"missing key: expected {kind}")
-        return default
-    v = t[key]
-    kind = "an integer" if integer else "a number"
-    if isinstance(v, bool) or not isinstance(v, int | float) or (integer and
-                                                                  not isinstance(v, int)):
-        raise ConfigError(p, f"expected {kind}, found {_type_name(v)}")
-    if not integer:
-        v = float(v)
-        if not math.isfinite(v):
-            raise ConfigError(p, f"expected a finite number, found {v}")
-    if minimum is not None:
-        if exclusive_min and not v > minimum:
-            raise ConfigError(p, f"expected {kind} > {minimum:g}, found {v:g}")
-        if not exclusive_min and not v >= minimum:
-            raise ConfigError(p, f"expected {kind} >= {minimum:g}, found {v:g}")
-    if maximum is not None and v > maximum:
-        raise ConfigError(p, f"expected {kind} <= {maximum:g}, found {v:g}")
-    return v
-
-
-def get_bool(t: dict, key: str, path: str, default: Any = _MISSING) -> bool:
-    p = _join(path, key)
-    if key not in t:
-        if default is _MISSING:
-            raise ConfigError(p, "missing key: expected a boolean")
-        return default
-    v = t[key]
-    if not isinstance(v, bool):
-        raise ConfigError(p, f"expected a boolean (true/false), found {_type_name(v)}")
-    return v
-
-
-def get_str(t: dict, key: str, path: str, default: Any = _MISSING, choices=None) -> str:
-    p = _join(path, key)
-    if key not in t:
-        if default is _MISSING:
-            raise ConfigError(p, "missing key: expected a string")
-        return default
-    v = t[key]
-    if not isinstance(v, str):
-        raise ConfigError(p, f"expected a string, found {_type_name(v)}")
-    if choices is not None and v not in choices:
-        raise ConfigError(
-            p, f"expected one of {', '.join(repr(c) for c in choices)}, found {v!r}"
-            f"{did_you_mean(v, choices)}"
-        )
-    return v
-
-
-# --------------------------------------------------------------------------------------------
-# loading and overrides
-
-
-def load_toml(path: str | Path) -> dict:
-    """Parse a TOML file; syntax errors become ConfigError with the line and column."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError("", f"config file {str(path)!r} not found") from None
-    except OSError as exc:
-        raise ConfigError("", f"cannot read config file {str(path)!r}: {exc}") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("", f"{path.name}: invalid TOML: {exc}") from None
-
-
-def parse_override(item: str) -> tuple[list[str | int], Any]:
-    """``"a.b.c=value"`` -> (["a", "b", "c"], value); the value is read as TOML, else string."""
-    if "=" not in item:
-        raise ConfigError("--set", f"expected key.path=value, found {item!r}")
-    key, raw = item.split("=", 1)
-    key = key.strip()
-    if not key or not re.fullmatch(r"[A-Za-z0-9_\-.\[\]]+", key):
-        raise ConfigError("--set", f"expected a dotted key path before '=', found {key!r}")
-    try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw.strip()
-    parts: list[str | int] = []
-    for part in re.split(r"\.|\[|\]", key):
-        if part == "":
-            continue
-        parts.append(int(part) if part.isdigit() else part)
-    return parts, value
-
-
-def apply_overrides(cfg: dict, overrides: Iterable[str]) -> dict:
-    """Apply ``--set key.path=value`` items (list items by index: ``events.0.value=3``)."""
-    cfg = copy.deepcopy(cfg)
-    for item in overrides or ():
-        parts, value = parse_override(item)
-        node: Any = cfg
-        path = ""
-        for part in parts[:-1]:
-            path = _join(path, part)
-            if isinstance(node, list):
-                if not isinstance(part, int) or part >= len(node):
-                    raise ConfigError(path, f"--set: no list item {part!r}")
-                node = node[part]
-            else:
-                if isinstance(part, int):
-                    raise ConfigError(path, "--set: not a list")
-                node = node.setdefault(part, {})
-                if not isinstance(node, dict | list):
-                    raise ConfigError(path, f"--set: expected a table, found {_type_name(node)}")
-        last = parts[-1]
-        if isinstance(node, list):
-            if not isinstance(last, int) or last >= len(node):
-                raise ConfigError(_join(path, last), "--set: no such list item")
-        node[last] = value
-    return cfg
-
-
-# --------------------------------------------------------------------------------------------
 # controller parameters
 
 
@@ -266,32 +98,6 @@ def _split_field(name: str) -> tuple[str | None, str]:
     return None, name
 
 
-def _check_param_value(name: str, value: Any, default: Any, path: str) -> Any:
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ConfigError(path, f"expected a boolean, found {_type_name(value)}")
-        return value
-    if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(path, f"expected an integer, found {_type_name(value)}")
-        return value
-    if isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(path, f"expected a number, found {_type_name(value)}")
-        if not math.isfinite(float(value)):
-            raise ConfigError(path, f"expected a finite number, found {value}")
-        return float(value)
-    if isinstance(default, str):
-        if not isinstance(value, str):
-            raise ConfigError(path, f"expected a string, found {_type_name(value)}")
-        return value
-    if isinstance(default, tuple | list):
-        if not isinstance(value, list):
-            raise ConfigError(path, f"expected an array, found {_type_name(value)}")
-        return tuple(value)
-    return value
-
-
 def parse_axis_params(table: dict, axis: str, path: str) -> dict[str, Any]:
     """Controller overrides of one axis: nested block tables and axis-level fields -> flat dict.
 
@@ -308,19 +114,19 @@ def parse_axis_params(table: dict, axis: str, path: str) -> dict[str, Any]:
     allowed_top = {"enabled", "mode", "from_plant"} | set(BLOCKS) | top
     check_keys(table, allowed_top | set(fields), path)
     for key, value in table.items():
-        p = _join(path, key)
+        p = join_path(path, key)
         if key in ("enabled", "mode", "from_plant"):  # from_plant: written by resolved configs
             continue
         if key in BLOCKS:
             if not isinstance(value, dict):
                 raise ConfigError(p, f"expected a table of {key} parameters, found "
-                                     f"{_type_name(value)}")
+                                     f"{type_name(value)}")
             check_keys(value, sorted(by_block[key]), p)
             for sub, v in value.items():
                 name = f"{key}_{sub}"
-                out[name] = _check_param_value(name, v, getattr(base, name), _join(p, sub))
+                out[name] = check_like(v, getattr(base, name), join_path(p, sub))
         else:  # axis-level field (torque_max_nm, sign_dydu) or a flat block field
-            out[key] = _check_param_value(key, value, getattr(base, key), p)
+            out[key] = check_like(value, getattr(base, key), p)
     return out
 
 
@@ -365,7 +171,7 @@ def _plant(cfg: dict, axes: list[str], modes: dict[str, str], base_dir: Path | N
     for k, v in params.items():
         if not isinstance(v, bool | int | float | str):
             raise ConfigError(f"plant.parameters.{k}",
-                              f"expected a number, boolean or string, found {_type_name(v)}")
+                              f"expected a number, boolean or string, found {type_name(v)}")
     out["parameters"] = dict(params)
     mapping = get_table(t, "mapping", "plant")
     check_keys(mapping, AXES, "plant.mapping")
@@ -379,11 +185,11 @@ def _plant(cfg: dict, axes: list[str], modes: dict[str, str], base_dir: Path | N
         explicit_feedback = "feedback" in m
         for k, v in m.items():
             if isinstance(v, bool) or not isinstance(v, str | int | float):
-                raise ConfigError(_join(p, k), "expected an FMU variable name (string) or a "
-                                  f"constant (number), found {_type_name(v)}")
+                raise ConfigError(join_path(p, k), "expected an FMU variable name (string) or a "
+                                  f"constant (number), found {type_name(v)}")
             if k == "u" and not isinstance(v, str):
-                raise ConfigError(_join(p, k), f"expected an FMU input name, found "
-                                  f"{_type_name(v)}")
+                raise ConfigError(join_path(p, k), f"expected an FMU input name, found "
+                                  f"{type_name(v)}")
             r[k] = float(v) if not isinstance(v, str) else v
         if not explicit_feedback:
             r["feedback"] = r["gyro"] if modes[axis] == "stab" else r["rel_rate"]
@@ -465,12 +271,12 @@ def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
     ev = cfg["events"]
     if not isinstance(ev, list):
         raise ConfigError("events", f"expected an array of tables ([[events]]), found "
-                          f"{_type_name(ev)}")
+                          f"{type_name(ev)}")
     out = []
     for i, e in enumerate(ev):
         p = f"events[{i}]"
         if not isinstance(e, dict):
-            raise ConfigError(p, f"expected a table, found {_type_name(e)}")
+            raise ConfigError(p, f"expected a table, found {type_name(e)}")
         check_keys(e, _EVENT_KEYS + _RESOLVED_EVENT_KEYS, p)
         time_s = get_number(e, "time_s", p, minimum=0)  # events after the stop never fire
         has_plant, has_ctrl = "plant" in e, "controller" in e
@@ -484,7 +290,7 @@ def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
         if has_plant:
             r["plant"] = get_str(e, "plant", p)
             if isinstance(v, bool) or not isinstance(v, int | float):
-                raise ConfigError(f"{p}.value", f"expected a number, found {_type_name(v)}")
+                raise ConfigError(f"{p}.value", f"expected a number, found {type_name(v)}")
             r["value"] = float(v)
             r["ramp_s"] = get_number(e, "ramp_s", p, 0.0, minimum=0)
         else:
@@ -506,10 +312,10 @@ def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
             if option == FREEZE_GAINS:
                 if v is not True:
                     raise ConfigError(f"{p}.value", f"expected true (freeze the gains), found "
-                                      f"{_type_name(v)}")
+                                      f"{type_name(v)}")
             else:
                 default = getattr(base_axis_params(axis), option)
-                v = _check_param_value(option, v, default, f"{p}.value")
+                v = check_like(v, default, f"{p}.value")
             r.update(controller=target, axis=axis, option=option, value=v)
         out.append(r)
     return out
@@ -522,7 +328,7 @@ def _recording(cfg: dict) -> dict:
     sig = t.get("signals", ["*"])
     if not isinstance(sig, list) or not all(isinstance(s, str) for s in sig):
         raise ConfigError(f"{p}.signals", f"expected an array of name patterns, found "
-                          f"{_type_name(sig)}")
+                          f"{type_name(sig)}")
     return {
         "every": get_number(t, "every", p, 1, minimum=1, integer=True),
         "flush_interval_s": get_number(t, "flush_interval_s", p, 1.0, minimum=0,
@@ -541,12 +347,12 @@ def _metrics(cfg: dict, stop: float) -> dict:
     wins = t.get("windows", [])
     if not isinstance(wins, list):
         raise ConfigError(f"{p}.windows", f"expected an array of tables, found "
-                          f"{_type_name(wins)}")
+                          f"{type_name(wins)}")
     out_w = []
     for i, w in enumerate(wins):
         wp = f"{p}.windows[{i}]"
         if not isinstance(w, dict):
-            raise ConfigError(wp, f"expected a table, found {_type_name(w)}")
+            raise ConfigError(wp, f"expected a table, found {type_name(w)}")
         check_keys(w, ("name", "start_s", "stop_s"), wp)
         start = get_number(w, "start_s", wp, 0.0, minimum=0)
         end = get_number(w, "stop_s", wp, stop, minimum=0)
@@ -626,64 +432,6 @@ def load(path: str | Path, overrides: Iterable[str] = (), stop_time: float | Non
     resolved["source"] = {"file": path.name, "stem": path.stem,
                           "overrides": list(overrides or ())}
     return resolved
-
-
-# --------------------------------------------------------------------------------------------
-# TOML output (the resolved config is written as TOML; tomllib only reads)
-
-
-def _toml_key(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else '"' + k.replace('"', '\\"') + '"'
-
-
-def toml_value(v: Any) -> str:
-    """One value in TOML syntax (also the form `--set` takes)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
-    if isinstance(v, list | tuple):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_key(k)} = {toml_value(x)}" for k, x in v.items()
-                               if x is not None) + "}"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def dumps_toml(data: dict) -> str:
-    """Serialize nested dicts/lists/scalars to TOML (None values are omitted)."""
-    lines: list[str] = []
-
-    def table(d: dict, prefix: str) -> None:
-        scalars = [(k, v) for k, v in d.items() if v is not None and not isinstance(v, dict)
-                   and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))]
-        subs = [(k, v) for k, v in d.items() if isinstance(v, dict)]
-        arrays = [(k, v) for k, v in d.items() if isinstance(v, list) and v
-                  and all(isinstance(x, dict) for x in v)]
-        if prefix and (scalars or not (subs or arrays)):
-            lines.append(f"\n[{prefix}]")
-        for k, v in scalars:
-            lines.append(f"{_toml_key(k)} = {toml_value(v)}")
-        for k, v in subs:
-            table(v, f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k))
-        for k, v in arrays:
-            name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
-            for item in v:
-                lines.append(f"\n[[{name}]]")
-                for ik, iv in item.items():
-                    if iv is not None:
-                        lines.append(f"{_toml_key(ik)} = {toml_value(iv)}")
-
-    table(data, "")
-    return "\n".join(lines).lstrip("\n") + "\n"
 
 
 def nest_axis_params(params: dict[str, Any]) -> dict[str, Any]:

@@ -29,7 +29,6 @@ import shutil
 from collections import deque
 from collections.abc import Sequence
 from ctypes import POINTER, byref, c_double, c_uint, c_void_p
-from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +36,7 @@ import numpy as np
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.plant import PlantBase
+from cosim.validation import closest
 
 STATUS_NAMES = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
@@ -56,15 +56,6 @@ def resolve_fmu_path(fmu: str, fmi_version: int = 2, base_dir: Path | None = Non
     if not p.is_absolute() and base_dir is not None:
         p = Path(base_dir) / p
     return p
-
-
-def closest(name: str, candidates: Sequence[str], n: int = 3) -> str:
-    """A ``(closest: 'a', 'b')`` hint for an unknown name, or an empty string."""
-    close = get_close_matches(name, list(candidates), n=n, cutoff=0.5)
-    if not close:
-        low = name.lower()
-        close = [c for c in candidates if low in c.lower() or c.lower() in low][:n]
-    return f" (closest: {', '.join(repr(c) for c in close)})" if close else ""
 
 
 class FmuVariables:
@@ -500,12 +491,12 @@ class FmuPlant(PlantBase):
         self._initialized = False
         self._cleanup_dir()
 
-    # -- compiled fast path (cosim._fastloop) --------------------------------------------------
+    # -- compiled fast path (cosim.fastpath) --------------------------------------------------
 
     def fast_context(self, frame: np.ndarray, out_slot: int, in_slot: int) -> np.ndarray | None:
-        """Addresses for :mod:`cosim._fastloop`: outputs go to ``frame[out_slot:]``, inputs are
+        """Addresses for :mod:`cosim.fastpath`: outputs go to ``frame[out_slot:]``, inputs are
         taken from ``frame[in_slot:]``. None if the fast path cannot be used."""
-        from cosim import _fastloop as F
+        from cosim import fastpath as F
 
         if self._fmu is None or not self._active or not frame.flags.c_contiguous:
             return None
@@ -525,7 +516,7 @@ class FmuPlant(PlantBase):
 
     def fast_status(self, code: int, t: float, warnings: int) -> None:
         """Turn a fast-path return code into the PlantError :meth:`advance` would raise."""
-        from cosim import _fastloop as F
+        from cosim import fastpath as F
 
         self.warnings += int(warnings)
         if code == 32:
@@ -549,4 +540,4 @@ class FmuPlant(PlantBase):
         return f"plant: {self.fmu_path.name} (FMI {self.fmi_version}.0 CS){w}"
 
 
-__all__ = ["FmuPlant", "FmuVariables", "resolve_fmu_path", "closest"]
+__all__ = ["FmuPlant", "FmuVariables", "resolve_fmu_path"]

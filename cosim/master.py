@@ -30,7 +30,6 @@ signals (a few NumPy slice copies and one gather).
 from __future__ import annotations
 
 import signal
-import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -39,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import PlantError
+from cosim.interrupts import StopSignals
 
 
 @dataclass
@@ -195,7 +195,7 @@ class Master:
         self.recorded_names = [names[i] for i in self.record_columns]
         self._stop = [False]
         self._interrupt: str | None = None
-        #: use the compiled FMU glue (cosim._fastloop) when the plant offers it
+        #: use the compiled FMU glue (cosim.fastpath) when the plant offers it
         self.use_fast_path = True
 
     # -- events ---------------------------------------------------------------------------------
@@ -300,22 +300,16 @@ class Master:
         self._done = 0
         self._row = self.recorder.row if self.recorder is not None else 0
 
-        old_handlers = {}
-        if threading.current_thread() is threading.main_thread():
-            for s in (signal.SIGINT, signal.SIGTERM):
-                try:
-                    old_handlers[s] = signal.signal(s, self._on_signal)
-                except (ValueError, OSError):
-                    pass
+        signals = StopSignals(self._on_signal).install()
 
         status, error = "completed", None
         fast = False
-        from cosim import _fastloop
+        from cosim import fastpath
 
         warm_up_s = activate_s = 0.0
         wall0 = time.perf_counter()
         try:
-            _fastloop.warm_up((getattr(plant, "fmi_version", 2),))
+            fastpath.warm_up((getattr(plant, "fmi_version", 2),))
             self._warm_controller()
             warm_up_s = time.perf_counter() - wall0
             wall0 += warm_up_s
@@ -357,11 +351,7 @@ class Master:
                 try:
                     plant.close()
                 finally:
-                    for s, hnd in old_handlers.items():
-                        try:
-                            signal.signal(s, hnd)
-                        except (ValueError, OSError):
-                            pass
+                    signals.restore()
                     if rec is not None:
                         rec.close()
                     if self.progress is not None:
@@ -430,8 +420,8 @@ class Master:
         self._next_ev = self.events[0].step if self.events else -1
 
     def _loop_fast(self, ctx: np.ndarray) -> str:
-        """Periods with the compiled glue of :mod:`cosim._fastloop` (FMU plants)."""
-        from cosim import _fastloop as F
+        """Periods with the compiled glue of :mod:`cosim.fastpath` (FMU plants)."""
+        from cosim import fastpath as F
 
         plant, ctrl = self.plant, self.controller
         post = F.post_fmi2 if getattr(plant, "fmi_version", 2) == 2 else F.post_fmi3
@@ -515,7 +505,7 @@ class Master:
 
     def _loop_generic(self) -> str:
         """Periods through the Plant protocol's read / write / advance (any plant)."""
-        from cosim import _fastloop as F
+        from cosim import fastpath as F
 
         plant, ctrl = self.plant, self.controller
         self._setup_recording()
@@ -536,7 +526,7 @@ class Master:
         every = self.record_every
         ctrl_step = ctrl.step
         read, write, advance = plant.read, plant.write, plant.advance
-        gather, record_fn = F.gather, F._record
+        gather, record_fn = F.gather, F.store_sample
         perf = time.perf_counter
         stop = self._stop
         t_pl = t_ct = t_rc = 0.0

@@ -93,10 +93,9 @@ def load_plant(
     """Build a plant of the registered ``kind`` from its config ``section``."""
     kinds = plant_kinds()
     if kind not in kinds:
-        from difflib import get_close_matches
+        from cosim.validation import did_you_mean
 
-        close = get_close_matches(kind, kinds, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        hint = did_you_mean(kind, kinds)
         raise ConfigError(
             path, f"unknown plant kind {kind!r}{hint}; registered: {', '.join(sorted(kinds))}"
         )

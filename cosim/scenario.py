@@ -29,6 +29,7 @@ from cosim.master import Event, Master, MasterResult
 from cosim.plant import load_plant
 from cosim.recording import CONFIG_FILE, Recorder, export_csv, export_mat, write_summary
 from cosim.signals import command as make_command
+from cosim.tomlio import dumps_toml
 
 
 @dataclass
@@ -285,7 +286,7 @@ def run(cfg: dict, run_dir: Path, *, progress: bool = True, plots: bool | None =
         cols = select_columns(master.column_names, rec_cfg["signals"])
         master.record_columns = np.asarray(cols, dtype=np.intp)
         master.recorded_names = [master.column_names[i] for i in cols]
-        (run_dir / CONFIG_FILE).write_text(C.dumps_toml(prep.resolved))
+        (run_dir / CONFIG_FILE).write_text(dumps_toml(prep.resolved))
         chunk = max(1, int(round(rec_cfg["flush_interval_s"] * rate / every)))
         rec = Recorder(run_dir, master.recorded_names, chunk_rows=chunk,
                        sample_dt=every / rate,

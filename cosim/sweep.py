@@ -36,9 +36,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from cosim.config import check_keys, get_number, get_str, load_toml, toml_value
 from cosim.errors import ConfigError
 from cosim.recording import jsonable
+from cosim.tomlio import load_toml, toml_value
+from cosim.validation import check_keys, get_number, get_str
 
 SWEEP_KEYS = ("title", "base", "stop_time_s", "repeats", "metric", "unstable_above_mrad",
               "set", "grid")

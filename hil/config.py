@@ -37,11 +37,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from difflib import get_close_matches
 from typing import Any
 
-from cosim.config import _MISSING, check_keys, get_bool, get_number, get_str, get_table
 from cosim.errors import ConfigError
+from cosim.validation import (
+    MISSING,
+    check_keys,
+    did_you_mean,
+    get_bool,
+    get_number,
+    get_str,
+    get_table,
+)
 
 BOARDS = ("virtual", "nidaqmx", "comedi", "labjack")
 OVERRUN_POLICIES = ("count", "warn", "stop")
@@ -75,7 +82,7 @@ def _number(
     lo_open: bool = False,
     nonzero: bool = False,
 ) -> float:
-    value = float(get_number(table, key, path, _MISSING if default is None else default,
+    value = float(get_number(table, key, path, MISSING if default is None else default,
                              minimum=lo, exclusive_min=lo_open, maximum=hi))
     if nonzero and value == 0.0:
         raise ConfigError(f"{path}.{key}", "must not be zero")
@@ -91,7 +98,7 @@ def _bool(table: dict, key: str, path: str, default: bool) -> bool:
 
 
 def _str(table: dict, key: str, path: str, default: str | None = None, choices=None) -> str:
-    return get_str(table, key, path, _MISSING if default is None else default, choices)
+    return get_str(table, key, path, MISSING if default is None else default, choices)
 
 
 def _pair(table: dict, key: str, path: str, default: tuple[float, float] | None):
@@ -365,8 +372,7 @@ def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 100
         if c.direction == "difference":
             for n in c.of:
                 if n not in inputs:
-                    close = get_close_matches(n, sorted(inputs), n=1)
-                    hint = f" (did you mean {close[0]!r}?)" if close else ""
+                    hint = did_you_mean(n, sorted(inputs))
                     raise ConfigError(f"{path}.channels.{c.name}.of",
                                       f"{n!r} is not an input channel{hint}")
     if not any(c.direction == "out" for c in channels):

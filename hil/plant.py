@@ -22,7 +22,6 @@ import json
 import math
 import signal
 import sys
-import threading
 import time
 import warnings
 from pathlib import Path
@@ -31,10 +30,11 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ConfigError, CosimError, PlantConfigError, PlantError, PlantFault
+from cosim.interrupts import StopSignals
 from cosim.plant import PlantBase
+from hil.board_kernels import read_kernel, warm_up, write_kernel
 from hil.boards.base import Board, PhysicalChannel
 from hil.config import BenchConfig, parse_bench_config
-from hil.kernels import read_kernel, warm_up, write_kernel
 from hil.rt import Pacer, RealtimeState, TimingLog, enter_realtime, leave_realtime
 from hil.safety import FaultCheck, FaultLatch, OutputLimiter, SensorSanity
 from hil.timing import format_report, plot_histogram, timing_summary
@@ -138,7 +138,7 @@ class BoardPlant(PlantBase):
         self.fault: str | None = None
         self.stop_reason: str | None = None
         self.rt_state: RealtimeState | None = None
-        self._old_handlers: dict[int, Any] = {}
+        self._signals = StopSignals(self._on_signal)
         self._written_files = False
         self._summary_cache: dict | None = None
 
@@ -203,7 +203,7 @@ class BoardPlant(PlantBase):
         warm_up()
         self.board.write_safe()
         self.rt_state = enter_realtime(self.cfg.realtime)
-        self._install_signal_handlers()
+        self._signals.install()
         self.active = True
         self.board.start()  # last: a board with a watchdog expects commands from now on
         now = time.monotonic_ns()
@@ -339,7 +339,7 @@ class BoardPlant(PlantBase):
             pass
         if self.rt_state is not None:
             leave_realtime(self.rt_state)
-        self._restore_signal_handlers()
+        self._signals.restore()
         self.active = False
 
     def close(self) -> None:
@@ -472,28 +472,8 @@ class BoardPlant(PlantBase):
         self._safe_now()
         self._stopping = True
         self.stop_reason = f"signal {signal.Signals(signum).name}"
-        old = self._old_handlers.get(signum)
-        if callable(old) and old is not signal.default_int_handler:
-            old(signum, frame)
-            return
-        raise KeyboardInterrupt(self.stop_reason)
-
-    def _install_signal_handlers(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                self._old_handlers[sig] = signal.signal(sig, self._on_signal)
-            except (ValueError, OSError):
-                pass
-
-    def _restore_signal_handlers(self) -> None:
-        for sig, old in self._old_handlers.items():
-            try:
-                signal.signal(sig, old)
-            except (ValueError, OSError, TypeError):
-                pass
-        self._old_handlers.clear()
+        if not self._signals.chain(signum, frame):
+            raise KeyboardInterrupt(self.stop_reason)
 
 
 # ---------------------------------------------------------------------- factories

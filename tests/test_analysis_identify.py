@@ -8,7 +8,7 @@ import control
 import numpy as np
 import pytest
 
-from cosim.identify import (
+from cosim.freqresp import (
     DiscreteLTIPlant,
     documented_model,
     fit_figures,

@@ -9,6 +9,7 @@ import pytest
 from cosim import config as C
 from cosim.cli import main
 from cosim.errors import ConfigError
+from cosim.tomlio import dumps_toml
 
 BASE = """
 [simulation]
@@ -172,4 +173,4 @@ def test_toml_round_trip():
 
     data = {"a": 1, "b": {"c": [1.5, 2.0], "d": {"e": "x\"y", "f": True}},
             "events": [{"time_s": 1.0, "plant": "speed_kmh", "value": 30.0}]}
-    assert tomllib.loads(C.dumps_toml(data)) == data
+    assert tomllib.loads(dumps_toml(data)) == data

@@ -204,7 +204,7 @@ def test_decimated_recording(tmp_path):
 
 @pytest.fixture(scope="module")
 def test_fmu(tmp_path_factory):
-    from test_cosim_support import build_test_fmu
+    from support_fmu import build_test_fmu
 
     return build_test_fmu(tmp_path_factory.mktemp("fmu"))
 

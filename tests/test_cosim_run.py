@@ -328,7 +328,7 @@ def test_validate_verb(capsys):
 
 
 def test_third_party_fmu_path_relative_to_config(tmp_path):
-    from test_cosim_support import build_test_fmu
+    from support_fmu import build_test_fmu
 
     fmu = build_test_fmu(tmp_path / "fmus")
     cfg = _cfg(tmp_path, """

@@ -13,10 +13,10 @@ import pytest
 from cosim.errors import ConfigError, PlantConfigError, PlantError, PlantFault
 from cosim.plant import Plant, load_plant
 from hil.config import parse_bench_config
+from hil.loopback import LoopbackBoard
 from hil.plant import BoardPlant
 from hil.rt import Pacer
 from hil.safety import FaultCheck, FaultLatch, OutputLimiter, SensorSanity
-from hil.testing import LoopbackBoard
 from hil.timing import timing_summary, worst_streak
 
 RATE = 1000.0

@@ -8,7 +8,7 @@ Per analysed axis:
    margins, Ms, bandwidth, step responses;
 2. margins along the run on a time grid, with unstable / low-margin intervals;
 3. optionally the measured frequency response of the run's plant (multisine experiment on the
-   FMU, :mod:`cosim.identify`) and the plant's documented linearization ``Tmax / (J s + c)``
+   FMU, :mod:`cosim.freqresp`) and the plant's documented linearization ``Tmax / (J s + c)``
    from the FMU's parameters, with fit figures of the identified model against the measurement;
 4. the sensitivity analysis of 6.1 (6.7, 6.8) along the run.
 """
@@ -55,7 +55,7 @@ def measure_for_run(run, axis: str, *, amplitude: float = 0.1, periods: int = 3)
     Returns ``(experiment, documented_values, G_zoh)`` (the last two ``None`` when the FMU
     lacks the parameters of the documented model).
     """
-    from cosim.identify import (
+    from cosim.freqresp import (
         documented_from_plant,
         measure_frequency_response,
         multisine,
@@ -109,7 +109,7 @@ def measure_for_run(run, axis: str, *, amplitude: float = 0.1, periods: int = 3)
 
 def documented_for_run(run, axis: str):
     """``(values, G_zoh)`` of the documented linearization from the run's FMU parameters."""
-    from cosim.identify import documented_from_plant
+    from cosim.freqresp import documented_from_plant
     from cosim.plant import load_plant
 
     pc = dict(run.config.get("plant", {}) or {})
@@ -235,7 +235,7 @@ def analyze_run(
             curves.append(("documented Tmax/(J s + c), ZOH", w_id, freqresp(gd, w_id),
                            {"color": "C2", "ls": "--"}))
         if meas is not None:
-            from cosim.identify import fit_figures
+            from cosim.freqresp import fit_figures
 
             wm, gm = meas
             curves.append(("measured (multisine on the FMU)", wm, gm,

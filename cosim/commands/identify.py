@@ -50,7 +50,7 @@ def main(args: argparse.Namespace) -> int:
     import numpy as np
 
     from cosim.errors import ConfigError, PlantError
-    from cosim.identify import documented_from_plant, fit_figures, fmu_experiment
+    from cosim.freqresp import documented_from_plant, fit_figures, fmu_experiment
 
     fmu, params = "builtin", {}
     if args.config is not None:

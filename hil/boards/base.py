@@ -107,11 +107,10 @@ class Board:
 
     # ---- helpers -----------------------------------------------------------------------
     def unknown_channel(self, ch: PhysicalChannel, available) -> PlantConfigError:
-        from difflib import get_close_matches
+        from cosim.validation import did_you_mean
 
         available = list(available)
-        close = get_close_matches(ch.physical, available, n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        hint = did_you_mean(ch.physical, available)
         return PlantConfigError(
             f"{ch.path}.physical",
             f"{self.kind} board {self.device!r} has no channel {ch.physical!r}{hint}; "

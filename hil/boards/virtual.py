@@ -38,9 +38,9 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError, PlantFault
+from hil.board_kernels import dequantize_into, quantize_into
 from hil.boards.base import Board, quantize
 from hil.config import BenchConfig
-from hil.kernels import dequantize_into, quantize_into
 
 N_AI, N_AO = 16, 4
 AI_NAMES = tuple(f"ai{i}" for i in range(N_AI))
@@ -186,12 +186,11 @@ class VirtualBoard(Board):
         def check_var(name: str, want: tuple[str, ...], where: str) -> None:
             v = variables.get(name)
             if v is None or v["causality"] not in want or v["type"] != "Real":
-                from difflib import get_close_matches
+                from cosim.validation import did_you_mean
 
                 cands = [n for n, x in variables.items() if x["causality"] in want
                          and x["type"] == "Real"]
-                close = get_close_matches(name, cands, n=1)
-                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                hint = did_you_mean(name, cands)
                 raise PlantConfigError(
                     where, f"the plant FMU has no Real {'/'.join(want)} {name!r}{hint}"
                 )
@@ -373,10 +372,9 @@ class VirtualBoard(Board):
     def check_settable(self, name: str) -> str | None:
         v = self._fmu_vars.get(name)
         if v is None:
-            from difflib import get_close_matches
+            from cosim.validation import did_you_mean
 
-            close = get_close_matches(name, list(self._fmu_vars), n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            hint = did_you_mean(name, list(self._fmu_vars))
             return f"the virtual board's plant FMU has no variable {name!r}{hint}"
         if v["causality"] != "input":
             return (f"{name!r} is a {v['causality']} of the plant FMU; events on the virtual "

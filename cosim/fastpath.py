@@ -132,7 +132,7 @@ def gather(frame, ts, ix, k):
 
 
 @njit(cache=True)
-def _record(frame, ts, ix, u, buf, sig, k, row, t, record):
+def store_sample(frame, ts, ix, u, buf, sig, k, row, t, record):
     naxes = ix[0]
     nrc = ix[1]
     u0 = ix[3]
@@ -156,7 +156,7 @@ def _record(frame, ts, ix, u, buf, sig, k, row, t, record):
 @njit(cache=True)
 def post_fmi2(ctx, frame, ts, ix, u, buf, sig, k, row, t, h, record):
     """Write u, record period k, doStep, read the outputs and gather period k+1 (FMI 2)."""
-    _record(frame, ts, ix, u, buf, sig, k, row, t, record)
+    store_sample(frame, ts, ix, u, buf, sig, k, row, t, record)
     naxes = ix[0]
     fr = ctx[CTX_FRAME]
     st = _call_getset2(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
@@ -184,7 +184,7 @@ def post_fmi2(ctx, frame, ts, ix, u, buf, sig, k, row, t, h, record):
 @njit(cache=True)
 def post_fmi3(ctx, frame, ts, ix, u, buf, sig, k, row, t, h, record):
     """As :func:`post_fmi2` for FMI 3.0 (``fmi3SetFloat64`` / ``fmi3DoStep`` / ...)."""
-    _record(frame, ts, ix, u, buf, sig, k, row, t, record)
+    store_sample(frame, ts, ix, u, buf, sig, k, row, t, record)
     fr = ctx[CTX_FRAME]
     st = _call_getset3(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
                        fr + 8 * ix[3])
@@ -231,7 +231,7 @@ def warm_up(fmi_versions: tuple[int, ...] = (2, 3)) -> None:
     ts = np.zeros((2, 2))
     ix = np.zeros(16, dtype=np.int64)  # naxes = 0: nothing is touched
     gather(frame, ts, ix, 0)
-    _record(frame, ts, ix, np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), 0, 0, 0.0, False)
+    store_sample(frame, ts, ix, np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), 0, 0, 0.0, False)
     sig = (iarr, arr1, arr2, iarr, arr1, arr2, arr2, int64, int64, float64, float64, boolean)
     if 2 in fmi_versions:
         post_fmi2.compile(sig)

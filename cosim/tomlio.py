@@ -1,0 +1,136 @@
+"""TOML in and out: reading config files, ``--set`` overrides, and a small writer.
+
+``tomllib`` only reads; the resolved config of a run and the sweep variants are written by
+:func:`dumps_toml`, whose values read back to what was written.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+import tomllib
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from cosim.errors import ConfigError
+from cosim.validation import join_path, type_name
+
+__all__ = ["load_toml", "parse_override", "apply_overrides", "toml_value", "dumps_toml"]
+
+
+def load_toml(path: str | Path) -> dict:
+    """Parse a TOML file; syntax errors become ConfigError with the line and column."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError("", f"config file {str(path)!r} not found") from None
+    except OSError as exc:
+        raise ConfigError("", f"cannot read config file {str(path)!r}: {exc}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("", f"{path.name}: invalid TOML: {exc}") from None
+
+
+def parse_override(item: str) -> tuple[list[str | int], Any]:
+    """``"a.b.c=value"`` -> (["a", "b", "c"], value); the value is read as TOML, else string."""
+    if "=" not in item:
+        raise ConfigError("--set", f"expected key.path=value, found {item!r}")
+    key, raw = item.split("=", 1)
+    key = key.strip()
+    if not key or not re.fullmatch(r"[A-Za-z0-9_\-.\[\]]+", key):
+        raise ConfigError("--set", f"expected a dotted key path before '=', found {key!r}")
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw.strip()
+    parts: list[str | int] = []
+    for part in re.split(r"\.|\[|\]", key):
+        if part == "":
+            continue
+        parts.append(int(part) if part.isdigit() else part)
+    return parts, value
+
+
+def apply_overrides(cfg: dict, overrides: Iterable[str]) -> dict:
+    """Apply ``--set key.path=value`` items (list items by index: ``events.0.value=3``)."""
+    cfg = copy.deepcopy(cfg)
+    for item in overrides or ():
+        parts, value = parse_override(item)
+        node: Any = cfg
+        path = ""
+        for part in parts[:-1]:
+            path = join_path(path, part)
+            if isinstance(node, list):
+                if not isinstance(part, int) or part >= len(node):
+                    raise ConfigError(path, f"--set: no list item {part!r}")
+                node = node[part]
+            else:
+                if isinstance(part, int):
+                    raise ConfigError(path, "--set: not a list")
+                node = node.setdefault(part, {})
+                if not isinstance(node, dict | list):
+                    raise ConfigError(path, f"--set: expected a table, found {type_name(node)}")
+        last = parts[-1]
+        if isinstance(node, list):
+            if not isinstance(last, int) or last >= len(node):
+                raise ConfigError(join_path(path, last), "--set: no such list item")
+        node[last] = value
+    return cfg
+
+
+def _toml_key(k: str) -> str:
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else '"' + k.replace('"', '\\"') + '"'
+
+
+def toml_value(v: Any) -> str:
+    """One value in TOML syntax (also the form `--set` takes)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {toml_value(x)}" for k, x in v.items()
+                               if x is not None) + "}"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dumps_toml(data: dict) -> str:
+    """Serialize nested dicts/lists/scalars to TOML (None values are omitted)."""
+    lines: list[str] = []
+
+    def table(d: dict, prefix: str) -> None:
+        scalars = [(k, v) for k, v in d.items() if v is not None and not isinstance(v, dict)
+                   and not (isinstance(v, list) and v and all(isinstance(x, dict) for x in v))]
+        subs = [(k, v) for k, v in d.items() if isinstance(v, dict)]
+        arrays = [(k, v) for k, v in d.items() if isinstance(v, list) and v
+                  and all(isinstance(x, dict) for x in v)]
+        if prefix and (scalars or not (subs or arrays)):
+            lines.append(f"\n[{prefix}]")
+        for k, v in scalars:
+            lines.append(f"{_toml_key(k)} = {toml_value(v)}")
+        for k, v in subs:
+            table(v, f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k))
+        for k, v in arrays:
+            name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
+            for item in v:
+                lines.append(f"\n[[{name}]]")
+                for ik, iv in item.items():
+                    if iv is not None:
+                        lines.append(f"{_toml_key(ik)} = {toml_value(iv)}")
+
+    table(data, "")
+    return "\n".join(lines).lstrip("\n") + "\n"

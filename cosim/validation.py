@@ -1,0 +1,186 @@
+"""Checks for config tables: every error names the key path, what was expected and what was found.
+
+The scenario schema (:mod:`cosim.config`), the bench tables (:mod:`hil.config`), the sweep files
+(:mod:`cosim.sweep`), the plant factories and the live page's parameter writes all use these
+helpers, so every message reads the same: ``simulation.stop_time_s: expected a number > 0,
+found -1``, ``simulation.stop_tme_s: unknown key (did you mean 'stop_time_s'?)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from difflib import get_close_matches
+from typing import Any
+
+from cosim.errors import ConfigError
+
+__all__ = [
+    "MISSING", "suggestions", "did_you_mean", "closest", "type_name", "join_path",
+    "check_keys", "get_table", "get_number", "get_bool", "get_str", "check_like",
+]
+
+#: default for "the key is required"
+MISSING: Any = object()
+#: similarity cutoff of every suggestion (difflib ratio)
+CUTOFF = 0.5
+
+
+def suggestions(name: str, candidates: Iterable[str], n: int = 1) -> list[str]:
+    """The candidates closest to ``name``: by similarity, else by case-insensitive containment."""
+    candidates = list(candidates)
+    close = get_close_matches(name, candidates, n=n, cutoff=CUTOFF)
+    if not close:
+        low = name.lower()
+        close = [c for c in candidates if low and (low in c.lower() or c.lower() in low)][:n]
+    return close
+
+
+def did_you_mean(name: str, candidates: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest candidate, or an empty string."""
+    close = suggestions(name, candidates, 1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def closest(name: str, candidates: Sequence[str], n: int = 3) -> str:
+    """`` (closest: 'a', 'b')`` for up to ``n`` close candidates, or an empty string."""
+    close = suggestions(name, candidates, n)
+    return f" (closest: {', '.join(repr(c) for c in close)})" if close else ""
+
+
+def type_name(v: Any) -> str:
+    """What a user wrote, for "found ..." (``integer 3``, ``string 'x'``, ``a table``)."""
+    if isinstance(v, bool):
+        return f"boolean {str(v).lower()}"
+    if isinstance(v, int):
+        return f"integer {v}"
+    if isinstance(v, float):
+        return f"number {v:g}"
+    if isinstance(v, str):
+        return f"string {v!r}"
+    if isinstance(v, dict):
+        return "a table"
+    if isinstance(v, list):
+        return "an array"
+    return type(v).__name__
+
+
+def join_path(path: str, key: str | int) -> str:
+    """``plant`` + ``fmu`` -> ``plant.fmu``; ``events`` + 2 -> ``events[2]``."""
+    return f"{path}[{key}]" if isinstance(key, int) else (f"{path}.{key}" if path else key)
+
+
+def check_keys(table: dict, allowed: Iterable[str], path: str) -> None:
+    """Unknown keys are errors, with a did-you-mean and the keys that are allowed."""
+    allowed = list(allowed)
+    for key in table:
+        if key not in allowed:
+            raise ConfigError(
+                join_path(path, key),
+                f"unknown key{did_you_mean(key, allowed)}; expected one of: "
+                + ", ".join(sorted(allowed)),
+            )
+
+
+def get_table(cfg: dict, key: str, path: str, required: bool = False) -> dict:
+    """The sub-table ``key`` (``{}`` when absent and not required)."""
+    if key not in cfg:
+        if required:
+            raise ConfigError(join_path(path, key), "missing table: expected a table")
+        return {}
+    v = cfg[key]
+    if not isinstance(v, dict):
+        raise ConfigError(join_path(path, key), f"expected a table, found {type_name(v)}")
+    return v
+
+
+def get_number(t: dict, key: str, path: str, default: Any = MISSING, *, minimum=None,
+               exclusive_min: bool = False, maximum=None, integer: bool = False,
+               nonzero: bool = False):
+    """A finite number (or an integer) within the given bounds."""
+    p = join_path(path, key)
+    kind = "an integer" if integer else "a number"
+    if key not in t:
+        if default is MISSING:
+            raise ConfigError(p, f"missing key: expected {kind}")
+        return default
+    v = t[key]
+    if isinstance(v, bool) or not isinstance(v, int | float) or (integer and
+                                                                  not isinstance(v, int)):
+        raise ConfigError(p, f"expected {kind}, found {type_name(v)}")
+    if not integer:
+        v = float(v)
+        if not math.isfinite(v):
+            raise ConfigError(p, f"expected a finite number, found {v}")
+    if minimum is not None:
+        if exclusive_min and not v > minimum:
+            raise ConfigError(p, f"expected {kind} > {minimum:g}, found {v:g}")
+        if not exclusive_min and not v >= minimum:
+            raise ConfigError(p, f"expected {kind} >= {minimum:g}, found {v:g}")
+    if maximum is not None and v > maximum:
+        raise ConfigError(p, f"expected {kind} <= {maximum:g}, found {v:g}")
+    if nonzero and v == 0:
+        raise ConfigError(p, f"expected a non-zero {kind[2:].lstrip()}, found 0")
+    return v
+
+
+def get_bool(t: dict, key: str, path: str, default: Any = MISSING) -> bool:
+    """A boolean (true/false)."""
+    p = join_path(path, key)
+    if key not in t:
+        if default is MISSING:
+            raise ConfigError(p, "missing key: expected a boolean")
+        return default
+    v = t[key]
+    if not isinstance(v, bool):
+        raise ConfigError(p, f"expected a boolean (true/false), found {type_name(v)}")
+    return v
+
+
+def get_str(t: dict, key: str, path: str, default: Any = MISSING, choices=None) -> str:
+    """A string, optionally one of ``choices``."""
+    p = join_path(path, key)
+    if key not in t:
+        if default is MISSING:
+            raise ConfigError(p, "missing key: expected a string")
+        return default
+    v = t[key]
+    if not isinstance(v, str):
+        raise ConfigError(p, f"expected a string, found {type_name(v)}")
+    if choices is not None and v not in choices:
+        raise ConfigError(
+            p, f"expected one of {', '.join(repr(c) for c in choices)}, found {v!r}"
+            f"{did_you_mean(v, choices)}"
+        )
+    return v
+
+
+def check_like(value: Any, default: Any, path: str) -> Any:
+    """``value`` checked against the type of ``default`` (a dataclass field's default).
+
+    A float field takes any finite number, an integer field only integers, a switch only
+    true/false, a string field a string, a tuple field an array.
+    """
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(path, f"expected a boolean, found {type_name(value)}")
+        return value
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(path, f"expected an integer, found {type_name(value)}")
+        return value
+    if isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(path, f"expected a number, found {type_name(value)}")
+        if not math.isfinite(float(value)):
+            raise ConfigError(path, f"expected a finite number, found {value}")
+        return float(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ConfigError(path, f"expected a string, found {type_name(value)}")
+        return value
+    if isinstance(default, tuple | list):
+        if not isinstance(value, list):
+            raise ConfigError(path, f"expected an array, found {type_name(value)}")
+        return tuple(value)
+    return value
