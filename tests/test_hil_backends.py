@@ -619,3 +619,24 @@ def test_missing_vendor_library_gives_an_install_hint(monkeypatch, board, module
                    out_dir=None)
     assert hint in str(exc.value)
     assert exc.value.path == "hil.board"
+
+
+@pytest.mark.parametrize(
+    ("board", "options", "path", "text"),
+    [
+        ("nidaqmx", {"timeout_s": 0}, "hil.nidaqmx.timeout_s", "expected a number > 0, found 0"),
+        ("comedi", {"ai_subdevice": 300}, "hil.comedi.ai_subdevice",
+         "expected an integer <= 255, found 300"),
+        ("labjack", {"resolutin_index": 1}, "hil.labjack.resolutin_index",
+         "did you mean 'resolution_index'"),
+    ],
+)
+def test_vendor_options_are_checked_before_the_library_loads(monkeypatch, board, options, path,
+                                                             text):
+    for m in ("nidaqmx", "comedi", "labjack", "labjack.ljm"):
+        monkeypatch.setitem(sys.modules, m, None)  # a missing library would be the next error
+    ch = channels(in_phys="AIN0", out_phys="TDAC0") if board == "labjack" else channels()
+    with pytest.raises(ConfigError, match=text) as exc:
+        load_plant(board, {"board": board, "channels": ch, board: options}, path="hil",
+                   rate_hz=500.0, seed=0, out_dir=None)
+    assert exc.value.path == path

@@ -9,11 +9,18 @@ the same way for every backend.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from cosim.errors import PlantConfigError
+from cosim.errors import ConfigError, PlantConfigError
+from cosim.validation import MISSING, check_keys, did_you_mean, get_bool, get_number, get_str
+
+__all__ = [
+    "PhysicalChannel", "BoardOptions", "Board", "missing_driver", "quantize", "dequantize",
+]
 
 
 @dataclass(frozen=True)
@@ -26,8 +33,51 @@ class PhysicalChannel:
     path: str  # config key path, for errors
 
 
-class MissingDriver(ImportError):
-    """A vendor library is not installed; the message says how to install it."""
+class BoardOptions:
+    """A backend's option table (``[hil.nidaqmx]``, ...), read with :mod:`cosim.validation`.
+
+    Unknown keys are rejected when the reader is made; each getter returns the value or its
+    default, and a wrong one is a :class:`ConfigError` naming the key path, what was expected
+    and what was found (``hil.comedi.ai_subdevice: expected an integer <= 255, found 300``).
+
+    Parameters
+    ----------
+    table : dict
+        The raw option table.
+    allowed : iterable of str
+        Its keys.
+    path : str
+        Key path of the table (for messages).
+    """
+
+    def __init__(self, table: dict, allowed: Iterable[str], path: str):
+        check_keys(table, allowed, path)
+        self.table = table
+        self.path = path
+
+    def string(self, key: str, default: Any = MISSING, choices=None) -> str:
+        return get_str(self.table, key, self.path, default, choices)
+
+    def boolean(self, key: str, default: Any = MISSING) -> bool:
+        return get_bool(self.table, key, self.path, default)
+
+    def number(self, key: str, default: Any = MISSING, *, minimum: float | None = None,
+               exclusive_min: bool = False, maximum: float | None = None) -> float:
+        return float(get_number(self.table, key, self.path, default, minimum=minimum,
+                                exclusive_min=exclusive_min, maximum=maximum))
+
+    def integer(self, key: str, default: Any = MISSING, *, minimum: int | None = None,
+                maximum: int | None = None) -> int:
+        return get_number(self.table, key, self.path, default, minimum=minimum,
+                          maximum=maximum, integer=True)
+
+
+def missing_driver(hint: str, exc: BaseException, path: str = "hil") -> ConfigError:
+    """The config error of a backend whose vendor library does not import: how to install it.
+
+    Raised before anything is opened, so a missing driver never leaves a half-open board.
+    """
+    return ConfigError(f"{path}.board", f"{hint} ({exc})")
 
 
 class Board:
@@ -39,6 +89,8 @@ class Board:
     hw_timed = False
     #: highest loop rate this backend can hold (None = no known limit)
     max_rate_hz: float | None = None
+    #: keys of the backend's option table ``[hil.<kind>]`` (see :meth:`read_options`)
+    option_keys: tuple[str, ...] = ()
 
     def __init__(self, device: str, options: dict, *, path: str = "hil"):
         self.device = device
@@ -106,9 +158,11 @@ class Board:
         return {}
 
     # ---- helpers -----------------------------------------------------------------------
-    def unknown_channel(self, ch: PhysicalChannel, available) -> PlantConfigError:
-        from cosim.validation import did_you_mean
+    def read_options(self) -> BoardOptions:
+        """A reader of ``[hil.<kind>]``, its keys checked against :attr:`option_keys`."""
+        return BoardOptions(self.options, self.option_keys, f"{self.path}.{self.kind}")
 
+    def unknown_channel(self, ch: PhysicalChannel, available) -> PlantConfigError:
         available = list(available)
         hint = did_you_mean(ch.physical, available)
         return PlantConfigError(

@@ -15,17 +15,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from cosim.errors import ConfigError, PlantConfigError, PlantError
-from hil.boards.base import Board
+from cosim.errors import PlantConfigError, PlantError
+from hil.boards.base import Board, missing_driver
+
+__all__ = ["ComediBoard", "import_comedi", "INSTALL_HINT", "AREFS"]
 
 INSTALL_HINT = ("the comedi board needs the Comedi library bindings: "
                 "apt-get install python3-comedilib (and the kernel driver for the board)")
-_KEYS = ("aref", "ai_subdevice", "ao_subdevice", "batch")
 AREFS = {"ground": "AREF_GROUND", "common": "AREF_COMMON", "diff": "AREF_DIFF",
          "other": "AREF_OTHER"}
 
 
-def import_comedi():
+def import_comedi(path: str = "hil"):
     """The comedilib module, or ConfigError with the install hint."""
     try:
         from comedi import comedi as c  # Debian's python3-comedilib
@@ -34,7 +35,7 @@ def import_comedi():
             import comedi as c
             c.comedi_open  # noqa: B018 - the SWIG module itself
         except (ImportError, AttributeError) as exc:
-            raise ConfigError("hil.board", f"{INSTALL_HINT} ({exc})") from None
+            raise missing_driver(INSTALL_HINT, exc, path) from None
     return c
 
 
@@ -51,19 +52,18 @@ class ComediBoard(Board):
     """A Comedi device (``/dev/comediN``)."""
 
     kind = "comedi"
+    option_keys = ("aref", "ai_subdevice", "ao_subdevice", "batch")
 
     def __init__(self, device: str, options: dict, *, path: str = "hil",
                  rate_hz: float = 1000.0):
         super().__init__(device, options, path=path)
-        from hil.config import _bool, _int, _str, _unknown_keys
-
-        p = f"{path}.comedi"
-        _unknown_keys(options, _KEYS, p)
-        self.aref_name = _str(options, "aref", p, "ground", choices=tuple(AREFS))
-        self.ai_subdevice = _int(options, "ai_subdevice", p, -1, lo=-1, hi=255)
-        self.ao_subdevice = _int(options, "ao_subdevice", p, -1, lo=-1, hi=255)
-        self.batch = _bool(options, "batch", p, True)
-        self.c = import_comedi()
+        opt = self.read_options()
+        self.aref_name = opt.string("aref", "ground", choices=tuple(AREFS))
+        # -1: the first subdevice of its kind
+        self.ai_subdevice = opt.integer("ai_subdevice", -1, minimum=-1, maximum=255)
+        self.ao_subdevice = opt.integer("ao_subdevice", -1, minimum=-1, maximum=255)
+        self.batch = opt.boolean("batch", True)
+        self.c = import_comedi(path)
         self._read_list = self._write_list = None
         self.dev = None
         self._ai: list[tuple[int, int, object, int]] = []  # (chan, range index, range, maxdata)

@@ -21,24 +21,22 @@ import warnings
 import numpy as np
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError
-from hil.boards.base import Board
+from hil.boards.base import Board, missing_driver
+
+__all__ = ["LabJackBoard", "import_ljm", "INSTALL_HINT", "ROUND_TRIP_LIMIT_HZ", "DAC_RANGE"]
 
 INSTALL_HINT = ("the labjack board needs LabJack LJM and its Python package: "
                 "pip install 'turret-cosim[labjack]' (and the LJM library from labjack.com)")
-_KEYS = ("device_type", "connection", "resolution_index", "settling_us", "negative_channel",
-         "max_rate_hz", "rate_policy")
 ROUND_TRIP_LIMIT_HZ = {"USB": 500.0, "ETHERNET": 500.0, "ANY": 500.0, "WIFI": 100.0}
 DAC_RANGE = {"DAC": (0.0, 5.0), "TDAC": (-10.0, 10.0)}
 
 
-def import_ljm():
+def import_ljm(path: str = "hil"):
     """The ``labjack.ljm`` module, or ConfigError with the install hint."""
     try:
         from labjack import ljm
-    except ImportError as exc:
-        raise ConfigError("hil.board", f"{INSTALL_HINT} ({exc})") from None
     except Exception as exc:  # noqa: BLE001 - LJM raises LJMError when the C library is absent
-        raise ConfigError("hil.board", f"{INSTALL_HINT} ({exc})") from None
+        raise missing_driver(INSTALL_HINT, exc, path) from None
     return ljm
 
 
@@ -46,24 +44,23 @@ class LabJackBoard(Board):
     """A LabJack T4/T7/T8."""
 
     kind = "labjack"
+    option_keys = ("device_type", "connection", "resolution_index", "settling_us",
+                   "negative_channel", "max_rate_hz", "rate_policy")
 
     def __init__(self, device: str, options: dict, *, path: str = "hil",
                  rate_hz: float = 1000.0):
         super().__init__(device, options, path=path)
-        from hil.config import _int, _number, _str, _unknown_keys
-
-        p = f"{path}.labjack"
-        _unknown_keys(options, _KEYS, p)
-        self.device_type = _str(options, "device_type", p, "T7", choices=("T4", "T7", "T8",
-                                                                          "ANY"))
-        self.connection = _str(options, "connection", p, "USB",
-                               choices=("USB", "ETHERNET", "WIFI", "ANY"))
-        self.resolution_index = _int(options, "resolution_index", p, 0, lo=0, hi=12)
-        self.settling_us = _number(options, "settling_us", p, 0.0, lo=0.0, hi=50000.0)
-        self.negative_channel = _int(options, "negative_channel", p, 199, lo=0, hi=199)
-        self.max_rate_hz = _number(options, "max_rate_hz", p,
-                                   ROUND_TRIP_LIMIT_HZ[self.connection], lo=0.0, lo_open=True)
-        policy = _str(options, "rate_policy", p, "refuse", choices=("refuse", "warn"))
+        opt = self.read_options()
+        p = opt.path
+        self.device_type = opt.string("device_type", "T7", choices=("T4", "T7", "T8", "ANY"))
+        self.connection = opt.string("connection", "USB",
+                                     choices=("USB", "ETHERNET", "WIFI", "ANY"))
+        self.resolution_index = opt.integer("resolution_index", 0, minimum=0, maximum=12)
+        self.settling_us = opt.number("settling_us", 0.0, minimum=0.0, maximum=50000.0)
+        self.negative_channel = opt.integer("negative_channel", 199, minimum=0, maximum=199)
+        self.max_rate_hz = opt.number("max_rate_hz", ROUND_TRIP_LIMIT_HZ[self.connection],
+                                      minimum=0.0, exclusive_min=True)
+        policy = opt.string("rate_policy", "refuse", choices=("refuse", "warn"))
         if rate_hz > self.max_rate_hz:
             msg = (f"a LabJack {self.device_type} over {self.connection} needs 0.6-1.1 ms per "
                    f"command-response round trip and holds about {self.max_rate_hz:g} Hz, not "
@@ -72,7 +69,7 @@ class LabJackBoard(Board):
             if policy == "refuse":
                 raise ConfigError("simulation.rate_hz", msg)
             warnings.warn(f"labjack: {msg}", RuntimeWarning, stacklevel=2)
-        self.ljm = import_ljm()
+        self.ljm = import_ljm(path)
         self.handle = None
 
     def _check_name(self, ch, pattern: str, example: str) -> None:

@@ -20,18 +20,19 @@ import sys
 
 import numpy as np
 
-from cosim.errors import ConfigError, PlantConfigError, PlantError
-from hil.boards.base import Board
+from cosim.errors import PlantConfigError, PlantError
+from hil.boards.base import Board, missing_driver
+
+__all__ = ["NidaqmxBoard", "import_nidaqmx", "INSTALL_HINT", "MISSED_SAMPLE_CLOCK", "TERMINALS"]
 
 INSTALL_HINT = ("the nidaqmx board needs NI-DAQmx and its Python package: "
                 "pip install 'turret-cosim[nidaqmx]' (and the NI-DAQmx driver from ni.com)")
 MISSED_SAMPLE_CLOCK = (-209802, -209803)
 TERMINALS = {"default": "DEFAULT", "rse": "RSE", "nrse": "NRSE", "diff": "DIFF",
              "pseudo_diff": "PSEUDO_DIFF"}
-_KEYS = ("terminal_config", "hw_timed", "timeout_s")
 
 
-def import_nidaqmx():
+def import_nidaqmx(path: str = "hil"):
     """Import nidaqmx or raise ConfigError with the install hint."""
     try:
         import nidaqmx
@@ -39,7 +40,7 @@ def import_nidaqmx():
         import nidaqmx.stream_readers  # noqa: F401
         import nidaqmx.stream_writers  # noqa: F401
     except ImportError as exc:
-        raise ConfigError("hil.board", f"{INSTALL_HINT} ({exc})") from None
+        raise missing_driver(INSTALL_HINT, exc, path) from None
     return nidaqmx
 
 
@@ -47,20 +48,19 @@ class NidaqmxBoard(Board):
     """NI-DAQmx analog inputs and outputs."""
 
     kind = "nidaqmx"
+    option_keys = ("terminal_config", "hw_timed", "timeout_s")
 
     def __init__(self, device: str, options: dict, *, path: str = "hil",
                  rate_hz: float = 1000.0):
         super().__init__(device, options, path=path)
-        from hil.config import _bool, _number, _str, _unknown_keys
-
-        p = f"{path}.nidaqmx"
-        _unknown_keys(options, _KEYS, p)
-        self.terminal = TERMINALS[_str(options, "terminal_config", p, "default",
-                                       choices=tuple(TERMINALS))]
-        self.hw_timed = _bool(options, "hw_timed", p, True)
-        self.timeout = _number(options, "timeout_s", p, 1.0, lo=0.0, lo_open=True)
+        opt = self.read_options()
+        self.terminal = TERMINALS[opt.string("terminal_config", "default",
+                                             choices=tuple(TERMINALS))]
+        self.hw_timed = opt.boolean("hw_timed", True)
+        self.timeout = opt.number("timeout_s", 1.0, minimum=0.0, exclusive_min=True)
         self.rate_hz = rate_hz
-        self.nidaqmx = import_nidaqmx()  # before anything is opened: install hint, no traceback
+        # before anything is opened: the install hint, no traceback
+        self.nidaqmx = import_nidaqmx(path)
         self.ai_task = self.ao_task = None
         self.reader = self.writer = None
         self._started = False
