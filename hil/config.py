@@ -48,7 +48,14 @@ from cosim.validation import (
     get_number,
     get_str,
     get_table,
+    join_path,
+    type_name,
 )
+
+__all__ = [
+    "BOARDS", "OVERRUN_POLICIES", "GC_MODES", "DIRECTIONS", "DEFAULT_DEVICES",
+    "RealtimeConfig", "SafetyConfig", "ChannelConfig", "BenchConfig", "parse_bench_config",
+]
 
 BOARDS = ("virtual", "nidaqmx", "comedi", "labjack")
 OVERRUN_POLICIES = ("count", "warn", "stop")
@@ -56,53 +63,13 @@ GC_MODES = ("freeze", "keep")
 DIRECTIONS = ("in", "out", "difference")
 
 
-# ----------------------------------------------------------------------------- helpers
-
-
-# The bench's tables are checked with the scenario config's own helpers, so key paths,
-# did-you-mean hints and messages read the same in every section of a config.
-
-
-def _unknown_keys(table: dict, allowed: tuple[str, ...], path: str) -> None:
-    check_keys(table, allowed, path)
-
-
-def _table(section: dict, key: str, path: str) -> dict:
-    return get_table(section, key, path)
-
-
-def _number(
-    table: dict,
-    key: str,
-    path: str,
-    default: float | None = None,
-    *,
-    lo: float | None = None,
-    hi: float | None = None,
-    lo_open: bool = False,
-    nonzero: bool = False,
-) -> float:
-    value = float(get_number(table, key, path, MISSING if default is None else default,
-                             minimum=lo, exclusive_min=lo_open, maximum=hi))
-    if nonzero and value == 0.0:
-        raise ConfigError(f"{path}.{key}", "must not be zero")
-    return value
-
-
-def _int(table: dict, key: str, path: str, default: int, *, lo: int, hi: int) -> int:
-    return get_number(table, key, path, default, minimum=lo, maximum=hi, integer=True)
-
-
-def _bool(table: dict, key: str, path: str, default: bool) -> bool:
-    return get_bool(table, key, path, default)
-
-
-def _str(table: dict, key: str, path: str, default: str | None = None, choices=None) -> str:
-    return get_str(table, key, path, MISSING if default is None else default, choices)
+# The bench's tables are checked with the scenario config's own helpers (cosim.validation), so
+# key paths, did-you-mean hints and messages read the same in every section of a config.
 
 
 def _pair(table: dict, key: str, path: str, default: tuple[float, float] | None):
-    p = f"{path}.{key}"
+    """``[min, max]``: two finite numbers, min below max."""
+    p = join_path(path, key)
     if key not in table:
         return default
     value = table[key]
@@ -111,10 +78,10 @@ def _pair(table: dict, key: str, path: str, default: tuple[float, float] | None)
         or len(value) != 2
         or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
     ):
-        raise ConfigError(p, f"expected [min, max], got {value!r}")
+        raise ConfigError(p, f"expected [min, max], found {value!r}")
     lo, hi = float(value[0]), float(value[1])
     if not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
-        raise ConfigError(p, f"expected finite min < max, got {value!r}")
+        raise ConfigError(p, f"expected finite min < max, found {value!r}")
     return lo, hi
 
 
@@ -236,32 +203,32 @@ DEFAULT_DEVICES = {"virtual": "local", "nidaqmx": "Dev1", "comedi": "/dev/comedi
                    "labjack": "ANY"}
 
 
-def _channel(name: str, table: Any, path: str) -> ChannelConfig:
-    p = f"{path}.channels.{name}"
-    if not isinstance(table, dict):
-        raise ConfigError(p, f"expected a table, got {type(table).__name__}")
-    direction = _str(table, "direction", p, choices=DIRECTIONS)
-    signal = _str(table, "signal", p, default=name)
+def _channel(name: str, channels: dict, path: str) -> ChannelConfig:
+    table = get_table(channels, name, path, required=True)
+    p = join_path(path, name)
+    direction = get_str(table, "direction", p, choices=DIRECTIONS)
+    signal = get_str(table, "signal", p, name)
     if direction == "difference":
-        _unknown_keys(table, _DIFF_KEYS, p)
+        check_keys(table, _DIFF_KEYS, p)
         of = table.get("of")
         if (
             not isinstance(of, list)
             or len(of) != 2
             or not all(isinstance(x, str) for x in of)
         ):
-            raise ConfigError(f"{p}.of", f"expected two channel names [a, b] (a - b), got {of!r}")
+            raise ConfigError(f"{p}.of", f"expected two channel names [a, b] (a - b), found "
+                                         f"{of!r}")
         return ChannelConfig(name=name, direction=direction, signal=signal, of=(of[0], of[1]))
-    _unknown_keys(table, _IN_KEYS if direction == "in" else _OUT_KEYS, p)
-    physical = _str(table, "physical", p)
+    check_keys(table, _IN_KEYS if direction == "in" else _OUT_KEYS, p)
+    physical = get_str(table, "physical", p)
     if not physical:
-        raise ConfigError(f"{p}.physical", "must name the board's channel, got ''")
-    scale = _number(table, "scale", p, nonzero=True)
-    offset = _number(table, "offset", p, 0.0)
+        raise ConfigError(f"{p}.physical", "expected the board's channel (e.g. 'ai0'), found ''")
+    scale = get_number(table, "scale", p, nonzero=True)
+    offset = get_number(table, "offset", p, 0.0)
     volt_range = _pair(table, "volt_range", p, (-10.0, 10.0))
     if direction == "in":
         limits = _pair(table, "range", p, None)
-        stuck = _number(table, "stuck_time_s", p, 0.5, lo=0.0)
+        stuck = get_number(table, "stuck_time_s", p, 0.5, minimum=0.0)
         return ChannelConfig(
             name=name, direction=direction, signal=signal, physical=physical, scale=scale,
             offset=offset, volt_range=volt_range, limits=limits, stuck_time_s=stuck,
@@ -269,23 +236,23 @@ def _channel(name: str, table: Any, path: str) -> ChannelConfig:
     # output: engineering limits default to what the volt range allows
     v_lo, v_hi = volt_range
     e1, e2 = (v_lo - offset) / scale, (v_hi - offset) / scale
-    lo = _number(table, "min", p, min(e1, e2))
-    hi = _number(table, "max", p, max(e1, e2))
+    lo = get_number(table, "min", p, min(e1, e2))
+    hi = get_number(table, "max", p, max(e1, e2))
     if lo >= hi:
-        raise ConfigError(f"{p}.min", f"min ({lo:g}) must be below max ({hi:g})")
+        raise ConfigError(f"{p}.min", f"expected a value below max ({hi:g}), found {lo:g}")
     for key, val in (("min", lo), ("max", hi)):
         volts = scale * val + offset
         if not v_lo - 1e-9 <= volts <= v_hi + 1e-9:
             raise ConfigError(
                 f"{p}.{key}",
-                f"{val:g} maps to {volts:g} V, outside volt_range [{v_lo:g}, {v_hi:g}] "
-                f"(scale {scale:g} V per unit, offset {offset:g} V)",
+                f"expected a value inside volt_range [{v_lo:g}, {v_hi:g}] V (scale {scale:g} "
+                f"V per unit, offset {offset:g} V), found {val:g}, which maps to {volts:g} V",
             )
-    slew = _number(table, "slew_per_s", p, math.inf, lo=0.0, lo_open=True)
-    safe = _number(table, "safe", p, 0.0)
+    slew = get_number(table, "slew_per_s", p, math.inf, minimum=0.0, exclusive_min=True)
+    safe = get_number(table, "safe", p, 0.0)
     if not lo <= safe <= hi:
-        raise ConfigError(f"{p}.safe", f"safe value {safe:g} is outside [min, max] = "
-                                       f"[{lo:g}, {hi:g}]")
+        raise ConfigError(f"{p}.safe", f"expected a value inside [min, max] = [{lo:g}, {hi:g}], "
+                                       f"found {safe:g}")
     return ChannelConfig(
         name=name, direction=direction, signal=signal, physical=physical, scale=scale,
         offset=offset, volt_range=volt_range, limits=(lo, hi), slew_per_s=slew, safe_value=safe,
@@ -308,50 +275,54 @@ def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 100
         The board the factory expects; ``hil.board`` must agree when given.
     """
     if not isinstance(section, dict):
-        raise ConfigError(path, f"expected a table, got {type(section).__name__}")
-    _unknown_keys(section, _TOP_KEYS, path)
-    name = _str(section, "board", path, default=board, choices=BOARDS)
+        raise ConfigError(path, f"expected a table, found {type_name(section)}")
+    check_keys(section, _TOP_KEYS, path)
+    name = get_str(section, "board", path, MISSING if board is None else board, BOARDS)
     if board is not None and name != board:
         raise ConfigError(f"{path}.board", f"{name!r} given to the {board!r} board factory")
     if isinstance(rate_hz, bool) or not isinstance(rate_hz, int | float) or not (
         math.isfinite(rate_hz) and rate_hz > 0
     ):
-        raise ConfigError("simulation.rate_hz", f"expected a positive rate, got {rate_hz!r}")
-    device = _str(section, "device", path, default=DEFAULT_DEVICES[name])
-    policy = _str(section, "overrun_policy", path, default="count", choices=OVERRUN_POLICIES)
-    stop_after = _int(section, "overrun_stop_after", path, 5, lo=1, hi=10**9)
+        raise ConfigError("simulation.rate_hz", f"expected a rate > 0, found {rate_hz!r}")
+    device = get_str(section, "device", path, DEFAULT_DEVICES[name])
+    policy = get_str(section, "overrun_policy", path, "count", OVERRUN_POLICIES)
+    stop_after = get_number(section, "overrun_stop_after", path, 5, minimum=1, maximum=10**9,
+                            integer=True)
 
-    rt = _table(section, "realtime", path)
+    rt = get_table(section, "realtime", path)
     rp = f"{path}.realtime"
-    _unknown_keys(rt, _RT_KEYS, rp)
+    check_keys(rt, _RT_KEYS, rp)
     aff = rt.get("cpu_affinity", [])
     if not isinstance(aff, list) or not all(
         isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in aff
     ):
-        raise ConfigError(f"{rp}.cpu_affinity", f"expected a list of CPU numbers, got {aff!r}")
+        raise ConfigError(f"{rp}.cpu_affinity", f"expected a list of CPU numbers, found "
+                                                f"{aff!r}")
     period_us = 1e6 / rate_hz
     realtime = RealtimeConfig(
-        sched_fifo_priority=_int(rt, "sched_fifo_priority", rp, 0, lo=0, hi=99),
-        mlockall=_bool(rt, "mlockall", rp, False),
+        sched_fifo_priority=get_number(rt, "sched_fifo_priority", rp, 0, minimum=0, maximum=99,
+                                       integer=True),
+        mlockall=get_bool(rt, "mlockall", rp, False),
         cpu_affinity=tuple(aff),
-        spin_us=_number(rt, "spin_us", rp, min(250.0, 0.5 * period_us), lo=0.0,
-                        hi=period_us),
-        gc=_str(rt, "gc", rp, default="freeze", choices=GC_MODES),
+        spin_us=get_number(rt, "spin_us", rp, min(250.0, 0.5 * period_us), minimum=0.0,
+                           maximum=period_us),
+        gc=get_str(rt, "gc", rp, "freeze", GC_MODES),
     )
 
-    sf = _table(section, "safety", path)
+    sf = get_table(section, "safety", path)
     sp = f"{path}.safety"
-    _unknown_keys(sf, _SAFETY_KEYS, sp)
+    check_keys(sf, _SAFETY_KEYS, sp)
     safety = SafetyConfig(
-        fault_check=_bool(sf, "fault_check", sp, True),
-        fault_threshold=_number(sf, "fault_threshold", sp, 0.9, lo=0.0, lo_open=True),
-        fault_time_s=_number(sf, "fault_time_s", sp, 2.0, lo=0.0, lo_open=True),
+        fault_check=get_bool(sf, "fault_check", sp, True),
+        fault_threshold=get_number(sf, "fault_threshold", sp, 0.9, minimum=0.0,
+                                   exclusive_min=True),
+        fault_time_s=get_number(sf, "fault_time_s", sp, 2.0, minimum=0.0, exclusive_min=True),
     )
 
     ch = section.get("channels")
     if not isinstance(ch, dict) or not ch:
         raise ConfigError(f"{path}.channels", "expected at least one [hil.channels.<name>] table")
-    channels = tuple(_channel(k, v, path) for k, v in ch.items())
+    channels = tuple(_channel(k, ch, f"{path}.channels") for k in ch)
     seen_signal: dict[str, str] = {}
     seen_phys: dict[tuple[str, str], str] = {}
     for c in channels:
@@ -378,7 +349,7 @@ def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 100
     if not any(c.direction == "out" for c in channels):
         raise ConfigError(f"{path}.channels", "no output channel (direction = \"out\")")
 
-    backend = _table(section, name, path)
+    backend = get_table(section, name, path)
     for other in BOARDS:
         if other != name and other in section:
             raise ConfigError(f"{path}.{other}", f"table for board {other!r}, but hil.board is "
@@ -388,3 +359,25 @@ def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 100
         overrun_policy=policy, overrun_stop_after=stop_after, realtime=realtime, safety=safety,
         backend=dict(backend), path=path,
     )
+
+
+# --------------------------------------------------------------------- hil/boards/virtual.py
+# The virtual board's option parser still imports these four names; once it reads its table with
+# hil.boards.base.BoardOptions like the vendor boards, they go. Nothing else uses them.
+
+
+def _unknown_keys(table: dict, allowed: tuple[str, ...], path: str) -> None:
+    check_keys(table, allowed, path)
+
+
+def _number(table: dict, key: str, path: str, default: Any = MISSING, *, lo=None,
+            hi=None) -> float:
+    return float(get_number(table, key, path, default, minimum=lo, maximum=hi))
+
+
+def _int(table: dict, key: str, path: str, default: int, *, lo: int, hi: int) -> int:
+    return get_number(table, key, path, default, minimum=lo, maximum=hi, integer=True)
+
+
+def _str(table: dict, key: str, path: str, default: Any = MISSING) -> str:
+    return get_str(table, key, path, default)

@@ -89,6 +89,25 @@ def test_unknown_key_suggests_the_right_one():
         parse_bench_config(s, rate_hz=RATE)
 
 
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda s: s["channels"]["feedback_tr"].update(scale=0),
+         "hil.channels.feedback_tr.scale: expected a non-zero number, found 0"),
+        (lambda s: s.update(realtime={"spin_us": "x"}),
+         "hil.realtime.spin_us: expected a number, found string 'x'"),
+        (lambda s: s["channels"].update(extra=3), "hil.channels.extra: expected a table, found"),
+        (lambda s: s["channels"]["motor_tr"].update(safe=5.0),
+         r"hil.channels.motor_tr.safe: expected a value inside \[min, max\] = \[-1, 1\], found 5"),
+    ],
+)
+def test_config_errors_say_what_was_expected_and_found(edit, message):
+    s = section()
+    edit(s)
+    with pytest.raises(ConfigError, match=message):
+        parse_bench_config(s, rate_hz=RATE)
+
+
 def test_bad_rate_is_a_config_error():
     with pytest.raises(ConfigError) as exc:
         parse_bench_config(section(), rate_hz=0)
