@@ -1,26 +1,28 @@
-"""A small fixed-step driver for the TurretPlant FMU through FMPy's low-level API.
+"""A small fixed-step driver for the TurretPlant FMU (or any CS FMU) on :mod:`cosim.fmi`.
 
 Used by the plant's tests and benchmark, and handy for quick looks at the model::
 
     from fmu_plants.runner import PlantRunner
     with PlantRunner(fmi_version=2, parameters={"terrain": 1}) as p:
         res = p.run(10.0, 1e-3, outputs=["hull_pitch_rate", "gyro_el"])
+
+Parameters are set in initialization mode (so inputs and parameters alike); the FMPy object
+of the instance is ``slave`` for what this driver does not wrap (FMU states).
 """
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
-from ctypes import byref
 from pathlib import Path
 
 import numpy as np
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-from fmpy.fmi3 import FMU3Slave
 
+from cosim.fmi import FmuArchive, FmuInstance, ReadPlan, VariableProblem, VariableTable  # noqa: N814
+from cosim.fmi import FmuCallError as _LayerCallError
+from cosim.fmi.instance import STATUS_NAMES
 from fmu_plants.build import ensure_built
+
+__all__ = ["FmuCallError", "PlantRunner"]
 
 
 class FmuCallError(RuntimeError):
@@ -32,14 +34,15 @@ class FmuCallError(RuntimeError):
 
 
 class PlantRunner:
-    """One instantiated and initialized TurretPlant FMU.
+    """One instantiated and initialized co-simulation FMU (TurretPlant by default).
 
     Parameters
     ----------
     fmi_version : int
-        2 or 3.
+        2 or 3 (which built-in FMU when ``fmu`` is not given).
     parameters : mapping, optional
-        Start values of parameters and inputs by name (set before initialization).
+        Start values of parameters and inputs by name (set in initialization mode; integer
+        variables take the value rounded towards zero).
     fmu : path, optional
         FMU file (default: the built-in one from :func:`fmu_plants.build.ensure_built`).
     instance_name : str
@@ -54,98 +57,68 @@ class PlantRunner:
         instance_name: str = "plant",
     ) -> None:
         self.fmu_path = Path(fmu) if fmu else ensure_built(fmi_version)
-        self.md = read_model_description(str(self.fmu_path))
-        self.version = 3 if self.md.fmiVersion.startswith("3") else 2
+        self.archive = FmuArchive.open(self.fmu_path)
+        self.md = self.archive.model_description
+        self.version = self.archive.fmi_version
+        self.table = VariableTable(self.md)
         self.vars = {v.name: v for v in self.md.modelVariables}
-        self._tmp = tempfile.mkdtemp(prefix="turret-plant-")
-        self.slave = None
-        self._instantiated = False
-        self.messages: list[str] = []
         self.time = 0.0
+        self.instance: FmuInstance | None = None
+        self.slave = None
+        self.instance = FmuInstance(self.archive, self.table, "cs", instance_name)
+        self.slave = self.instance.fmu
         try:
-            unzipdir = extract(str(self.fmu_path), unzipdir=self._tmp)
-            cls = FMU3Slave if self.version == 3 else FMU2Slave
-            self.slave = cls(
-                guid=self.md.guid if self.version == 2 else self.md.instantiationToken,
-                unzipDirectory=unzipdir,
-                modelIdentifier=self.md.coSimulation.modelIdentifier,
-                instanceName=instance_name,
-            )
-            self._instantiate()
-            self._instantiated = True
-            if self.version == 2:
-                self.slave.setupExperiment(startTime=0.0)
-            self.slave.enterInitializationMode()
+            self.instance.enter_initialization_mode(0.0)
             for name, value in (parameters or {}).items():
                 self.set(name, value)
-            self.slave.exitInitializationMode()
-        except Exception as exc:
-            messages = list(self.messages)
+            self.instance.exit_initialization_mode(0.0)
+        except (_LayerCallError, FmuCallError) as exc:
+            messages = self.messages
             self.close(terminate=False)
-            raise FmuCallError(f"{exc}: {'; '.join(messages)}", messages) from exc
+            raise FmuCallError(f"{exc}: {'; '.join(messages)}", messages) from None
 
-    def _instantiate(self) -> None:
-        """Instantiate with a logger that keeps the FMU's messages in ``self.messages``."""
-        if self.version == 3:
-
-            def log3(env, status, category, message):  # noqa: ANN001 - ctypes callback
-                self.messages.append(message.decode("utf-8", "replace"))
-
-            self.slave.instantiate(logMessage=log3)
-            return
-        from fmpy.fmi2 import (
-            calloc,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-            free,
-        )
-        from fmpy.logging import addLoggerProxy
-
-        def log2(env, name, status, category, message):  # noqa: ANN001 - ctypes callback
-            self.messages.append(message.decode("utf-8", "replace"))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(log2)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(cb))
-        self._callbacks = cb  # keep the ctypes objects alive with the instance
-        self.slave.instantiate(callbacks=cb)
+    @property
+    def messages(self) -> list[str]:
+        """What the FMU logged, oldest first."""
+        return self.instance.log.messages if self.instance is not None else []
 
     def vr(self, name: str) -> int:
         """Value reference of a variable (KeyError naming it if unknown)."""
         try:
             return self.vars[name].valueReference
         except KeyError:
-            raise KeyError(f"TurretPlant has no variable {name!r}") from None
+            raise KeyError(f"{self.md.modelName} has no variable {name!r}") from None
 
     def set(self, name: str, value: float) -> None:
-        """Set one variable by name (Integer variables are rounded)."""
-        v = self.vars[name] if name in self.vars else None
-        if v is None:
-            raise KeyError(f"TurretPlant has no variable {name!r}")
-        if v.type in ("Integer", "Int32"):
-            if self.version == 3:
-                self.slave.setInt32([v.valueReference], [int(value)])
-            else:
-                self.slave.setInteger([v.valueReference], [int(value)])
-        elif self.version == 3:
-            self.slave.setFloat64([v.valueReference], [float(value)])
-        else:
-            self.slave.setReal([v.valueReference], [float(value)])
+        """Set one variable by name (integer variables take ``int(value)``)."""
+        if name not in self.vars:
+            raise KeyError(f"{self.md.modelName} has no variable {name!r}")
+        var = self.table.by_name[name]
+        if var.type not in ("Real", "Float64", "Float32") and isinstance(value, float):
+            value = int(value)
+        try:
+            v = self.table.coerce(var, value, lenient=True)
+        except VariableProblem as exc:
+            raise ValueError(f"{name}: {exc}") from None
+        try:
+            self.instance.set_variable(var, [v])
+        except _LayerCallError as exc:
+            raise FmuCallError(f"setting {name} failed with status {exc.status} "
+                               f"({STATUS_NAMES[exc.status].lower()})", self.messages) from None
 
     def get(self, names: Sequence[str]) -> np.ndarray:
-        """Values of Real variables by name."""
-        vrs = [self.vr(n) for n in names]
-        if self.version == 3:
-            return np.array(self.slave.getFloat64(vrs))
-        return np.array(self.slave.getReal(vrs))
+        """Values of numeric variables by name, as float64."""
+        out = np.empty(len(names))
+        ReadPlan(self.instance, [self.table.resolve(n) for n in names]).read(out)
+        return out
 
     def step(self, h: float) -> None:
         """One communication step of size ``h``."""
-        self.slave.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+        try:
+            self.instance.do_step(self.time, h)
+        except _LayerCallError as exc:
+            raise FmuCallError(f"doStep failed with status {exc.status}: {exc}",
+                               self.messages) from None
         self.time += h
 
     def run(
@@ -164,7 +137,7 @@ class PlantRunner:
         step : float
             Communication step, s.
         outputs : sequence of str
-            Real variables to record after every step (and once at the start).
+            Numeric variables to record after every step (and once at the start).
         inputs : callable, optional
             ``inputs(t) -> {name: value}`` applied before each step at time ``t``.
 
@@ -174,18 +147,17 @@ class PlantRunner:
             ``"time"`` plus one array per output.
         """
         n = int(round(stop_time / step))
-        vrs = [self.vr(n_) for n_ in outputs]
-        get = self.slave.getFloat64 if self.version == 3 else self.slave.getReal
-        data = np.empty((n + 1, len(vrs)))
+        plan = ReadPlan(self.instance, [self.table.resolve(o) for o in outputs])
+        data = np.empty((n + 1, len(outputs)))
         times = np.empty(n + 1)
-        data[0] = get(vrs)
+        plan.read(data[0])
         times[0] = self.time
         for k in range(n):
             if inputs is not None:
                 for name, value in inputs(self.time).items():
                     self.set(name, value)
             self.step(step)
-            data[k + 1] = get(vrs)
+            plan.read(data[k + 1])
             times[k + 1] = self.time
         out = {"time": times}
         for j, name in enumerate(outputs):
@@ -194,17 +166,12 @@ class PlantRunner:
 
     def close(self, terminate: bool = True) -> None:
         """Terminate, free the instance and remove the extracted files."""
-        try:
-            if self.slave is not None and self._instantiated:
-                try:
-                    if terminate:
-                        self.slave.terminate()
-                finally:
-                    self.slave.freeInstance()
-        finally:
-            self.slave = None
-            self._instantiated = False
-            shutil.rmtree(self._tmp, ignore_errors=True)
+        inst, self.instance, self.slave = self.instance, None, None
+        if inst is not None:
+            if not terminate:
+                inst.initialized = False
+            inst.close()
+        self.archive.cleanup()
 
     def __enter__(self) -> PlantRunner:
         return self
