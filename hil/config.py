@@ -137,6 +137,16 @@ class ChannelConfig:
     def to_volts(self, value: float) -> float:
         return self.scale * value + self.offset
 
+    def plausible_range(self) -> tuple[float, float]:
+        """An input's sensor-sanity range: ``range`` when given, else what the converter reads
+        short of saturation (a saturated converter is not a measurement)."""
+        if self.limits is not None:
+            return self.limits
+        v_lo, v_hi = self.volt_range
+        margin = 1e-4 * (v_hi - v_lo)
+        lo, hi = sorted((self.to_engineering(v_lo + margin), self.to_engineering(v_hi - margin)))
+        return lo, hi
+
     @property
     def path(self) -> str:
         return f"hil.channels.{self.name}"

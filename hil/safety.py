@@ -22,6 +22,12 @@ import numpy as np
 
 from cosim.errors import PlantFault
 
+__all__ = [
+    "SAFE_STATE", "OutputLimiter", "FaultCheck", "SensorSanity", "FaultLatch", "state_dir",
+]
+
+#: what every trip message ends with: the outputs are safe before the fault is raised
+SAFE_STATE = "outputs set to their safe values"
 
 class OutputLimiter:
     """Clamp each output to ``[lo, hi]`` and limit its rate of change (units per second).
@@ -94,6 +100,11 @@ class FaultCheck:
     def reset(self) -> None:
         self.count[:] = 0
 
+    def message(self, i: int, u: float) -> str:
+        """The trip message of output ``i`` at the command ``u``."""
+        return (f"FAULT CHECK: output {self.names[i]!r} |u| = {abs(u):.3g} above "
+                f"{self.threshold:g} for {self.time_s:g} s; {SAFE_STATE}")
+
     def check(self, u: np.ndarray, t: float) -> None:
         """Count the periods above the threshold; raise PlantFault when one exceeds the time."""
         above = np.abs(u) > self.threshold
@@ -101,11 +112,7 @@ class FaultCheck:
         self.count[~above] = 0
         if (self.count >= self.limit).any():
             i = int(np.argmax(self.count))
-            raise PlantFault(
-                f"FAULT CHECK: output {self.names[i]!r} |u| = {abs(u[i]):.3g} above "
-                f"{self.threshold:g} for {self.time_s:g} s; outputs set to their safe values",
-                t,
-            )
+            raise PlantFault(self.message(i, u[i]), t)
 
 
 class SensorSanity:
@@ -126,6 +133,9 @@ class SensorSanity:
         Control period.
     """
 
+    #: the failures, numbered as the compiled read kernel returns them (hil.board_kernels)
+    NOT_FINITE, OUT_OF_RANGE, STUCK = 1, 2, 3
+
     def __init__(self, names, lo, hi, stuck_time_s, dt: float):
         self.names = tuple(names)
         self.lo = np.asarray(lo, dtype=float)
@@ -139,19 +149,29 @@ class SensorSanity:
         self.same[:] = 0
         self.last[:] = np.nan
 
+    def message(self, code: int, i: int, value: float, raw: float) -> str:
+        """What failed on input ``i`` (``code``: NOT_FINITE, OUT_OF_RANGE or STUCK).
+
+        ``value`` is the engineering value, ``raw`` the converter value in volts.
+        """
+        name = self.names[i]
+        if code == self.NOT_FINITE:
+            return f"sensor sanity: input {name!r} is {float(value)!r}"
+        if code == self.OUT_OF_RANGE:
+            return (f"sensor sanity: input {name!r} = {value:.6g} outside its range "
+                    f"[{self.lo[i]:g}, {self.hi[i]:g}]")
+        return (f"sensor sanity: input {name!r} stuck at {raw:.6g} V for "
+                f"{int(self.same[i])} periods")
+
     def check(self, raw: np.ndarray, values: np.ndarray, t: float) -> None:
         """``raw`` are the converter values (volts), ``values`` the engineering values."""
         if not np.isfinite(values).all():
             i = int(np.argmin(np.isfinite(values)))
-            raise PlantFault(f"sensor sanity: input {self.names[i]!r} is {values[i]!r}", t)
+            raise PlantFault(self.message(self.NOT_FINITE, i, values[i], raw[i]), t)
         out = (values < self.lo) | (values > self.hi)
         if out.any():
             i = int(np.argmax(out))
-            raise PlantFault(
-                f"sensor sanity: input {self.names[i]!r} = {values[i]:.6g} outside its range "
-                f"[{self.lo[i]:g}, {self.hi[i]:g}]",
-                t,
-            )
+            raise PlantFault(self.message(self.OUT_OF_RANGE, i, values[i], raw[i]), t)
         same = raw == self.last
         self.same[same] += 1
         self.same[~same] = 0
@@ -159,11 +179,7 @@ class SensorSanity:
         stuck = self.same >= self.stuck_limit
         if stuck.any():
             i = int(np.argmax(stuck))
-            raise PlantFault(
-                f"sensor sanity: input {self.names[i]!r} stuck at {raw[i]:.6g} V for "
-                f"{int(self.same[i])} periods",
-                t,
-            )
+            raise PlantFault(self.message(self.STUCK, i, values[i], raw[i]), t)
 
 
 def state_dir() -> Path:

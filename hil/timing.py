@@ -1,5 +1,8 @@
 """Timing report of a bench run: period jitter, wake-up latency, compute and I/O time.
 
+Also what a bench run leaves behind: its end-of-run text (:func:`format_bench_report`) and its
+timing files (:func:`write_timing_files`).
+
 Definitions (per control period ``k``, nominal period ``T``):
 
 - period ``P_k = wake_k - wake_{k-1}``, jitter ``|P_k - T|``;
@@ -12,10 +15,21 @@ Definitions (per control period ``k``, nominal period ``T``):
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from hil.rt import TimingLog
+
+__all__ = [
+    "HISTOGRAM_MIN_PERIODS", "worst_streak", "timing_summary", "format_report",
+    "format_bench_report", "plot_histogram", "write_timing_files",
+]
+
+#: shorter runs get no timing histogram (nothing to see, and plotting costs seconds)
+HISTOGRAM_MIN_PERIODS = 500
 
 
 def _pct(x: np.ndarray, q: float) -> float:
@@ -93,6 +107,29 @@ def format_report(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def format_bench_report(s: dict[str, Any], board_id: str) -> str:
+    """The end-of-run text of a bench run from its summary (the board plant's ``"hil"`` entry).
+
+    ``board_id`` names the fault latch, for the reset command printed with a fault.
+    """
+    lines = [f"bench: {s['board']} board {s['device']!r} at {s['rate_hz']:g} Hz"]
+    if s["realtime_applied"]:
+        lines.append(f"  real-time: {', '.join(s['realtime_applied'])}")
+    for d in s["realtime_degraded"]:
+        lines.append(f"  real-time degraded: {d}")
+    if s["timing"].get("periods", 0):
+        lines.append(format_report(s["timing"]))
+    if s["startup_period_ms"] is not None:
+        lines.append(f"  start-up period (not in the statistics): "
+                     f"{s['startup_period_ms']:.1f} ms")
+    if s["fault"]:
+        lines.append(f"  FAULT: {s['fault']} (latched; reset with: python -m hil reset "
+                     f"{board_id})")
+    if s["stop_reason"]:
+        lines.append(f"  stopped: {s['stop_reason']}")
+    return "\n".join(lines)
+
+
 def plot_histogram(log: np.ndarray, period_s: float, path: Path) -> Path | None:
     """Timing histogram (period, latency, compute, I/O) as a PNG; None if matplotlib fails."""
     try:
@@ -125,3 +162,19 @@ def plot_histogram(log: np.ndarray, period_s: float, path: Path) -> Path | None:
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+def write_timing_files(out_dir: Path, log: np.ndarray, period_s: float,
+                       summary: dict[str, Any]) -> None:
+    """The timing files of a run in ``out_dir``; raises OSError when they cannot be written.
+
+    ``timing.npz`` holds the per-period log (with its column names and the period),
+    ``timing.json`` the ``summary`` (:func:`timing_summary`), and runs of
+    :data:`HISTOGRAM_MIN_PERIODS` periods or more get ``plots/timing_histogram.png``.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out_dir / "timing.npz", timing=log, columns=np.array(TimingLog.COLUMNS),
+                        period_s=period_s)
+    (out_dir / "timing.json").write_text(json.dumps(summary, indent=1))
+    if len(log) >= HISTOGRAM_MIN_PERIODS:
+        plot_histogram(log, period_s, out_dir / "plots" / "timing_histogram.png")

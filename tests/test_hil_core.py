@@ -12,9 +12,9 @@ import pytest
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError, PlantFault
 from cosim.plant import Plant, load_plant
+from hil.board_plant import BoardPlant
 from hil.config import parse_bench_config
 from hil.loopback import LoopbackBoard
-from hil.plant import BoardPlant
 from hil.rt import Pacer
 from hil.safety import FaultCheck, FaultLatch, OutputLimiter, SensorSanity
 from hil.timing import timing_summary, worst_streak
@@ -239,7 +239,7 @@ def test_nan_sensor_trips_safe_state(tmp_path):
     plant, board = make(respond, tmp_path=tmp_path)
     plant.configure(["u_tr"], ["gyro_tr"])
     plant.activate(0.0)
-    with pytest.raises(PlantFault, match="feedback_tr"):
+    with pytest.raises(PlantFault, match="'feedback_tr' is nan; outputs set to their safe"):
         run_cycles(plant, 100, values=0.3)
     assert board.out == pytest.approx([0.0])
     plant.close()
@@ -256,6 +256,30 @@ def test_stuck_sensor_trips_safe_state(tmp_path):
         run_cycles(plant, 2000, values=0.3)  # default stuck time 0.5 s
     assert board.out == pytest.approx([0.0])
     assert 500 <= board.k <= 540
+    plant.close()
+
+
+@pytest.mark.parametrize("op", ["read", "write"])
+@pytest.mark.parametrize("error", [RuntimeError("cable pulled"), PlantFault("board fault")])
+def test_board_io_failure_writes_safe_outputs_first(tmp_path, op, error):
+    plant, board = make(tmp_path=tmp_path)
+    plant.configure(["u_tr"], ["gyro_tr"])
+    plant.activate(0.0)
+    run_cycles(plant, 3, values=0.5)
+    assert board.out[0] != 0.0
+    safe_writes = board.safe_writes
+
+    def fail(volts):
+        raise error
+
+    setattr(board, op, fail)
+    out = np.zeros(1)
+    # a board's own error goes on as it is, any other one becomes a PlantError naming the board
+    with pytest.raises(PlantError, match="board fault" if isinstance(error, PlantFault)
+                       else "loopback board .* failed: cable pulled"):
+        plant.read(out)
+        plant.write(np.array([0.5]))
+    assert board.safe_writes == safe_writes + 1
     plant.close()
 
 
