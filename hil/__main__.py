@@ -13,6 +13,8 @@ import sys
 
 from hil.safety import FaultLatch, state_dir
 
+__all__ = ["main"]
+
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hil", description=__doc__.splitlines()[0])

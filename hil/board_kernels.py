@@ -18,6 +18,8 @@ import math
 import numba
 import numpy as np
 
+__all__ = ["read_kernel", "write_kernel", "quantize_into", "dequantize_into", "warm_up"]
+
 
 @numba.njit(cache=True, nogil=True)
 def read_kernel(volts, scale, off, lo, hi, last, same, stuck_limit, diff_a, diff_b, values,
@@ -93,6 +95,7 @@ def quantize_into(volts, lo, inv_step, nmax, codes):
 
 @numba.njit(cache=True, nogil=True)
 def dequantize_into(codes, lo, step, volts):
+    """Volts of converter codes: ``lo + code * step`` (inverse of :func:`quantize_into`)."""
     for i in range(codes.size):
         volts[i] = lo[i] + codes[i] * step[i]
 

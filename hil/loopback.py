@@ -13,6 +13,8 @@ import numpy as np
 
 from hil.boards.base import Board
 
+__all__ = ["LoopbackBoard"]
+
 
 class LoopbackBoard(Board):
     """Inputs = ``respond(outputs_volts, k)`` (default: a little noise around 0 V)."""

@@ -28,6 +28,9 @@ import numpy as np
 
 from hil.config import RealtimeConfig
 
+__all__ = ["sleep_until_ns", "RealtimeState", "enter_realtime", "leave_realtime", "Pacer",
+           "TimingLog"]
+
 _CLOCK_MONOTONIC = 1
 _TIMER_ABSTIME = 1
 _PR_SET_TIMERSLACK = 29
