@@ -33,6 +33,18 @@ def channels(in_phys="ai0", out_phys="ao0", out_range=None):
     }
 
 
+def install(monkeypatch, tmp_path, fake: types.ModuleType) -> types.ModuleType:
+    """Put ``fake`` (named ``package.module``) and its package in ``sys.modules``; fault latches
+    go to ``tmp_path``."""
+    package, module = fake.__name__.split(".")
+    pkg = types.ModuleType(package)
+    setattr(pkg, module, fake)
+    monkeypatch.setitem(sys.modules, package, pkg)
+    monkeypatch.setitem(sys.modules, fake.__name__, fake)
+    monkeypatch.setenv("TURRET_COSIM_STATE", str(tmp_path))
+    return fake
+
+
 def cycle(plant, n=5, u=0.25):
     out = np.zeros(len(plant.output_names))
     for k in range(n):
@@ -394,13 +406,7 @@ class FakeComedi(types.ModuleType):
 
 @pytest.fixture
 def comedi(monkeypatch, tmp_path):
-    fake = FakeComedi()
-    pkg = types.ModuleType("comedi")
-    pkg.comedi = fake
-    monkeypatch.setitem(sys.modules, "comedi", pkg)
-    monkeypatch.setitem(sys.modules, "comedi.comedi", fake)
-    monkeypatch.setenv("TURRET_COSIM_STATE", str(tmp_path))
-    return fake
+    return install(monkeypatch, tmp_path, FakeComedi())
 
 
 def test_comedi_ranges_batched_io_and_safe_close(comedi, tmp_path):
@@ -433,12 +439,7 @@ def test_comedi_ranges_batched_io_and_safe_close(comedi, tmp_path):
 
 @pytest.mark.parametrize("how", ["option", "old bindings"])
 def test_comedi_per_channel_io(monkeypatch, tmp_path, how):
-    fake = FakeComedi(helpers=how != "old bindings")
-    pkg = types.ModuleType("comedi")
-    pkg.comedi = fake
-    monkeypatch.setitem(sys.modules, "comedi", pkg)
-    monkeypatch.setitem(sys.modules, "comedi.comedi", fake)
-    monkeypatch.setenv("TURRET_COSIM_STATE", str(tmp_path))
+    fake = install(monkeypatch, tmp_path, FakeComedi(helpers=how != "old bindings"))
     sec = {"board": "comedi", "channels": channels()}
     if how == "option":
         sec["comedi"] = {"batch": False}
@@ -521,13 +522,7 @@ class FakeLJM(types.ModuleType):
 
 @pytest.fixture
 def ljm(monkeypatch, tmp_path):
-    fake = FakeLJM()
-    pkg = types.ModuleType("labjack")
-    pkg.ljm = fake
-    monkeypatch.setitem(sys.modules, "labjack", pkg)
-    monkeypatch.setitem(sys.modules, "labjack.ljm", fake)
-    monkeypatch.setenv("TURRET_COSIM_STATE", str(tmp_path))
-    return fake
+    return install(monkeypatch, tmp_path, FakeLJM())
 
 
 def lj_section(**over):
