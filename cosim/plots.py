@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+__all__ = ["plot_run", "MAX_POINTS"]
+
 MAX_POINTS = 10000  # long series are decimated for drawing (envelope kept by min/max pairs)
 
 
@@ -54,28 +56,49 @@ def _thin(t: np.ndarray, *ys: np.ndarray):
 
 
 def _save(fig, path: Path, title: str | None = None) -> Path:
-    if title:
-        fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    """Save ``fig`` as PNG through a temporary name (a kill leaves the whole PNG or none)."""
     import matplotlib.pyplot as plt
 
-    plt.close(fig)
+    from cosim.recording import atomic_open
+
+    try:
+        if title:
+            fig.suptitle(title, fontsize=9)
+        fig.tight_layout()
+        with atomic_open(path, "wb") as f:
+            # the temporary name has no .png suffix: say the format
+            fig.savefig(f, format="png", dpi=110)
+    finally:
+        plt.close(fig)
     return path
 
 
 def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
-    """Draw the figure set of a run directory; returns the PNG paths."""
-    from cosim.recording import load_run
+    """Draw the figure set of a run directory.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        A run directory (complete, interrupted or killed).
+    out_dir : Path, optional
+        Where to write the PNGs (default ``run_dir/plots``; created only when there is
+        something to draw).
+
+    Returns
+    -------
+    list of Path
+        The PNGs written (empty when fewer than two samples were recorded).
+    """
+    from cosim.recording import PLOTS_DIR, load_run
 
     run = load_run(run_dir, mmap=True)
-    out_dir = Path(out_dir) if out_dir is not None else run.path / "plots"
-    out_dir.mkdir(parents=True, exist_ok=True)
-    plt = _mpl()
+    out_dir = Path(out_dir) if out_dir is not None else run.path / PLOTS_DIR
     s = run.signals
     t = run.time
     if t.size < 2:
         return []
+    out_dir.mkdir(parents=True, exist_ok=True)
+    plt = _mpl()
     axes = run.axes or sorted({n.split(".")[0] for n in s if n.endswith(".command")})
     mapping = run.config.get("plant", {}).get("mapping", {})
     summ_axes = run.summary.get("axes", {})

@@ -17,15 +17,23 @@ The recorder keeps a small pool of preallocated chunk buffers. The master writes
 into the current chunk; a full chunk is handed to a writer thread that appends it to
 ``timeseries.f64`` (the file is only ever appended to, so a SIGKILL leaves every flushed chunk
 readable) while the master fills the next one. Per sample the master's cost is one row copy.
+
+Every other file (header, resolved config, exports, summary, figures) is written through
+:func:`atomic_open`: into a temporary name beside it (``.<name>.tmp-<pid>``), flushed to disk
+and renamed into place, so a kill at any moment leaves either the complete file or none under
+the final name. :func:`export_all` writes the exports of a finished run and keeps
+``summary.json`` saying which of them are complete.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import queue
 import threading
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,6 +46,101 @@ CSV_FILE = "timeseries.csv"
 MAT_FILE = "timeseries.mat"
 SUMMARY_FILE = "summary.json"
 CONFIG_FILE = "config.resolved.toml"
+PLOTS_DIR = "plots"
+#: marks the temporary name of a file being written (``.<name>.tmp-<pid>``)
+TEMP_MARK = ".tmp-"
+#: the exports :func:`export_all` can write, in the order it writes them
+EXPORTS = ("csv", "mat", "plots")
+
+__all__ = ["DATA_FILE", "HEADER_FILE", "CSV_FILE", "MAT_FILE", "SUMMARY_FILE", "CONFIG_FILE",
+           "PLOTS_DIR", "TEMP_MARK", "EXPORTS", "Recorder", "Run", "atomic_open",
+           "write_text_atomic", "temporary_name", "is_temporary", "temporary_files",
+           "read_header", "read_data", "load_run", "export_csv", "export_mat", "export_all",
+           "jsonable", "write_summary"]
+
+
+# --------------------------------------------------------------------------------------------
+# atomic files
+
+
+def temporary_name(path: Path) -> Path:
+    """The temporary name :func:`atomic_open` writes ``path`` under (same directory)."""
+    path = Path(path)
+    return path.with_name(f".{path.name}{TEMP_MARK}{os.getpid()}")
+
+
+def is_temporary(path: str | Path) -> bool:
+    """True for a name :func:`temporary_name` makes (a file a kill may leave behind)."""
+    name = Path(path).name
+    return name.startswith(".") and TEMP_MARK in name
+
+
+def temporary_files(run_dir: str | Path) -> list[Path]:
+    """Temporary files left in a run directory (and its ``plots/``) by a killed run."""
+    run_dir = Path(run_dir)
+    found = [p for d in (run_dir, run_dir / PLOTS_DIR) if d.is_dir()
+             for p in d.iterdir() if is_temporary(p)]
+    return sorted(found)
+
+
+def _fsync_dir(directory: Path) -> None:
+    # the rename itself is durable only once the directory entry is on disk; best effort
+    # (some file systems refuse to open a directory)
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+@contextmanager
+def atomic_open(path: str | Path, mode: str = "w") -> Iterator[Any]:
+    """Open a temporary file beside ``path``; on success it replaces ``path``.
+
+    The file is flushed and fsynced before :func:`os.replace`, so the final name only ever
+    names a complete file. On any exception (KeyboardInterrupt too) the temporary file is
+    removed and ``path`` is left as it was.
+
+    Parameters
+    ----------
+    path : str or Path
+        Final name of the file.
+    mode : {"w", "wb"}
+        Text (UTF-8) or binary.
+
+    Yields
+    ------
+    file object
+        Open for writing; pass it to ``np.savetxt``, ``scipy.io.savemat``, ``fig.savefig``...
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"mode must be 'w' or 'wb', not {mode!r}")
+    path = Path(path)
+    tmp = temporary_name(path)
+    f = open(tmp, mode, encoding="utf-8" if mode == "w" else None)  # noqa: SIM115
+    try:
+        yield f
+        f.flush()
+        os.fsync(f.fileno())
+        f.close()
+        os.replace(tmp, path)
+    except BaseException:
+        f.close()
+        tmp.unlink(missing_ok=True)
+        raise
+    _fsync_dir(path.parent)
+
+
+def write_text_atomic(path: str | Path, text: str) -> Path:
+    """Write ``text`` to ``path`` through :func:`atomic_open` (e.g. ``config.resolved.toml``)."""
+    with atomic_open(path, "w") as f:
+        f.write(text)
+    return Path(path)
 
 
 class Recorder:
@@ -73,7 +176,7 @@ class Recorder:
         self.chunk_rows = max(1, int(chunk_rows))
         header = {"columns": self.names, "dtype": "<f8", "sample_dt": sample_dt,
                   "chunk_rows": self.chunk_rows, **(meta or {})}
-        (self.run_dir / HEADER_FILE).write_text(json.dumps(header, indent=1))
+        write_text_atomic(self.run_dir / HEADER_FILE, json.dumps(header, indent=1))
         self._file = open(self.run_dir / DATA_FILE, "wb", buffering=0)  # noqa: SIM115
         self._free: queue.Queue = queue.Queue()
         for _ in range(max(2, n_buffers)):
@@ -247,12 +350,20 @@ def load_run(run_dir: str | Path, mmap: bool = False) -> Run:
 
 
 def export_csv(run_dir: Path, rows_per_block: int = 20000) -> Path:
-    """Write ``timeseries.csv`` from the recorded samples (streamed, block by block)."""
+    """Write ``timeseries.csv`` from the recorded samples (streamed, block by block).
+
+    Written through :func:`atomic_open`: a kill leaves the complete CSV or none.
+
+    Returns
+    -------
+    Path
+        The CSV file.
+    """
     run_dir = Path(run_dir)
     header = read_header(run_dir)
     data = read_data(run_dir, mmap=True)
     out = run_dir / CSV_FILE
-    with open(out, "w") as f:
+    with atomic_open(out, "w") as f:
         f.write(",".join(header["columns"]) + "\n")
         for i in range(0, data.shape[0], rows_per_block):
             np.savetxt(f, np.asarray(data[i:i + rows_per_block]), fmt="%.10g", delimiter=",")
@@ -267,7 +378,15 @@ def _mat_name(s: str) -> str:
 
 
 def export_mat(run_dir: Path) -> Path:
-    """Write ``timeseries.mat``: ``time`` plus one struct per prefix (``plant``, axes)."""
+    """Write ``timeseries.mat``: ``time`` plus one struct per prefix (``plant``, axes).
+
+    Written through :func:`atomic_open`: a kill leaves the complete file or none.
+
+    Returns
+    -------
+    Path
+        The .mat file.
+    """
     from scipy.io import savemat
 
     run_dir = Path(run_dir)
@@ -283,8 +402,92 @@ def export_mat(run_dir: Path) -> Path:
             mdict[_mat_name(name)] = col
     mdict["column_names"] = np.array(header["columns"], dtype=object)
     out = run_dir / MAT_FILE
-    savemat(out, mdict, do_compression=False, long_field_names=True)
+    with atomic_open(out, "wb") as f:
+        savemat(f, mdict, do_compression=False, long_field_names=True)
     return out
+
+
+def export_all(run_dir: Path, summary: dict, *, csv: bool = True, mat: bool = True,
+               plots: bool = True, stream=None) -> dict:
+    """Write the exports of a finished run, keeping ``summary.json`` in step with them.
+
+    The sequence (each summary write is atomic):
+
+    1. ``summary.json`` with ``status = "exporting"``, ``run_status`` = the run's own status
+       (``completed``, ``failed``, ``interrupted``) and ``exports`` = each requested export
+       mapped to false;
+    2. per export (CSV, .mat, figures, in that order): write it atomically, set its entry to
+       true and rewrite the summary;
+    3. ``summary.json`` with ``status`` = the run's status.
+
+    So ``status == "completed"`` is only ever on disk once every requested export is complete.
+    An export that raises ``Exception`` is recorded in ``export_errors`` and the others are still
+    written; the final status is then ``"failed"`` (a completed run) with the export named in
+    ``error``. Ctrl-C during the exports ends them: the final status is ``"interrupted"``.
+
+    Parameters
+    ----------
+    run_dir : Path
+        The run directory (``timeseries.json`` and ``timeseries.f64`` written and closed).
+    summary : dict
+        The run's summary; ``summary["status"]`` is the run's status. Updated in place.
+    csv, mat, plots : bool
+        Which exports to write.
+    stream : file object, optional
+        Where to say what is being written (nothing when None).
+
+    Returns
+    -------
+    dict
+        The final summary (the same object), as written.
+    """
+    run_dir = Path(run_dir)
+    wanted = [name for name, on in zip(EXPORTS, (csv, mat, plots), strict=True) if on]
+    run_status = summary.get("run_status", summary.get("status"))
+    summary["run_status"] = run_status
+    summary["exports"] = {name: False for name in wanted}
+    errors: dict[str, str] = {}
+    interrupted = False
+    if wanted:
+        summary["status"] = "exporting"
+        write_summary(run_dir, summary)
+        if stream is not None:
+            labels = {"csv": "CSV", "mat": ".mat", "plots": "plots"}
+            stream.write(f"writing {', '.join(labels[w] for w in wanted)} ...\n")
+            stream.flush()
+    try:
+        for name in wanted:
+            try:
+                if name == "csv":
+                    export_csv(run_dir)
+                elif name == "mat":
+                    export_mat(run_dir)
+                else:
+                    from cosim.plots import plot_run
+
+                    summary["plots"] = [p.name for p in plot_run(run_dir)]
+            except Exception as exc:  # noqa: BLE001 - one failed export must not cost the others
+                errors[name] = f"{type(exc).__name__}: {exc}"
+                continue
+            summary["exports"][name] = True
+            write_summary(run_dir, summary)
+    except KeyboardInterrupt:
+        interrupted = True
+    status = run_status
+    if errors:
+        summary["export_errors"] = errors
+        if status == "completed":
+            status = "failed"
+            summary["error"] = "export failed: " + "; ".join(f"{k}: {v}"
+                                                             for k, v in errors.items())
+    if interrupted:
+        status = "interrupted"
+        summary["interrupted_during"] = "exports"
+        if not summary.get("interrupted_by"):
+            summary["interrupted_by"] = "SIGINT"  # no handler is installed after the run
+    summary["status"] = status
+    write_summary(run_dir, summary)
+    return summary
 
 
 def jsonable(x: Any, nonfinite: Callable[[float], Any] | None = None) -> Any:
@@ -306,9 +509,11 @@ def jsonable(x: Any, nonfinite: Callable[[float], Any] | None = None) -> Any:
 
 
 def write_summary(run_dir: Path, summary: dict) -> Path:
-    """Write ``summary.json`` atomically (a kill never leaves half a file)."""
-    run_dir = Path(run_dir)
-    tmp = run_dir / (SUMMARY_FILE + ".tmp")
-    tmp.write_text(json.dumps(jsonable(summary), indent=2))
-    tmp.replace(run_dir / SUMMARY_FILE)
-    return run_dir / SUMMARY_FILE
+    """Write ``summary.json`` through :func:`atomic_open` (a kill never leaves half a file).
+
+    Returns
+    -------
+    Path
+        The summary file.
+    """
+    return write_text_atomic(Path(run_dir) / SUMMARY_FILE, json.dumps(jsonable(summary), indent=2))
