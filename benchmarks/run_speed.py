@@ -47,23 +47,17 @@ class NullController:
         pass
 
 
-def _master(cfg, prep, ctrl, with_recorder: bool, run_dir: Path | None):
-    from cosim.master import Master
+def _master(prep, ctrl, with_recorder: bool, run_dir: Path | None):
     from cosim.recording import Recorder
-    from cosim.scenario import select_columns
+    from cosim.scenario import make_master, select_columns
 
-    sim = cfg["simulation"]
-    rate = sim["rate_hz"]
-    every = cfg["recording"]["every"]
-    m = Master(prep.plant, ctrl, axes=prep.axes, outputs=prep.outputs, inputs=prep.inputs,
-               meas_sources=prep.meas_sources, gyro_sources=prep.gyro_sources,
-               commands=prep.commands, rate_hz=rate, events=prep.events, record_every=every)
+    rec = prep.scenario.recording
+    rate = prep.scenario.simulation.rate_hz
+    m = make_master(prep, ctrl)
     if with_recorder:
-        cols = select_columns(m.column_names, cfg["recording"]["signals"])
-        m.record_columns = np.asarray(cols, dtype=np.intp)
-        m.recorded_names = [m.column_names[i] for i in cols]
-        m.recorder = Recorder(run_dir, m.recorded_names, chunk_rows=max(1, int(rate / every)),
-                              sample_dt=every / rate)
+        m.select(select_columns(m.column_names, rec.signals))
+        m.attach(Recorder(run_dir, m.recorded_names, chunk_rows=max(1, int(rate / rec.every)),
+                          sample_dt=rec.every / rate))
     return m
 
 
@@ -75,7 +69,7 @@ def _recording_cost_us(cfg, run_dir: Path, reps: int = 200000) -> float:
     prep = scenario.prepare(cfg)
     try:
         ctrl = scenario.make_controller(prep)
-        m = _master(cfg, prep, ctrl, True, run_dir)
+        m = _master(prep, ctrl, True, run_dir)
         rec = m.recorder
         ix = m._int_layout()
         sig, _ = m._signal_matrix()
@@ -86,7 +80,7 @@ def _recording_cost_us(cfg, run_dir: Path, reps: int = 200000) -> float:
         for flag in (False, True, False, True):
             t0 = time.perf_counter()
             for i in range(reps):
-                F.store_sample(frame, ts, ix, u, buf, sig, 0, i % chunk, 0.0, flag)
+                F.store_sample(frame, ts, ix, m.fs, u, buf, sig, 0, i % chunk, 0.0, flag)
             cost[flag] = min(cost.get(flag, 1e9), time.perf_counter() - t0)
         copy_us = max(0.0, cost[True] - cost[False]) / reps * 1e6
         nflush = 50
@@ -98,8 +92,7 @@ def _recording_cost_us(cfg, run_dir: Path, reps: int = 200000) -> float:
         rec.close()
     finally:
         prep.close()
-    every = cfg["recording"]["every"]
-    return (copy_us + flush_us) / every
+    return (copy_us + flush_us) / cfg.recording.every
 
 
 def main() -> None:
@@ -123,8 +116,8 @@ def main() -> None:
     if args.every:
         sets.append(f"recording.every={args.every}")
     cfg = C.load(args.config, sets, args.stop_time)
-    n = int(round(args.stop_time * cfg["simulation"]["rate_hz"]))
-    every = cfg["recording"]["every"]
+    n = cfg.simulation.n_steps
+    every = cfg.recording.every
     tmp = Path(tempfile.mkdtemp(prefix="cosim-speed-"))
 
     # warm-up: JIT caches, FMU build, imports (not timed)
@@ -159,7 +152,7 @@ def main() -> None:
     r_norec = None
     for _ in range(args.repeat):
         prep = scenario.prepare(cfg)
-        m = _master(cfg, prep, scenario.make_controller(prep), False, None)
+        m = _master(prep, scenario.make_controller(prep), False, None)
         r = m.run()
         if r_norec is None or r.wall_s < r_norec.wall_s:
             r_norec = r
@@ -179,7 +172,7 @@ def main() -> None:
     r_null = None
     for _ in range(args.repeat):
         prep = scenario.prepare(cfg)
-        m = _master(cfg, prep, NullController(prep.axes), False, None)
+        m = _master(prep, NullController(prep.axes), False, None)
         r = m.run()
         if r_null is None or r.wall_s < r_null.wall_s:
             r_null = r
@@ -190,16 +183,16 @@ def main() -> None:
     from fmu_plants.build import ensure_built
 
     fmu = str(ensure_built(2))
-    params = dict(cfg["plant"]["parameters"])
+    params = cfg.plant.parameters
     tf = args.fmpy_time
     t1 = time.perf_counter()
     simulate_fmu(fmu, fmi_type="CoSimulation", stop_time=tf, step_size=1e-3,
-                 output_interval=1e-3, start_values=params, output=list(prep.outputs))
+                 output_interval=1e-3, start_values=params, output=list(prep.wiring.outputs))
     fmpy_wall = time.perf_counter() - t1
     fmpy_us = fmpy_wall / (tf * 1e3) * 1e6
 
     print(f"scenario: {args.config.name}, axes {', '.join(prep.axes)}, {args.stop_time:g} s "
-          f"simulated at {cfg['simulation']['rate_hz']:g} Hz ({n} periods), recording every "
+          f"simulated at {cfg.simulation.rate_hz:g} Hz ({n} periods), recording every "
           f"{every} period(s)")
     print(f"whole run (cosim run loop, best of {args.repeat}): {loop_wall:6.2f} s wall, RTF "
           f"{rtf:6.1f}, {step_us:6.2f} us/period")

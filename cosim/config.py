@@ -1,4 +1,4 @@
-"""Scenario configs: TOML in, a validated and fully resolved dict out.
+"""Scenario configs: TOML in, a validated :class:`cosim.scenario_spec.Scenario` out.
 
 The schema is documented in docs/config.md. Every error is a :class:`cosim.errors.ConfigError`
 naming the dotted key path, what was expected and what was found; unknown keys get a
@@ -21,6 +21,20 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import ConfigError
+from cosim.scenario_spec import (
+    AxisMapping,
+    AxisSpec,
+    CommandSpec,
+    EventSpec,
+    MappedSignal,
+    MetricsSpec,
+    MetricsWindow,
+    PlantSpec,
+    RecordingSpec,
+    Scenario,
+    Simulation,
+    Source,
+)
 from cosim.tomlio import apply_overrides, load_toml
 from cosim.validation import (
     check_keys,
@@ -134,138 +148,171 @@ def parse_axis_params(table: dict, axis: str, path: str) -> dict[str, Any]:
 # sections
 
 
-def _simulation(cfg: dict) -> dict:
+def _simulation(cfg: dict) -> Simulation:
     t = get_table(cfg, "simulation", "", required=True)
-    check_keys(t, ("stop_time_s", "rate_hz", "seed", "out_dir", "start_time_s"), "simulation")
-    return {
-        "stop_time_s": get_number(t, "stop_time_s", "simulation", exclusive_min=True, minimum=0),
-        "rate_hz": get_number(t, "rate_hz", "simulation", 1000.0, minimum=0, exclusive_min=True),
-        "seed": get_number(t, "seed", "simulation", 0, minimum=0, integer=True),
-        "out_dir": get_str(t, "out_dir", "simulation", None),
-        "start_time_s": get_number(t, "start_time_s", "simulation", 0.0),
-    }
+    p = "simulation"
+    check_keys(t, ("stop_time_s", "rate_hz", "seed", "out_dir", "start_time_s"), p)
+    return Simulation(
+        stop_time_s=get_number(t, "stop_time_s", p, exclusive_min=True, minimum=0),
+        rate_hz=get_number(t, "rate_hz", p, 1000.0, minimum=0, exclusive_min=True),
+        seed=get_number(t, "seed", p, 0, minimum=0, integer=True),
+        out_dir=get_str(t, "out_dir", p, None),
+        start_time_s=get_number(t, "start_time_s", p, 0.0),
+    )
 
 
-def _plant(cfg: dict, axes: list[str], modes: dict[str, str], base_dir: Path | None) -> dict:
-    uses_fmu = "hil" not in cfg
-    t = get_table(cfg, "plant", "")
-    check_keys(t, ("kind", "fmu", "fmi_version", "parameters", "mapping", "instance_name"),
-               "plant")
-    out: dict[str, Any] = {"kind": get_str(t, "kind", "plant", "fmu")}
-    fmu = get_str(t, "fmu", "plant", "builtin")
-    if fmu != "builtin":
-        p = Path(fmu).expanduser()
-        if not p.is_absolute() and base_dir is not None:
-            p = (base_dir / p).resolve()
-        if uses_fmu and out_kind_is_fmu(t) and not p.is_file():
-            raise ConfigError("plant.fmu", f"expected 'builtin' or the path of an .fmu file, "
-                              f"found {t['fmu']!r}: no such file")
-        fmu = str(p)
-    out["fmu"] = fmu
-    out["fmi_version"] = get_number(t, "fmi_version", "plant", 2, integer=True)
-    if out["fmi_version"] not in (2, 3):
-        raise ConfigError("plant.fmi_version", f"expected 2 or 3, found {out['fmi_version']}")
-    if "instance_name" in t:
-        out["instance_name"] = get_str(t, "instance_name", "plant")
-    params = get_table(t, "parameters", "plant")
-    for k, v in params.items():
-        if not isinstance(v, bool | int | float | str):
-            raise ConfigError(f"plant.parameters.{k}",
-                              f"expected a number, boolean or string, found {type_name(v)}")
-    out["parameters"] = dict(params)
+def _mapped(axis: str, role: str, value: Any, path: str, explicit: bool) -> MappedSignal:
+    """One mapping entry: a variable name, a constant, or ``{name, gain, offset}``."""
+    if isinstance(value, dict):
+        check_keys(value, ("name", "gain", "offset"), path)
+        name = get_str(value, "name", path)
+        gain = get_number(value, "gain", path, 1.0, nonzero=True)
+        offset = get_number(value, "offset", path, 0.0)
+        return MappedSignal(role, path, name=name, gain=gain, offset=offset, explicit=explicit)
+    if isinstance(value, str):
+        return MappedSignal(role, path, name=value, explicit=explicit)
+    if role == "u":
+        raise ConfigError(path, f"expected a plant input name (or {{name, gain, offset}}), "
+                          f"found {type_name(value)}")
+    if isinstance(value, bool) or not isinstance(value, int | float) \
+            or not math.isfinite(float(value)):
+        raise ConfigError(path, "expected a plant variable name (string), a constant (finite "
+                          f"number) or {{name, gain, offset}}, found {type_name(value)}")
+    return MappedSignal(role, path, constant=float(value), explicit=explicit)
+
+
+def _mapping(t: dict, axes: list[AxisSpec]) -> dict[str, AxisMapping]:
     mapping = get_table(t, "mapping", "plant")
     check_keys(mapping, AXES, "plant.mapping")
-    resolved: dict[str, dict] = {}
-    for axis in axes:
-        m = get_table(mapping, axis, "plant.mapping")
-        p = f"plant.mapping.{axis}"
+    out = {}
+    for ax in axes:
+        m = get_table(mapping, ax.name, "plant.mapping")
+        p = f"plant.mapping.{ax.name}"
         check_keys(m, MAPPING_KEYS, p)
-        r = dict(DEFAULT_MAPPING[axis])
-        r["feedback"] = r["gyro"] if modes[axis] == "stab" else r["rel_rate"]
-        explicit_feedback = "feedback" in m
-        for k, v in m.items():
-            if isinstance(v, bool) or not isinstance(v, str | int | float):
-                raise ConfigError(join_path(p, k), "expected an FMU variable name (string) or a "
-                                  f"constant (number), found {type_name(v)}")
-            if k == "u" and not isinstance(v, str):
-                raise ConfigError(join_path(p, k), f"expected an FMU input name, found "
-                                  f"{type_name(v)}")
-            r[k] = float(v) if not isinstance(v, str) else v
-        if not explicit_feedback:
-            r["feedback"] = r["gyro"] if modes[axis] == "stab" else r["rel_rate"]
-        resolved[axis] = r
-    out["mapping"] = resolved
+        defaults = dict(DEFAULT_MAPPING[ax.name])
+        # feedback follows the axis' mode (the gyro in stab mode) unless it is set
+        follow = m.get("gyro" if ax.mode == "stab" else "rel_rate",
+                       defaults["gyro" if ax.mode == "stab" else "rel_rate"])
+        defaults["feedback"] = follow
+        entries = {}
+        for role in MAPPING_KEYS:
+            if role in m:
+                entries[role] = _mapped(ax.name, role, m[role], join_path(p, role), True)
+            elif role in defaults:
+                # a default that follows another key is reported under the key the user wrote
+                src = ("gyro" if ax.mode == "stab" else "rel_rate") if role == "feedback" \
+                    else role
+                where = join_path(p, src if src in m else role)
+                entries[role] = _mapped(ax.name, role, defaults[role], where, False)
+        out[ax.name] = AxisMapping(axis=ax.name, **{k: entries.get(k) for k in MAPPING_KEYS})
     return out
 
 
-def out_kind_is_fmu(t: dict) -> bool:
-    return t.get("kind", "fmu") == "fmu"
+def _plant(cfg: dict, axes: list[AxisSpec], base_dir: Path | None) -> PlantSpec:
+    t = get_table(cfg, "plant", "")
+    if "hil" in cfg:
+        check_keys(t, ("kind", "fmu", "fmi_version", "parameters", "mapping",
+                       "instance_name"), "plant")
+        bench = get_table(cfg, "hil", "")
+        board = get_str(bench, "board", "hil")
+        return PlantSpec(kind=board, section=dict(bench), path="hil",
+                         mapping=_mapping(t, axes))
+    kind = get_str(t, "kind", "plant", "fmu")
+    section = {k: v for k, v in t.items() if k != "mapping"}
+    if kind == "fmu":
+        fmu = get_str(t, "fmu", "plant", "builtin")
+        if fmu != "builtin":
+            p = Path(fmu).expanduser()
+            if not p.is_absolute() and base_dir is not None:
+                p = (base_dir / p).resolve()
+            if not p.is_file():
+                raise ConfigError("plant.fmu", "expected 'builtin' or the path of an .fmu file, "
+                                  f"found {t['fmu']!r}: no such file")
+            section["fmu"] = str(p)
+    return PlantSpec(kind=kind, section=section, path="plant", mapping=_mapping(t, axes))
 
 
-def _controller(cfg: dict) -> tuple[dict, list[str], dict[str, str]]:
+def _controller(cfg: dict) -> tuple[list[AxisSpec], list[AxisSpec], float | None]:
     t = get_table(cfg, "controller", "")
     check_keys(t, list(AXES) + ["freeze_gains_at_s"], "controller")
-    axes = []
-    out: dict[str, Any] = {}
-    modes = {}
+    freeze = None
     if "freeze_gains_at_s" in t:
-        out["freeze_gains_at_s"] = get_number(t, "freeze_gains_at_s", "controller", minimum=0)
+        freeze = get_number(t, "freeze_gains_at_s", "controller", minimum=0)
+    on, off = [], []
     for axis in AXES:
         if axis not in t:
             continue
         a = get_table(t, axis, "controller")
         p = f"controller.{axis}"
-        enabled = get_bool(a, "enabled", p, True)
-        mode = get_str(a, "mode", p, "stab", choices=MODES)
-        overrides = parse_axis_params(a, axis, p)
-        out[axis] = {"enabled": enabled, "mode": mode, "overrides": overrides}
-        if enabled:
-            axes.append(axis)
-            modes[axis] = mode
-    if not axes:
+        spec = AxisSpec(name=axis, mode=get_str(a, "mode", p, "stab", choices=MODES),
+                        enabled=get_bool(a, "enabled", p, True),
+                        overrides=parse_axis_params(a, axis, p), path=p)
+        (on if spec.enabled else off).append(spec)
+    if not on:
         raise ConfigError("controller", "no axis enabled: expected a [controller.elevation] "
                           "and/or [controller.traverse] table")
-    return out, axes, modes
+    return on, off, freeze
 
 
 _COMMAND_KEYS = ("shape", "amplitude_dps", "offset_dps", "frequency_hz", "phase_deg",
                  "duty", "start_s", "stop_s", "rate_limit_dps2")
 
 
-def _command(cfg: dict, axes: list[str]) -> dict:
+def _commands(cfg: dict, axes: list[str]) -> dict[str, CommandSpec]:
     t = get_table(cfg, "command", "")
     check_keys(t, AXES, "command")
-    out = {}
     for axis in AXES:
         if axis in t and axis not in axes:
             raise ConfigError(f"command.{axis}", f"axis {axis!r} is not enabled in [controller]")
+    out = {}
     for axis in axes:
         c = get_table(t, axis, "command")
         p = f"command.{axis}"
         check_keys(c, _COMMAND_KEYS, p)
-        r = {
-            "shape": get_str(c, "shape", p, "zero", choices=SHAPES),
-            "amplitude_dps": get_number(c, "amplitude_dps", p, 0.0),
-            "offset_dps": get_number(c, "offset_dps", p, 0.0),
-            "frequency_hz": get_number(c, "frequency_hz", p, 0.1, minimum=0),
-            "phase_deg": get_number(c, "phase_deg", p, 0.0),
-            "duty": get_number(c, "duty", p, 0.5, minimum=0, maximum=1),
-            "start_s": get_number(c, "start_s", p, 0.0, minimum=0),
-            "stop_s": get_number(c, "stop_s", p, None) if "stop_s" in c else None,
-            "rate_limit_dps2": get_number(c, "rate_limit_dps2", p, 240.0, minimum=0),
-        }
-        if r["shape"] in ("sinus", "block", "sawtooth") and not r["frequency_hz"] > 0:
+        spec = CommandSpec(
+            axis=axis, path=p,
+            shape=get_str(c, "shape", p, "zero", choices=SHAPES),
+            amplitude_dps=get_number(c, "amplitude_dps", p, 0.0),
+            offset_dps=get_number(c, "offset_dps", p, 0.0),
+            frequency_hz=get_number(c, "frequency_hz", p, 0.1, minimum=0),
+            phase_deg=get_number(c, "phase_deg", p, 0.0),
+            duty=get_number(c, "duty", p, 0.5, minimum=0, maximum=1),
+            start_s=get_number(c, "start_s", p, 0.0, minimum=0),
+            stop_s=get_number(c, "stop_s", p, None) if "stop_s" in c else None,
+            rate_limit_dps2=get_number(c, "rate_limit_dps2", p, 240.0, minimum=0),
+        )
+        if spec.shape in ("sinus", "block", "sawtooth") and not spec.frequency_hz > 0:
             raise ConfigError(f"{p}.frequency_hz",
-                              f"expected a number > 0 for shape {r['shape']!r}, found 0")
-        out[axis] = r
+                              f"expected a number > 0 for shape {spec.shape!r}, found 0")
+        out[axis] = spec
     return out
 
 
-_EVENT_KEYS = ("time_s", "plant", "controller", "value", "ramp_s", "name")
-_RESOLVED_EVENT_KEYS = ("axis", "option")  # written into resolved configs, recomputed
+def check_controller_option(axis: str, option: str, value: Any, path: str) -> Any:
+    """``value`` for the controller option ``option`` of ``axis`` (events, the live page)."""
+    options = (*controller_options(), FREEZE_GAINS)
+    if option not in options:
+        raise ConfigError(path, f"expected an option, one of {', '.join(options)}; found "
+                          f"{option!r}{did_you_mean(option, options)}")
+    if option == FREEZE_GAINS:
+        if value is not True:
+            raise ConfigError(path, f"expected true (freeze the gains), found "
+                              f"{type_name(value)}")
+        return True
+    return check_like(value, getattr(base_axis_params(axis), option), path)
 
 
-def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
+def check_command_value(value: Any, path: str) -> float:
+    """A rate command (deg/s) for a ``command`` event or the live page."""
+    return get_number({"value": value}, "value", path.rpartition(".")[0] or path)
+
+
+_EVENT_KEYS = ("time_s", "plant", "controller", "command", "value", "ramp_s", "name")
+_RESOLVED_EVENT_KEYS = ("axis", "option")  # written by older resolved configs, recomputed
+_EVENT_KINDS = ("plant", "controller", "command")
+
+
+def _events(cfg: dict, axes: list[str]) -> list[EventSpec]:
     if "events" not in cfg:
         return []
     ev = cfg["events"]
@@ -279,49 +326,56 @@ def _events(cfg: dict, axes: list[str], stop: float) -> list[dict]:
             raise ConfigError(p, f"expected a table, found {type_name(e)}")
         check_keys(e, _EVENT_KEYS + _RESOLVED_EVENT_KEYS, p)
         time_s = get_number(e, "time_s", p, minimum=0)  # events after the stop never fire
-        has_plant, has_ctrl = "plant" in e, "controller" in e
-        if has_plant == has_ctrl:
+        kinds = [k for k in _EVENT_KINDS if k in e]
+        if len(kinds) != 1:
             raise ConfigError(p, "expected exactly one of 'plant' (an FMU input or tunable "
-                              "parameter) or 'controller' ('<axis>.<option>')")
+                              "parameter), 'controller' ('<axis>.<option>') or 'command' "
+                              "('<axis>': its rate command in deg/s)")
+        kind = kinds[0]
         if "value" not in e:
             raise ConfigError(f"{p}.value", "missing key: expected the value to set")
-        r: dict[str, Any] = {"time_s": time_s, "name": get_str(e, "name", p, None)}
+        name = get_str(e, "name", p, None)
         v = e["value"]
-        if has_plant:
-            r["plant"] = get_str(e, "plant", p)
-            if isinstance(v, bool) or not isinstance(v, int | float):
-                raise ConfigError(f"{p}.value", f"expected a number, found {type_name(v)}")
-            r["value"] = float(v)
-            r["ramp_s"] = get_number(e, "ramp_s", p, 0.0, minimum=0)
-        else:
-            target = get_str(e, "controller", p)
-            if "ramp_s" in e:
-                raise ConfigError(f"{p}.ramp_s", "only plant events can ramp")
-            axis, _, option = target.partition(".")
-            if axis not in AXES:
-                raise ConfigError(f"{p}.controller", f"expected '<axis>.<option>' with axis "
-                                  f"one of {', '.join(AXES)}, found {target!r}"
-                                  f"{did_you_mean(axis, AXES)}")
-            if axis not in axes:
-                raise ConfigError(f"{p}.controller", f"axis {axis!r} is not enabled")
-            options = (*controller_options(), FREEZE_GAINS)
-            if option not in options:
-                raise ConfigError(f"{p}.controller", f"expected an option, one of "
-                                  f"{', '.join(options)}; found {option!r}"
-                                  f"{did_you_mean(option, options)}")
-            if option == FREEZE_GAINS:
-                if v is not True:
-                    raise ConfigError(f"{p}.value", f"expected true (freeze the gains), found "
-                                      f"{type_name(v)}")
-            else:
-                default = getattr(base_axis_params(axis), option)
-                v = check_like(v, default, f"{p}.value")
-            r.update(controller=target, axis=axis, option=option, value=v)
-        out.append(r)
+        if kind != "plant" and "ramp_s" in e:
+            raise ConfigError(f"{p}.ramp_s", "only plant events can ramp")
+        if kind == "plant":
+            target = get_str(e, "plant", p)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ConfigError(f"{p}.value", f"expected a finite value, found {v}")
+            if not isinstance(v, bool | int | float | str | list):
+                raise ConfigError(f"{p}.value", f"expected a value of the plant variable's "
+                                  f"type, found {type_name(v)}")
+            out.append(EventSpec(time_s, "plant", target, v, p, name,
+                                 ramp_s=get_number(e, "ramp_s", p, 0.0, minimum=0)))
+            continue
+        target = get_str(e, kind, p)
+        if kind == "command":
+            if target not in axes:
+                raise ConfigError(f"{p}.command", f"expected an enabled axis, one of "
+                                  f"{', '.join(axes)}; found {target!r}"
+                                  f"{did_you_mean(target, axes)}")
+            v = check_command_value(v, f"{p}.value")
+            out.append(EventSpec(time_s, "command", target, v, p, name, axis=target))
+            continue
+        axis, _, option = target.partition(".")
+        if axis not in AXES:
+            raise ConfigError(f"{p}.controller", f"expected '<axis>.<option>' with axis "
+                              f"one of {', '.join(AXES)}, found {target!r}"
+                              f"{did_you_mean(axis, AXES)}")
+        if axis not in axes:
+            raise ConfigError(f"{p}.controller", f"axis {axis!r} is not enabled")
+        options = (*controller_options(), FREEZE_GAINS)
+        if option not in options:
+            raise ConfigError(f"{p}.controller", f"expected an option, one of "
+                              f"{', '.join(options)}; found {option!r}"
+                              f"{did_you_mean(option, options)}")
+        v = check_controller_option(axis, option, v, f"{p}.value")
+        out.append(EventSpec(time_s, "controller", target, v, p, name, axis=axis,
+                             option=option))
     return out
 
 
-def _recording(cfg: dict) -> dict:
+def _recording(cfg: dict) -> RecordingSpec:
     t = get_table(cfg, "recording", "")
     p = "recording"
     check_keys(t, ("every", "flush_interval_s", "csv", "mat", "plots", "signals"), p)
@@ -329,18 +383,18 @@ def _recording(cfg: dict) -> dict:
     if not isinstance(sig, list) or not all(isinstance(s, str) for s in sig):
         raise ConfigError(f"{p}.signals", f"expected an array of name patterns, found "
                           f"{type_name(sig)}")
-    return {
-        "every": get_number(t, "every", p, 1, minimum=1, integer=True),
-        "flush_interval_s": get_number(t, "flush_interval_s", p, 1.0, minimum=0,
-                                       exclusive_min=True),
-        "csv": get_bool(t, "csv", p, True),
-        "mat": get_bool(t, "mat", p, True),
-        "plots": get_bool(t, "plots", p, True),
-        "signals": list(sig),
-    }
+    return RecordingSpec(
+        every=get_number(t, "every", p, 1, minimum=1, integer=True),
+        flush_interval_s=get_number(t, "flush_interval_s", p, 1.0, minimum=0,
+                                    exclusive_min=True),
+        csv=get_bool(t, "csv", p, True),
+        mat=get_bool(t, "mat", p, True),
+        plots=get_bool(t, "plots", p, True),
+        signals=tuple(sig),
+    )
 
 
-def _metrics(cfg: dict, stop: float) -> dict:
+def _metrics(cfg: dict, stop: float) -> MetricsSpec:
     t = get_table(cfg, "metrics", "")
     p = "metrics"
     check_keys(t, ("windows", "last_fraction", "settle_s"), p)
@@ -358,24 +412,25 @@ def _metrics(cfg: dict, stop: float) -> dict:
         end = get_number(w, "stop_s", wp, stop, minimum=0)
         if not end > start:
             raise ConfigError(f"{wp}.stop_s", f"expected > start_s ({start:g}), found {end:g}")
-        out_w.append({"name": get_str(w, "name", wp), "start_s": start, "stop_s": end})
-    return {
-        "windows": out_w,
-        "last_fraction": get_number(t, "last_fraction", p, 0.25, minimum=0, exclusive_min=True,
-                                    maximum=1),
-        "settle_s": get_number(t, "settle_s", p, 0.0, minimum=0),
-    }
+        out_w.append(MetricsWindow(get_str(w, "name", wp), start, end))
+    return MetricsSpec(
+        windows=tuple(out_w),
+        last_fraction=get_number(t, "last_fraction", p, 0.25, minimum=0, exclusive_min=True,
+                                 maximum=1),
+        settle_s=get_number(t, "settle_s", p, 0.0, minimum=0),
+    )
 
 
 TOP_KEYS = ("title", "description", "simulation", "plant", "hil", "controller", "command",
             "events", "recording", "metrics")
-#: keys a resolved config (config.resolved.toml) adds; accepted and recomputed, so that a run
-#: can be repeated from its run directory
+#: keys older resolved configs (config.resolved.toml) add; accepted and recomputed, so that a
+#: run can be repeated from its run directory
 RESOLVED_KEYS = ("axes", "source")
 
 
-def validate(cfg: dict, base_dir: str | Path | None = None) -> dict:
-    """Validate a parsed config and return it resolved (every default filled in).
+def validate(cfg: dict, base_dir: str | Path | None = None, source: Source | None = None
+             ) -> Scenario:
+    """Validate a parsed config and return the typed scenario (every default filled in).
 
     Parameters
     ----------
@@ -386,39 +441,34 @@ def validate(cfg: dict, base_dir: str | Path | None = None) -> dict:
     """
     if not isinstance(cfg, dict):
         raise ConfigError("", "expected a TOML document")
+    if "base" in cfg and "grid" in cfg:
+        raise ConfigError("", "this is a sweep file (it has 'base' and 'grid'): run it with "
+                          "cosim sweep")
     check_keys(cfg, TOP_KEYS + RESOLVED_KEYS, "")
     base = Path(base_dir) if base_dir is not None else None
     sim = _simulation(cfg)
-    ctrl, axes, modes = _controller(cfg)
-    out: dict[str, Any] = {}
-    for k in ("title", "description"):
-        if k in cfg:
-            out[k] = get_str(cfg, k, "")
-    out["simulation"] = sim
-    out["plant"] = _plant(cfg, axes, modes, base)
-    if "hil" in cfg:
-        out["hil"] = get_table(cfg, "hil", "")
-        if "board" not in out["hil"]:
-            raise ConfigError("hil.board", "missing key: expected the board name (e.g. "
-                              "'virtual')")
-    out["controller"] = ctrl
-    out["command"] = _command(cfg, axes)
-    events = _events(cfg, axes, sim["stop_time_s"])
-    if "freeze_gains_at_s" in ctrl:
-        for axis in axes:
-            events.append({"time_s": ctrl["freeze_gains_at_s"], "name": "freeze gains",
-                           "controller": f"{axis}.{FREEZE_GAINS}", "axis": axis,
-                           "option": FREEZE_GAINS, "value": True})
-    events.sort(key=lambda e: e["time_s"])  # stable: same-time events keep their order
-    out["events"] = events
-    out["recording"] = _recording(cfg)
-    out["metrics"] = _metrics(cfg, sim["stop_time_s"])
-    out["axes"] = axes
-    return out
+    axes, disabled, freeze = _controller(cfg)
+    names = [a.name for a in axes]
+    plant = _plant(cfg, axes, base)
+    events = _events(cfg, names)
+    if freeze is not None:
+        for axis in names:
+            events.append(EventSpec(freeze, "controller", f"{axis}.{FREEZE_GAINS}", True,
+                                    "controller.freeze_gains_at_s", "freeze gains", axis=axis,
+                                    option=FREEZE_GAINS))
+    events.sort(key=lambda e: e.time_s)  # stable: same-time events keep their order
+    return Scenario(
+        simulation=sim, plant=plant, axes=tuple(axes), disabled_axes=tuple(disabled),
+        commands=_commands(cfg, names), events=tuple(events), recording=_recording(cfg),
+        metrics=_metrics(cfg, sim.stop_time_s),
+        title=get_str(cfg, "title", "", None), description=get_str(cfg, "description", "", None),
+        bench=dict(cfg["hil"]) if "hil" in cfg else None,
+        source=source or Source(base_dir=base),
+    )
 
 
 def load(path: str | Path, overrides: Iterable[str] = (), stop_time: float | None = None
-         ) -> dict:
+         ) -> Scenario:
     """Read, override (``--set``, ``--stop-time``) and validate a scenario file."""
     path = Path(path)
     cfg = load_toml(path)
@@ -428,10 +478,9 @@ def load(path: str | Path, overrides: Iterable[str] = (), stop_time: float | Non
         if not isinstance(cfg["simulation"], dict):
             raise ConfigError("simulation", "expected a table")
         cfg["simulation"]["stop_time_s"] = stop_time
-    resolved = validate(cfg, base_dir=path.parent)
-    resolved["source"] = {"file": path.name, "stem": path.stem,
-                          "overrides": list(overrides or ())}
-    return resolved
+    src = Source(file=path.name, stem=path.stem, overrides=tuple(overrides or ()),
+                 base_dir=path.parent)
+    return validate(cfg, base_dir=path.parent, source=src)
 
 
 def nest_axis_params(params: dict[str, Any]) -> dict[str, Any]:

@@ -13,6 +13,9 @@ Frame layout (float64 vector owned by the master)::
     [time | plant outputs | constants | commands | actuator commands | diagnostics |
      controller signals | measurement matrix (naxes x 5)]
 
+Scale table ``fs`` (float64): gains then offsets, each ``naxes * 5`` measurement slots (the
+command's unused), ``naxes`` gyros and ``naxes`` actuator inputs.
+
 Integer layout ``ix`` (int64)::
 
     ix[0] naxes, ix[1] number of recorded columns, ix[2] first command slot, ix[3] first
@@ -34,6 +37,9 @@ import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
+
+__all__ = ["gather", "actuate", "store_sample", "post_fmi2", "post_fmi3", "new_context",
+           "warm_up", "CALL_NAMES", "CTX_WARN", "CTX_SIZE"]
 
 (CTX_GET, CTX_SET, CTX_STEP, CTX_COMP, CTX_VR_OUT, CTX_N_OUT, CTX_VR_IN, CTX_N_IN,
  CTX_FRAME, CTX_WARN, CTX_FLAGS, CTX_FLAGBYTES, CTX_LASTTIME) = range(13)
@@ -120,29 +126,63 @@ def _call_step3(typingctx, fp, comp, t, h, flags):
 
 
 @njit(cache=True)
-def gather(frame, ts, ix, k):
-    """Commands of period k into the frame and the measurement matrix from the frame."""
+def gather(frame, ts, ix, fs, k):
+    """Commands of period k into the frame and the measurement matrix from the frame.
+
+    A measurement with a gain or offset other than 1 / 0 is ``gain * value + offset``; the
+    others are copied, so an unscaled signal keeps its exact bits (also the sign of a zero).
+    """
     naxes = ix[0]
     cmd0 = ix[2]
     meas0 = ix[4]
+    nm = naxes * 5
     for a in range(naxes):
         frame[cmd0 + a] = ts[k, a]
-    for j in range(naxes * 5):
-        frame[meas0 + j] = frame[ix[6 + j]]
+    for j in range(nm):
+        v = frame[ix[6 + j]]
+        g = fs[j]
+        o = fs[fs.shape[0] // 2 + j]
+        if g != 1.0 or o != 0.0:
+            v = g * v + o
+        frame[meas0 + j] = v
 
 
 @njit(cache=True)
-def store_sample(frame, ts, ix, u, buf, sig, k, row, t, record):
+def actuate(frame, ix, fs, u):
+    """The controller's commands ``u`` into the plant's input slots (the mapping's gain and
+    offset applied where they are not 1 / 0)."""
+    naxes = ix[0]
+    u0 = ix[3]
+    half = fs.shape[0] // 2
+    j0 = naxes * 6  # after the measurement and gyro scales
+    for a in range(naxes):
+        g = fs[j0 + a]
+        o = fs[half + j0 + a]
+        v = u[a]
+        if g != 1.0 or o != 0.0:
+            v = g * v + o
+        frame[u0 + a] = v
+
+
+@njit(cache=True)
+def store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record):
+    """Actuator commands into the frame, the full-rate gyro of period k, and (when
+    ``record``) the time, the controller signals and the recorded columns into ``buf[row]``."""
     naxes = ix[0]
     nrc = ix[1]
-    u0 = ix[3]
     g0 = 6 + naxes * 5
     s0 = g0 + naxes
     c0 = s0 + naxes
     r0 = c0 + naxes
+    half = fs.shape[0] // 2
+    actuate(frame, ix, fs, u)
     for a in range(naxes):
-        frame[u0 + a] = u[a]
-        ts[k, naxes + a] = frame[ix[g0 + a]]
+        v = frame[ix[g0 + a]]
+        g = fs[naxes * 5 + a]
+        o = fs[half + naxes * 5 + a]
+        if g != 1.0 or o != 0.0:
+            v = g * v + o
+        ts[k, naxes + a] = v
     if record:
         frame[0] = t
         for a in range(naxes):
@@ -154,10 +194,9 @@ def store_sample(frame, ts, ix, u, buf, sig, k, row, t, record):
 
 
 @njit(cache=True)
-def post_fmi2(ctx, frame, ts, ix, u, buf, sig, k, row, t, h, record):
+def post_fmi2(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
     """Write u, record period k, doStep, read the outputs and gather period k+1 (FMI 2)."""
-    store_sample(frame, ts, ix, u, buf, sig, k, row, t, record)
-    naxes = ix[0]
+    store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record)
     fr = ctx[CTX_FRAME]
     st = _call_getset2(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
                        fr + 8 * ix[3])
@@ -177,14 +216,14 @@ def post_fmi2(ctx, frame, ts, ix, u, buf, sig, k, row, t, h, record):
     if st == 1:
         ctx[CTX_WARN] += 1
     if k + 1 < ts.shape[0]:
-        gather(frame, ts, ix, k + 1)
-    return 0 * naxes
+        gather(frame, ts, ix, fs, k + 1)
+    return 0
 
 
 @njit(cache=True)
-def post_fmi3(ctx, frame, ts, ix, u, buf, sig, k, row, t, h, record):
+def post_fmi3(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
     """As :func:`post_fmi2` for FMI 3.0 (``fmi3SetFloat64`` / ``fmi3DoStep`` / ...)."""
-    store_sample(frame, ts, ix, u, buf, sig, k, row, t, record)
+    store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record)
     fr = ctx[CTX_FRAME]
     st = _call_getset3(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
                        fr + 8 * ix[3])
@@ -207,7 +246,7 @@ def post_fmi3(ctx, frame, ts, ix, u, buf, sig, k, row, t, h, record):
     if st == 1:
         ctx[CTX_WARN] += 1
     if k + 1 < ts.shape[0]:
-        gather(frame, ts, ix, k + 1)
+        gather(frame, ts, ix, fs, k + 1)
     return 0
 
 
@@ -230,9 +269,13 @@ def warm_up(fmi_versions: tuple[int, ...] = (2, 3)) -> None:
     frame = np.zeros(8)
     ts = np.zeros((2, 2))
     ix = np.zeros(16, dtype=np.int64)  # naxes = 0: nothing is touched
-    gather(frame, ts, ix, 0)
-    store_sample(frame, ts, ix, np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), 0, 0, 0.0, False)
-    sig = (iarr, arr1, arr2, iarr, arr1, arr2, arr2, int64, int64, float64, float64, boolean)
+    fs = np.zeros(2)
+    gather(frame, ts, ix, fs, 0)
+    actuate(frame, ix, fs, np.zeros(1))
+    store_sample(frame, ts, ix, fs, np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1)), 0, 0, 0.0,
+                 False)
+    sig = (iarr, arr1, arr2, iarr, arr1, arr1, arr2, arr2, int64, int64, float64, float64,
+           boolean)
     if 2 in fmi_versions:
         post_fmi2.compile(sig)
     if 3 in fmi_versions:

@@ -234,7 +234,7 @@ class DiscreteLTIPlant(PlantBase):
         self.u = 0.0
         self._in_idx = 0
 
-    def configure(self, inputs, outputs):
+    def configure(self, inputs, outputs, key_paths=None):
         if self.input_name not in inputs or list(outputs) != [self.output_name]:
             raise ValueError(f"DiscreteLTIPlant: has input {self.input_name!r} and output "
                              f"{self.output_name!r}, asked for {inputs} / {outputs}")

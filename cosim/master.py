@@ -1,18 +1,23 @@
 """The co-simulation master: a fixed-step loop at the controller period, for any plant.
 
-Per period ``k`` (``t = t0 + k h``, DESIGN.md "data flow of one control period"):
+Per period ``k`` (``t = t0 + k h``; docs/architecture.md, "one control period"):
 
 1. scenario events due at step ``k`` (plant inputs/parameters via ``set_value``, controller
-   options via ``set_option``), and active ramps;
+   options via ``set_option``, rate commands), active ramps, and the monitor's changes;
 2. ``plant.read`` -> the outputs land in a preallocated *frame* vector;
 3. the controller's measurement matrix (axes x ``controller.INPUT_NAMES``) is gathered from the
-   frame (command, feedback, relative rate, accelerometer, hull rate;
-   constants such as a missing accelerometer sit in fixed frame slots);
+   frame (command, feedback, relative rate, accelerometer, hull rate, each with the mapping's
+   gain and offset; constants such as a missing accelerometer sit in fixed frame slots);
 4. ``controller.step`` -> actuator commands, copied into the frame and ``plant.write``;
 5. recording: the frame (time, plant outputs, commands, actuator commands, plant diagnostics,
    controller signals) is copied into the recorder's current chunk (every ``record_every``
-   periods); the feedback gyros are kept at full rate for the accuracy metric (3.26);
-6. ``plant.advance(t, h)`` — an FMU's ``doStep``, or a board's wait for its next period.
+   periods); the feedback gyros are kept at full rate for the accuracy metric (eq. 3.26);
+6. ``plant.advance(t, h)`` -- an FMU's ``doStep``, or a board's wait for its next period.
+
+One loop skeleton (:meth:`Master._periods`) serves every plant; what a period does with the
+plant is a :class:`_Stepper`: through the :class:`cosim.plant.Plant` protocol, or, for a
+:class:`cosim.plant.FastPlant` that is not real time, one compiled call of
+:mod:`cosim.fastpath` (set inputs, doStep, get outputs, record, gather).
 
 Before the plant is activated the compiled kernels are loaded and the controller takes one
 throw-away step (its state restored), so the first period does not wait for code to load and the
@@ -23,22 +28,34 @@ calls ``deactivate()`` and then ``close()`` (in a ``finally``), on normal ends, 
 ``KeyboardInterrupt`` and SIGTERM. The first SIGINT/SIGTERM ends the run after the current
 period; a second one raises ``KeyboardInterrupt`` at once.
 
+A *monitor* (the live page) is called every ``monitor.every`` periods at a period boundary with
+the frame; it must not block. The changes it hands back are applied at that boundary and
+recorded as events, like the scenario's own.
+
 Every period's work is O(1): no allocation, no dictionary look-up, no per-step Python loop over
 signals (a few NumPy slice copies and one gather).
 """
 
 from __future__ import annotations
 
-import signal
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
+from cosim import fastpath
+from cosim.command import rate_limited
 from cosim.errors import PlantError
 from cosim.interrupts import StopSignals
+from cosim.plant import FastPlant
+from cosim.scenario_spec import MappedSignal
+
+__all__ = ["Event", "MasterResult", "Wiring", "Monitor", "Master"]
+
+#: controller measurement inputs taken from the plant (``controller.INPUT_NAMES`` after command)
+N_INPUTS = 5
 
 
 @dataclass
@@ -47,14 +64,15 @@ class Event:
 
     step: int
     time_s: float
-    kind: str  # "plant" or "controller"
-    target: str  # plant variable, or "<axis>.<option>"
+    kind: str  # "plant", "controller" or "command"
+    target: str  # plant variable, "<axis>.<option>", or "<axis>" (command)
     value: Any
     name: str | None = None
     axis: str | None = None
     option: str | None = None
     ramp_steps: int = 0
     fired_at_s: float | None = None
+    origin: str = "config"  # "config", or "live" for a change made during the run
 
 
 @dataclass
@@ -73,50 +91,190 @@ class MasterResult:
     command: np.ndarray | None = None  # (steps, naxes) full-rate command (rad/s)
 
 
+def _tap(src: Any, role: str) -> MappedSignal:
+    if isinstance(src, MappedSignal):
+        return src
+    if isinstance(src, str):
+        return MappedSignal(role, role, name=src)
+    return MappedSignal(role, role, constant=float(src))
+
+
+@dataclass(frozen=True)
+class Wiring:
+    """Which plant signal feeds which controller input, per axis.
+
+    ``outputs`` are the plant outputs in configure order (all recorded as ``plant.<name>``),
+    ``inputs`` the actuator inputs (one per axis). ``measured[a]`` are the feedback, relative
+    rate, accelerometer and hull-rate taps of axis ``a`` and ``gyro[a]`` the signal the accuracy
+    is measured on; ``actuator[a]`` scales the command written to ``inputs[a]``.
+    """
+
+    axes: tuple[str, ...]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    measured: tuple[tuple[MappedSignal, ...], ...]
+    gyro: tuple[MappedSignal, ...]
+    actuator: tuple[MappedSignal, ...]
+
+    @classmethod
+    def of(cls, axes: Sequence[str], inputs: Sequence[Any], outputs: Sequence[str],
+           measured: Sequence[Sequence[Any]], gyro: Sequence[Any]) -> Wiring:
+        """From names (plant variables), numbers (constants) or :class:`MappedSignal` s."""
+        roles = ("feedback", "rel_rate", "accel", "hull_rate")
+        acts = tuple(_tap(i, "u") for i in inputs)
+        return cls(axes=tuple(axes), inputs=tuple(a.name for a in acts), outputs=tuple(outputs),
+                   measured=tuple(tuple(_tap(s, r) for s, r in zip(m, roles, strict=True))
+                                  for m in measured),
+                   gyro=tuple(_tap(g, "gyro") for g in gyro), actuator=acts)
+
+
+class Monitor(Protocol):
+    """Watches a run from outside the loop (the live page); never blocks the loop."""
+
+    #: periods between two calls of :meth:`exchange`
+    every: int
+
+    def start(self, master: Master) -> None:
+        """Before the first period (the plant is not active yet); may wait for a start."""
+
+    def exchange(self, k: int, t: float, frame: np.ndarray, signals: np.ndarray) -> Sequence:
+        """At the boundary before period ``k``: take a copy of what to show (``frame`` as
+        :attr:`Master.column_names`, ``signals`` the controller's (naxes, nsig) signals), and
+        return the changes to apply now: :class:`Event` s (their ``step`` is ignored), or the
+        string ``"stop"`` to end the run through the plant's safe path."""
+
+    def finish(self, result: MasterResult) -> None:
+        """After the run (the plant is closed)."""
+
+
+class _Stepper:
+    """What one period does with the plant: the Plant protocol's read / write / advance."""
+
+    fast = False
+
+    def __init__(self, m: Master):
+        self.m = m
+        self.acc = [0.0, 0.0, 0.0]  # plant, controller, recording seconds
+        self.diag = len(m.diag_names) > 0
+        self.warnings = 0
+
+    def begin(self) -> None:
+        """Before the first period."""
+
+    def refresh(self, k: int) -> None:
+        """After plant values changed at the boundary before period ``k``."""
+
+    def period(self, k: int, t: float, h: float, record: bool, buf) -> int:
+        m = self.m
+        plant, acc = m.plant, self.acc
+        perf = time.perf_counter
+        a = perf()
+        plant.read(m.y)
+        b = perf()
+        fastpath.gather(m.frame, m.ts, m.ix, m.fs, k)
+        u = m.ctrl_step(m.meas)
+        c = perf()
+        fastpath.actuate(m.frame, m.ix, m.fs, u)
+        plant.write(m.u_plant)
+        d = perf()
+        if record:
+            m.refresh_signals()
+            if self.diag:
+                plant.diagnostics(m.diag_dst)
+        fastpath.store_sample(m.frame, m.ts, m.ix, m.fs, u, buf, m.sig, k, m.row, t, record)
+        if record:
+            m.row += 1  # kept even if the step fails
+        e = perf()
+        m.done = k  # if advance fails, period k's sample is kept
+        plant.advance(t, h)
+        f = perf()
+        acc[0] += (b - a) + (d - c) + (f - e)
+        acc[1] += c - b
+        acc[2] += e - d
+        return 0
+
+    def finish(self, t: float) -> None:
+        """After the last period (also on errors)."""
+
+
+class _FastStepper(_Stepper):
+    """One compiled call per period besides the controller (:mod:`cosim.fastpath`)."""
+
+    fast = True
+
+    def __init__(self, m: Master, ctx: np.ndarray):
+        super().__init__(m)
+        self.ctx = ctx
+        self.post = fastpath.post_fmi2 if m.plant.fmi_version == 2 else fastpath.post_fmi3
+
+    def begin(self) -> None:
+        self.refresh(0)
+
+    def refresh(self, k: int) -> None:
+        m = self.m
+        m.plant.read(m.y)
+        fastpath.gather(m.frame, m.ts, m.ix, m.fs, k)
+
+    def period(self, k: int, t: float, h: float, record: bool, buf) -> int:
+        m, acc = self.m, self.acc
+        perf = time.perf_counter
+        a = perf()
+        u = m.ctrl_step(m.meas)
+        b = perf()
+        if record:
+            m.refresh_signals()
+        code = self.post(self.ctx, m.frame, m.ts, m.ix, m.fs, u, buf, m.sig, k, m.row, t, h,
+                         record)
+        c = perf()
+        if record:
+            m.row += 1  # the sample is stored before the step: kept even if the step fails
+        acc[0] += c - b
+        acc[1] += b - a
+        if code:
+            m.done = k  # period k's step failed: its sample is kept
+            m.plant.fast_status(code, t, 0)
+        return code
+
+    def finish(self, t: float) -> None:
+        w = int(self.ctx[fastpath.CTX_WARN])
+        self.ctx[fastpath.CTX_WARN] = 0
+        if w:
+            self.m.plant.warnings = getattr(self.m.plant, "warnings", 0) + w
+
+
 class Master:
     """Fixed-step master driving one plant and one multi-axis controller.
 
     Parameters
     ----------
     plant : cosim.plant.Plant
-        Already configured with ``inputs`` / ``outputs``.
+        Already configured with ``wiring.inputs`` / ``wiring.outputs``.
     controller : controller.MultiAxisController
         ``step(meas (naxes, 5)) -> u (naxes,)``, ``signals`` per axis, ``set_option``.
-    outputs : sequence of str
-        Plant outputs in configure order (recorded as ``plant.<name>``).
-    inputs : sequence of str
-        Plant inputs in configure order, one per axis (actuator commands).
-    meas_sources : list of 5-tuples per axis
-        For each controller input (``command``, ``feedback``, ``rel_rate``, ``accel``,
-        ``hull_rate``): the plant output name, or a float constant; ``command`` is ignored
-        (it comes from ``commands``).
-    gyro_sources : list of str or float per axis
-        Plant output (or constant) the stabilization accuracy is measured on.
+    wiring : Wiring
+        Plant signals per controller input.
     commands : ndarray (n_steps, naxes)
         The rate-limited command of every period (rad/s).
     rate_hz, start_time : float
         Controller rate and start time.
     events : list of Event
-    recorder : cosim.recording.Recorder
-        Its columns must be :meth:`column_names` filtered by ``record_columns``.
     record_every : int
-        Record every n-th period.
-    progress : object with ``update(t)`` / ``close()``, optional
-    signal_names : per axis tuple of controller signal names
+        Record every n-th period (a recorder is attached with :meth:`attach`).
+    rate_limits : sequence of float, optional
+        Per axis acceleration limit (rad/s^2, 0 = none) that command events go through.
+    monitor : Monitor, optional
     """
 
-    def __init__(self, plant, controller, *, axes: Sequence[str], outputs: Sequence[str],
-                 inputs: Sequence[str], meas_sources: Sequence[Sequence[Any]],
-                 gyro_sources: Sequence[Any], commands: np.ndarray, rate_hz: float,
-                 start_time: float = 0.0, events: Sequence[Event] = (), recorder=None,
-                 record_every: int = 1, record_columns: Sequence[int] | None = None,
-                 progress=None, signal_names: Sequence[Sequence[str]] | None = None,
-                 nonfinite_check: bool = True):
+    def __init__(self, plant, controller, wiring: Wiring, commands: np.ndarray, *,
+                 rate_hz: float, start_time: float = 0.0, events: Sequence[Event] = (),
+                 record_every: int = 1, rate_limits: Sequence[float] | None = None,
+                 monitor: Monitor | None = None, nonfinite_check: bool = True):
         self.plant = plant
         self.controller = controller
-        self.axes = list(axes)
-        self.outputs = list(outputs)
-        self.inputs = list(inputs)
+        self.wiring = wiring
+        self.axes = list(wiring.axes)
+        self.outputs = list(wiring.outputs)
+        self.inputs = list(wiring.inputs)
         self.h = 1.0 / float(rate_hz)
         self.rate_hz = float(rate_hz)
         self.t0 = float(start_time)
@@ -125,33 +283,43 @@ class Master:
             raise ValueError("commands must have shape (n_steps, naxes)")
         self.n_steps = self.commands.shape[0]
         self.events = sorted(events, key=lambda e: e.step)
-        self.recorder = recorder
         self.record_every = max(1, int(record_every))
-        self.progress = progress
+        self.rate_limits = list(rate_limits) if rate_limits is not None else [0.0] * len(
+            self.axes)
+        self.monitor = monitor
         self.nonfinite_check = nonfinite_check
-        naxes = len(self.axes)
-        if signal_names is None:
-            signal_names = [tuple(controller.signal_names[a]) for a in self.axes]
-        self.signal_names = [tuple(s) for s in signal_names]
-        self.diag_names = tuple(getattr(plant, "diagnostic_names", ()) or ())
+        self.signal_names = [tuple(controller.signal_names[a]) for a in self.axes]
+        self.diag_names = tuple(plant.diagnostic_names)
+        self.recorder = None
+        self.progress = None
+        #: use the compiled FMU glue (cosim.fastpath) when the plant offers it
+        self.use_fast_path = True
+        self._layout()
+        self.record_columns = np.asarray([i for i, n in enumerate(self.column_names)
+                                          if not n.startswith(("const.", "meas."))], np.intp)
+        self._stop = [False]
+        self._interrupt: str | None = None
 
-        # ---- frame layout --------------------------------------------------------------------
-        names = ["time"]
-        names += [f"plant.{o}" for o in self.outputs]
+    # -- frame layout ---------------------------------------------------------------------------
+
+    def _layout(self) -> None:
+        """Frame columns (see :mod:`cosim.fastpath`) and the index/scale tables of the kernels."""
+        w, naxes = self.wiring, len(self.axes)
+        names = ["time", *(f"plant.{o}" for o in self.outputs)]
         self.sl_out = slice(1, 1 + len(self.outputs))
         consts: list[float] = []
 
-        def slot(src: Any) -> int:
-            if isinstance(src, str):
+        def slot(tap: MappedSignal) -> int:
+            if tap.name is not None:
                 try:
-                    return 1 + self.outputs.index(src)
+                    return 1 + self.outputs.index(tap.name)
                 except ValueError:
-                    raise ValueError(f"{src!r} is not a configured plant output") from None
-            consts.append(float(src))
+                    raise ValueError(f"{tap.name!r} is not a configured plant output") from None
+            consts.append(float(tap.constant or 0.0))
             return -len(consts)  # resolved below
 
-        raw_meas = [[None] + [slot(s) for s in list(m)[1:]] for m in meas_sources]
-        raw_gyro = [slot(g) for g in gyro_sources]
+        raw_meas = [[slot(t) for t in m] for m in w.measured]
+        raw_gyro = [slot(g) for g in w.gyro]
         c0 = len(names)
         names += [f"const.{i}" for i in range(len(consts))]
         cmd0 = len(names)
@@ -168,35 +336,55 @@ class Master:
             s0 = len(names)
             names += [f"{a}.{s}" for s in sn]
             self.sl_sig.append(slice(s0, len(names)))
-
         m0 = len(names)
-        names += [f"meas.{a}.{c}" for a in self.axes for c in range(5)]
-        self.sl_meas = slice(m0, m0 + 5 * naxes)
+        names += [f"meas.{a}.{c}" for a in self.axes for c in range(N_INPUTS)]
+        self.sl_meas = slice(m0, m0 + N_INPUTS * naxes)
 
         def fix(i: int) -> int:
             return i if i >= 0 else c0 + (-i - 1)
 
-        midx = np.zeros((naxes, 5), dtype=np.intp)
+        midx = np.zeros((naxes, N_INPUTS), dtype=np.intp)
         for ai, m in enumerate(raw_meas):
             midx[ai, 0] = cmd0 + ai
-            for j in range(1, 5):
-                midx[ai, j] = fix(m[j])
+            for j in range(1, N_INPUTS):
+                midx[ai, j] = fix(m[j - 1])
         self.meas_index = midx.reshape(-1)
         self.gyro_index = np.array([fix(g) for g in raw_gyro], dtype=np.intp)
         self.column_names = names
         self.frame = np.zeros(len(names))
         for i, c in enumerate(consts):
             self.frame[c0 + i] = c
-        self.consts = slice(c0, c0 + len(consts))
-        if record_columns is None:
-            record_columns = [i for i, n in enumerate(names)
-                              if not n.startswith(("const.", "meas."))]
-        self.record_columns = np.asarray(record_columns, dtype=np.intp)
-        self.recorded_names = [names[i] for i in self.record_columns]
-        self._stop = [False]
-        self._interrupt: str | None = None
-        #: use the compiled FMU glue (cosim.fastpath) when the plant offers it
-        self.use_fast_path = True
+        # gains and offsets: measurements (naxes*5, the command unscaled), gyros, actuators
+        taps = [[None, *m] for m in w.measured]
+        gains = [1.0 if t is None else t.gain for m in taps for t in m]
+        offs = [0.0 if t is None else t.offset for m in taps for t in m]
+        gains += [g.gain for g in w.gyro] + [a.gain for a in w.actuator]
+        offs += [g.offset for g in w.gyro] + [a.offset for a in w.actuator]
+        self.fs = np.asarray(gains + offs, dtype=np.float64)
+
+    @property
+    def recorded_names(self) -> list[str]:
+        return [self.column_names[i] for i in self.record_columns]
+
+    def select(self, columns: Sequence[int]) -> None:
+        """Record only these frame columns (``time`` first)."""
+        self.record_columns = np.asarray(columns, dtype=np.intp)
+
+    def attach(self, recorder=None, progress=None) -> None:
+        """The recorder (columns = :attr:`recorded_names`) and a progress display."""
+        self.recorder = recorder
+        self.progress = progress
+
+    def _int_layout(self) -> np.ndarray:
+        naxes = len(self.axes)
+        ix = [naxes, len(self.record_columns), self.sl_cmd.start, self.sl_u.start,
+              self.sl_meas.start, self.sl_out.start]
+        ix += list(self.meas_index)
+        ix += list(self.gyro_index)
+        ix += [s.start for s in self.sl_sig]
+        ix += [s.stop - s.start for s in self.sl_sig]
+        ix += list(self.record_columns)
+        return np.asarray(ix, dtype=np.int64)
 
     # -- events ---------------------------------------------------------------------------------
 
@@ -206,13 +394,23 @@ class Master:
                 start = self._plant_value(ev.target)
                 self._ramps.append([ev.target, start, float(ev.value), k, ev.ramp_steps])
             else:
-                self.plant.set_value(ev.target, float(ev.value))
-                self._plant_values[ev.target] = float(ev.value)
+                self.plant.set_value(ev.target, ev.value)
+                if isinstance(ev.value, int | float):
+                    self._plant_values[ev.target] = float(ev.value)
+        elif ev.kind == "command":
+            self._set_command(self.axes.index(ev.axis), k, float(ev.value) * np.pi / 180.0)
         elif ev.option == "freeze_gains":
             self._freeze_gains(ev.axis)
         else:
             self.controller.set_option(ev.axis, ev.option, ev.value)
         ev.fired_at_s = self.t0 + k * self.h
+
+    def _set_command(self, ai: int, k: int, target: float) -> None:
+        """From period ``k`` on, the command of axis ``ai`` goes to ``target`` (rad/s) through
+        the axis' rate limiter, and stays there."""
+        start = self.ts[k - 1, ai] if k > 0 else self.ts[0, ai]
+        n = self.n_steps - k
+        self.ts[k:, ai] = rate_limited(np.full(n, target), self.h, self.rate_limits[ai], start)
 
     def _freeze_gains(self, axis: str) -> None:
         """Fix the PID gains at the values the tuner gave in the last period (6.2.1)."""
@@ -227,8 +425,7 @@ class Master:
     def _plant_value(self, name: str) -> float:
         if name in self._plant_values:
             return self._plant_values[name]
-        getter = getattr(self.plant, "start_value", None)
-        v = getter(name) if getter else None
+        v = self.plant.start_value(name)
         return float(v) if v is not None else 0.0
 
     def _step_ramps(self, k: int) -> None:
@@ -243,9 +440,40 @@ class Master:
                 keep.append(r)
         self._ramps = keep
 
+    def _boundary(self, k: int, stepper: _Stepper) -> None:
+        """Events, ramps and the monitor at the boundary before period ``k``."""
+        changed = False
+        while self._ev_i < len(self.events) and self.events[self._ev_i].step == k:
+            ev = self.events[self._ev_i]
+            self._fire(ev, k)
+            changed |= ev.kind == "plant"
+            self._ev_i += 1
+        if self._ramps:
+            self._step_ramps(k)
+            changed = True
+        if self.monitor is not None and k >= self._next_mon:
+            self._next_mon = k + self.monitor.every
+            self.refresh_signals()
+            for ch in self.monitor.exchange(k, self.t0 + k * self.h, self.frame, self.sig):
+                if ch == "stop":
+                    self.request_stop("safe stop from the live page")
+                    continue
+                ch.step = k
+                self._fire(ch, k)
+                self.fired_live.append(ch)
+                changed |= ch.kind == "plant"
+        if changed:
+            stepper.refresh(k)
+        nxt = self.events[self._ev_i].step if self._ev_i < len(self.events) else self.n_steps
+        if self.monitor is not None:
+            nxt = min(nxt, self._next_mon)
+        self._next_point = k + 1 if self._ramps else nxt
+
     # -- signals ----------------------------------------------------------------------------------
 
     def _on_signal(self, signum, _frame) -> None:
+        import signal
+
         if self._stop[0]:
             raise KeyboardInterrupt
         self._stop[0] = True
@@ -274,16 +502,23 @@ class Master:
         n = max(len(s) for s in src)
         return np.zeros((len(src), n)), False
 
-    def _int_layout(self) -> np.ndarray:
-        naxes = len(self.axes)
-        ix = [naxes, len(self.record_columns), self.sl_cmd.start, self.sl_u.start,
-              self.sl_meas.start, self.sl_out.start]
-        ix += list(self.meas_index)
-        ix += list(self.gyro_index)
-        ix += [s.start for s in self.sl_sig]
-        ix += [s.stop - s.start for s in self.sl_sig]
-        ix += list(self.record_columns)
-        return np.asarray(ix, dtype=np.int64)
+    def refresh_signals(self) -> None:
+        """Copy the controller's signals into :attr:`sig` when it is not their own storage."""
+        if not self._sig_own:
+            for i, s_ in enumerate(self.controller.signals):
+                self.sig[i, :len(s_)] = s_
+
+    def _stepper(self) -> _Stepper:
+        plant = self.plant
+        if (self.use_fast_path and isinstance(plant, FastPlant) and not plant.realtime
+                and not self.diag_names):
+            try:
+                ctx = plant.fast_context(self.frame, self.sl_out.start, self.sl_u.start)
+            except Exception:  # noqa: BLE001 - the protocol path always works
+                ctx = None
+            if ctx is not None:
+                return _FastStepper(self, ctx)
+        return _Stepper(self)
 
     def run(self) -> MasterResult:
         """Run to the stop time (or until stopped / failed); always deactivate and close."""
@@ -295,22 +530,19 @@ class Master:
         ts[:, :naxes] = self.commands
         self._ramps: list = []
         self._plant_values: dict[str, float] = {}
+        self.fired_live: list[Event] = []
         self._stop[0] = False
-        self._timing = {"plant_s": 0.0, "controller_s": 0.0, "recording_s": 0.0}
-        self._done = 0
-        self._row = self.recorder.row if self.recorder is not None else 0
-
+        self.done = 0
         signals = StopSignals(self._on_signal).install()
-
         status, error = "completed", None
-        fast = False
-        from cosim import fastpath
-
+        stepper: _Stepper | None = None
         warm_up_s = activate_s = 0.0
         wall0 = time.perf_counter()
         try:
-            fastpath.warm_up((getattr(plant, "fmi_version", 2),))
+            fastpath.warm_up((plant.fmi_version,) if isinstance(plant, FastPlant) else ())
             self._warm_controller()
+            if self.monitor is not None:
+                self.monitor.start(self)
             warm_up_s = time.perf_counter() - wall0
             wall0 += warm_up_s
             plant.activate(t0)
@@ -318,19 +550,8 @@ class Master:
             wall0 += activate_s  # the loop's wall time starts with the first period
             if self.progress is not None and hasattr(self.progress, "restart"):
                 self.progress.restart()
-            fast = (self.use_fast_path and hasattr(plant, "fast_context")
-                    and not getattr(plant, "realtime", False) and not self.diag_names)
-            ctx = None
-            if fast:
-                try:
-                    ctx = plant.fast_context(self.frame, self.sl_out.start, self.sl_u.start)
-                except Exception:  # noqa: BLE001 - the protocol path always works
-                    ctx = None
-            if ctx is None:
-                fast = False
-                status = self._loop_generic()
-            else:
-                status = self._loop_fast(ctx)
+            stepper = self._stepper()
+            status = self._periods(stepper)
         except PlantError as exc:
             status, error = "failed", exc
         except KeyboardInterrupt:
@@ -340,9 +561,9 @@ class Master:
             status, error = "failed", exc
         finally:
             loop_end = time.perf_counter()
+            if stepper is not None:
+                stepper.finish(t0 + self.done * h)
             rec = self.recorder
-            if rec is not None:
-                rec.row = self._row
             try:
                 plant.deactivate()
             except Exception as exc:  # noqa: BLE001 - must still close
@@ -355,27 +576,32 @@ class Master:
                     if rec is not None:
                         rec.close()
                     if self.progress is not None:
-                        self.progress.update(t0 + self._done * h)
+                        self.progress.update(t0 + self.done * h)
                         self.progress.close()
         wall = loop_end - wall0
         close_s = time.perf_counter() - loop_end
         if status == "failed" and not isinstance(error, PlantError):
             raise error
-        done = self._done
-        timing = dict(self._timing)
-        timing["wall_s"] = wall
+        done = self.done
+        acc = stepper.acc if stepper is not None else [0.0, 0.0, 0.0]
+        timing = {"plant_s": acc[0], "controller_s": acc[1], "recording_s": acc[2],
+                  "wall_s": wall}
         if self.recorder is not None:
             timing["recording_s"] += self.recorder.wait_s
         timing["other_s"] = max(0.0, wall - timing["plant_s"] - timing["controller_s"]
                                 - timing["recording_s"])
-        timing["fast_path"] = bool(fast)
+        timing["fast_path"] = bool(stepper is not None and stepper.fast)
         timing["warm_up_s"] = warm_up_s  # loading/compiling the kernels, not part of wall_s
         timing["activate_s"] = activate_s  # plant start-up, not part of wall_s
         timing["close_s"] = close_s  # deactivate, close, final flush
-        return MasterResult(status=status, steps=done, simulated_s=done * h, wall_s=wall,
-                            error=error, interrupt=self._interrupt if status == "interrupted"
-                            else None, timing=timing, events=list(self.events),
-                            gyro=ts[:done, naxes:], command=ts[:done, :naxes])
+        events = sorted([*self.events, *self.fired_live], key=lambda e: e.step)
+        result = MasterResult(status=status, steps=done, simulated_s=done * h, wall_s=wall,
+                              error=error, interrupt=self._interrupt if status == "interrupted"
+                              else None, timing=timing, events=events,
+                              gyro=ts[:done, naxes:], command=ts[:done, :naxes])
+        if self.monitor is not None:
+            self.monitor.finish(result)
+        return result
 
     def _warm_controller(self) -> None:
         """One throw-away controller step (state restored) before the plant starts: a real-time
@@ -386,202 +612,70 @@ class Master:
             return
         snap = ctrl.snapshot()
         try:
-            ctrl.step(np.zeros((len(self.axes), 5)))
+            ctrl.step(np.zeros((len(self.axes), N_INPUTS)))
         finally:
             ctrl.restore(snap)
 
-    def _flush(self, t_next: float) -> None:
-        rec = self.recorder
-        rec.row = self._row
-        try:
-            if self.nonfinite_check:
-                self._check_finite(rec.buf, self._row, self._rec_out_cols)
-        finally:
-            rec.flush()
-            self._row = 0
-        if self.progress is not None:
-            self.progress.update(t_next)
-
-    def _events_at(self, k: int) -> bool:
-        """Fire the events of step k; True if any plant value changed."""
-        changed = False
-        while self._ev_i < len(self.events) and self.events[self._ev_i].step == k:
-            ev = self.events[self._ev_i]
-            self._fire(ev, k)
-            changed |= ev.kind == "plant"
-            self._ev_i += 1
-        self._next_ev = self.events[self._ev_i].step if self._ev_i < len(self.events) else -1
-        return changed
-
-    def _setup_recording(self) -> None:
-        out_cols = np.arange(self.sl_out.start, self.sl_out.stop)
-        self._rec_out_cols = np.nonzero(np.isin(self.record_columns, out_cols))[0]
-        self._ev_i = 0
-        self._next_ev = self.events[0].step if self.events else -1
-
-    def _loop_fast(self, ctx: np.ndarray) -> str:
-        """Periods with the compiled glue of :mod:`cosim.fastpath` (FMU plants)."""
-        from cosim import fastpath as F
-
-        plant, ctrl = self.plant, self.controller
-        post = F.post_fmi2 if getattr(plant, "fmi_version", 2) == 2 else F.post_fmi3
-        self._setup_recording()
-        n, h, t0 = self.n_steps, self.h, self.t0
-        frame, ts = self.frame, self.ts
-        ix = self._int_layout()
-        meas = self.frame[self.sl_meas].reshape(len(self.axes), 5)
-        sig, own = self._signal_matrix()
-        src = list(ctrl.signals)
-        rec = self.recorder
-        buf = rec.buf if rec is not None else np.zeros((1, len(self.record_columns)))
-        chunk = rec.chunk_rows if rec is not None else 0
-        every = self.record_every
-        y = frame[self.sl_out]
-        ctrl_step = ctrl.step
-        perf = time.perf_counter
-        stop = self._stop
-        t_pl = t_ct = 0.0
-        countdown = 0
-        status = "completed"
-        has_rec = rec is not None
-        row = self._row
-        done = self._done
-        next_ev = self._next_ev
-        ramping = False
-        plant.read(y)
-        F.gather(frame, ts, ix, 0)
-        try:
-            for k in range(n):
-                if k == next_ev:
-                    if self._events_at(k):
-                        plant.read(y)
-                        F.gather(frame, ts, ix, k)
-                    next_ev = self._next_ev
-                    ramping = bool(self._ramps)
-                if ramping:
-                    self._step_ramps(k)
-                    plant.read(y)
-                    F.gather(frame, ts, ix, k)
-                    ramping = bool(self._ramps)
-                t = t0 + k * h
-                a = perf()
-                u = ctrl_step(meas)
-                b = perf()
-                record = has_rec and countdown == 0
-                if record and not own:
-                    for i, s_ in enumerate(src):
-                        sig[i, :len(s_)] = s_
-                code = post(ctx, frame, ts, ix, u, buf, sig, k, row, t, h, record)
-                c = perf()
-                t_ct += b - a
-                t_pl += c - b
-                if record:
-                    row += 1
-                if code:
-                    done = k  # period k's step failed: its sample is kept
-                    plant.fast_status(code, t, 0)
-                done = k + 1
-                if countdown == 0:
-                    countdown = every
-                    if record and row == chunk:
-                        self._row = row
-                        row = 0  # the chunk is handed over even if the check below raises
-                        self._flush(t + h)
-                        buf = rec.buf
-                countdown -= 1
-                if stop[0]:
-                    status = "interrupted"
-                    break
-            if has_rec and self.nonfinite_check and row:
-                self._check_finite(rec.buf, row, self._rec_out_cols)
-        finally:
-            self._row = row
-            self._done = done
-            plant.warnings = getattr(plant, "warnings", 0) + int(ctx[F.CTX_WARN])
-            ctx[F.CTX_WARN] = 0
-            self._timing["plant_s"] += t_pl
-            self._timing["controller_s"] += t_ct
-        return status
-
-    def _loop_generic(self) -> str:
-        """Periods through the Plant protocol's read / write / advance (any plant)."""
-        from cosim import fastpath as F
-
-        plant, ctrl = self.plant, self.controller
-        self._setup_recording()
+    def _periods(self, stepper: _Stepper) -> str:
+        """The loop skeleton: boundaries, one stepper period, recording countdown, flushes."""
         n, h, t0 = self.n_steps, self.h, self.t0
         naxes = len(self.axes)
-        frame, ts = self.frame, self.ts
-        ix = self._int_layout()
-        meas = frame[self.sl_meas].reshape(naxes, 5)
-        y = frame[self.sl_out]
-        u_dst = frame[self.sl_u]
-        diag_dst = frame[self.sl_diag]
-        has_diag = len(self.diag_names) > 0
-        sig, own = self._signal_matrix()
-        src = list(ctrl.signals)
+        frame = self.frame
+        self.ix = self._int_layout()
+        self.y = frame[self.sl_out]
+        self.u_plant = frame[self.sl_u]
+        self.diag_dst = frame[self.sl_diag]
+        self.meas = frame[self.sl_meas].reshape(naxes, N_INPUTS)
+        self.sig, self._sig_own = self._signal_matrix()
+        self.ctrl_step = self.controller.step
+        out_cols = np.arange(self.sl_out.start, self.sl_out.stop)
+        rec_out = np.nonzero(np.isin(self.record_columns, out_cols))[0]
         rec = self.recorder
-        buf = rec.buf if rec is not None else np.zeros((1, len(self.record_columns)))
-        chunk = rec.chunk_rows if rec is not None else 0
+        has_rec = rec is not None
+        buf = rec.buf if has_rec else np.zeros((1, len(self.record_columns)))
+        chunk = rec.chunk_rows if has_rec else 0
+        self.row = rec.row if has_rec else 0
         every = self.record_every
-        ctrl_step = ctrl.step
-        read, write, advance = plant.read, plant.write, plant.advance
-        gather, record_fn = F.gather, F.store_sample
-        perf = time.perf_counter
         stop = self._stop
-        t_pl = t_ct = t_rc = 0.0
+        self._ev_i = 0
+        self._next_mon = 0
+        self._next_point = 0
+        stepper.begin()
+        period = stepper.period
         countdown = 0
         status = "completed"
         try:
             for k in range(n):
-                if k == self._next_ev:
-                    self._events_at(k)
-                if self._ramps:
-                    self._step_ramps(k)
-                t = t0 + k * h
-                a = perf()
-                read(y)
-                b = perf()
-                gather(frame, ts, ix, k)
-                u = ctrl_step(meas)
-                u_dst[:] = u
-                c = perf()
-                write(u_dst)
-                d = perf()
-                record = countdown == 0 and rec is not None
-                if record:
-                    if not own:
-                        for i, s_ in enumerate(src):
-                            sig[i, :len(s_)] = s_
-                    if has_diag:
-                        plant.diagnostics(diag_dst)
-                record_fn(frame, ts, ix, u, buf, sig, k, self._row, t, record)
-                if record:
-                    self._row += 1
-                e = perf()
-                self._done = k  # if advance fails, period k's sample is kept
-                advance(t, h)
-                f = perf()
-                self._done = k + 1
-                t_pl += (b - a) + (d - c) + (f - e)
-                t_ct += c - b
-                t_rc += e - d
+                if k == self._next_point:
+                    self._boundary(k, stepper)
+                record = has_rec and countdown == 0
+                period(k, t0 + k * h, h, record, buf)
+                self.done = k + 1
                 if countdown == 0:
                     countdown = every
-                    if record and self._row == chunk:
-                        self._flush(t + h)
+                    if record and self.row == chunk:
+                        rec.row, self.row = chunk, 0  # handed over even if the check raises
+                        self._flush(buf, chunk, rec_out, t0 + (k + 1) * h)
                         buf = rec.buf
                 countdown -= 1
                 if stop[0]:
                     status = "interrupted"
                     break
-            if rec is not None and self.nonfinite_check and self._row:
-                self._check_finite(rec.buf, self._row, self._rec_out_cols)
+            if has_rec and self.nonfinite_check and self.row:
+                self._check_finite(buf, self.row, rec_out)
         finally:
-            self._timing["plant_s"] += t_pl
-            self._timing["controller_s"] += t_ct
-            self._timing["recording_s"] += t_rc
+            if has_rec:
+                rec.row = self.row
         return status
+
+    def _flush(self, buf: np.ndarray, nrows: int, cols: np.ndarray, t_next: float) -> None:
+        try:
+            if self.nonfinite_check:
+                self._check_finite(buf, nrows, cols)
+        finally:
+            self.recorder.flush()
+        if self.progress is not None:
+            self.progress.update(t_next)
 
     def _check_finite(self, buf: np.ndarray, nrows: int, cols: np.ndarray) -> None:
         block = buf[:nrows][:, cols] if len(cols) else None

@@ -18,7 +18,7 @@ validates itself (raising :class:`cosim.errors.ConfigError` with key paths under
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, Protocol, runtime_checkable
@@ -32,13 +32,37 @@ ENTRY_POINT_GROUP = "turret_cosim.plants"
 
 @runtime_checkable
 class Plant(Protocol):
-    """What the master drives. Inputs/outputs are addressed by position after ``configure``."""
+    """What the master drives. Inputs/outputs are addressed by position after ``configure``.
+
+    Everything the scenario builder and the master need to know of a plant is here, so neither
+    probes a plant for optional attributes; :class:`PlantBase` gives the defaults.
+    """
 
     #: True for plants whose ``advance`` waits for wall-clock time (boards).
     realtime: bool
+    #: every output the plant offers (all are recorded as ``plant.<name>``)
+    output_names: Sequence[str]
+    #: every input the plant offers
+    input_names: Sequence[str]
+    #: names of extra per-period signals the plant records (e.g. board timing)
+    diagnostic_names: Sequence[str]
 
-    def configure(self, inputs: Sequence[str], outputs: Sequence[str]) -> None:
-        """Open, resolve the named signals; raise PlantConfigError before anything moves."""
+    def start_value(self, name: str) -> float | None:
+        """The value ``name`` starts with in this run (config override, else declared start),
+        or None when the plant does not know ``name`` or it is not numeric."""
+
+    def check_settable(self, name: str) -> str | None:
+        """Why ``name`` cannot be changed during the run (scenario events), or None."""
+
+    def check_value(self, name: str, value: Any) -> str | None:
+        """Why ``name`` cannot be set to ``value`` during the run (type, range), or None."""
+
+    def configure(self, inputs: Sequence[str], outputs: Sequence[str],
+                  key_paths: Mapping[str, str] | None = None) -> None:
+        """Open, resolve the named signals; raise PlantConfigError before anything moves.
+
+        ``key_paths`` maps a signal name to the config key that asked for it, for messages.
+        """
 
     def activate(self, start_time: float) -> None:
         """Bring the plant up with safe outputs (zero command) at ``start_time``."""
@@ -55,30 +79,65 @@ class Plant(Protocol):
     def set_value(self, name: str, value: float) -> None:
         """Set a named parameter or input now (scenario events)."""
 
+    def diagnostics(self, out: np.ndarray) -> None:
+        """Fill ``out`` (len(diagnostic_names)) with this period's diagnostics."""
+
     def deactivate(self) -> None:
         """Put the outputs to their safe values. Must be safe to call more than once."""
 
     def close(self) -> None:
         """Release the plant. Must be safe to call more than once."""
 
-
-class PlantBase:
-    """Optional defaults for the diagnostic hooks a plant may offer the master."""
-
-    realtime = False
-
-    #: names of extra per-period signals the plant records (e.g. board timing)
-    diagnostic_names: tuple[str, ...] = ()
-
-    def diagnostics(self, out: np.ndarray) -> None:
-        """Fill ``out`` (len(diagnostic_names)) with this period's diagnostics."""
-
     def summary(self) -> dict[str, Any]:
-        """Extra entries for summary.json (e.g. timing report)."""
-        return {}
+        """Extra entries for summary.json (e.g. timing report, FMU warnings)."""
 
     def report(self) -> str:
         """Extra text for the end-of-run report."""
+
+
+@runtime_checkable
+class FastPlant(Protocol):
+    """A plant that the master may step through the compiled glue of :mod:`cosim.fastpath`.
+
+    Offered by co-simulation FMUs: the per-period set inputs / doStep / get outputs happen in
+    one compiled call through the FMU's C function addresses.
+    """
+
+    #: 2 or 3: which compiled post function (:func:`cosim.fastpath.post_fmi2` / ``post_fmi3``)
+    fmi_version: int
+
+    def fast_context(self, frame: np.ndarray, out_slot: int, in_slot: int) -> np.ndarray | None:
+        """Addresses for the compiled path (outputs to ``frame[out_slot:]``, inputs from
+        ``frame[in_slot:]``), or None when the fast path cannot be used now."""
+
+    def fast_status(self, code: int, t: float, warnings: int) -> None:
+        """Account ``warnings`` Warning statuses; raise the PlantError for a non-zero ``code``."""
+
+
+class PlantBase:
+    """Defaults of the optional parts of :class:`Plant` (a plant overrides what it has)."""
+
+    realtime = False
+    output_names: Sequence[str] = ()
+    input_names: Sequence[str] = ()
+    diagnostic_names: Sequence[str] = ()
+
+    def start_value(self, name: str) -> float | None:
+        return None
+
+    def check_settable(self, name: str) -> str | None:
+        return None
+
+    def check_value(self, name: str, value: Any) -> str | None:
+        return self.check_settable(name)
+
+    def diagnostics(self, out: np.ndarray) -> None:
+        """No diagnostics by default."""
+
+    def summary(self) -> dict[str, Any]:
+        return {}
+
+    def report(self) -> str:
         return ""
 
 
@@ -101,3 +160,6 @@ def load_plant(
         )
     factory = kinds[kind].load()
     return factory(section, path=path, rate_hz=rate_hz, seed=seed, out_dir=out_dir)
+
+
+__all__ = ["ENTRY_POINT_GROUP", "Plant", "FastPlant", "PlantBase", "plant_kinds", "load_plant"]

@@ -18,9 +18,12 @@ recording is decimated. Windows:
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
+
+from cosim.scenario_spec import MetricsSpec
 
 
 def accuracy_mrad(rate_error: np.ndarray, dt: float) -> float:
@@ -58,7 +61,7 @@ def _stats_last(x: np.ndarray | None, frac: float) -> float | None:
 
 def axis_summary(axis: str, *, err: np.ndarray, dt: float, t0: float, stop: float,
                  signals: dict[str, np.ndarray], time: np.ndarray, params: dict[str, Any],
-                 friction_truth: np.ndarray | None, metrics_cfg: dict,
+                 friction_truth: np.ndarray | None, metrics_cfg: MetricsSpec,
                  events: list[dict]) -> dict[str, Any]:
     """Summary entries of one axis.
 
@@ -76,11 +79,11 @@ def axis_summary(axis: str, *, err: np.ndarray, dt: float, t0: float, stop: floa
     end = t0 + err.shape[0] * dt
     out: dict[str, Any] = {"accuracy_mrad": accuracy_mrad(err, dt)}
     wins: dict[str, Any] = {"whole": _window(err, dt, t0, t0, end)}
-    lf = float(metrics_cfg.get("last_fraction", 0.25))
+    lf = float(metrics_cfg.last_fraction)
     wins["last_quarter" if lf == 0.25 else f"last_{lf:g}"] = _window(
         err, dt, t0, end - lf * (end - t0), end)
 
-    settle = float(metrics_cfg.get("settle_s", 0.0) or 0.0)
+    settle = float(metrics_cfg.settle_s or 0.0)
     if 0 < settle < end - t0:
         wins["settled"] = _window(err, dt, t0, t0 + settle, end)
 
@@ -100,8 +103,8 @@ def axis_summary(axis: str, *, err: np.ndarray, dt: float, t0: float, stop: floa
     if f_start is not None and t0 < f_start < end:
         wins["before_friction"] = _window(err, dt, t0, t0, f_start)
         wins["after_friction"] = _window(err, dt, t0, f_start, end)
-    for w in metrics_cfg.get("windows", []):
-        wins[w["name"]] = _window(err, dt, t0, w["start_s"], min(w["stop_s"], end))
+    for w in metrics_cfg.windows:
+        wins[w.name] = _window(err, dt, t0, w.start_s, min(w.stop_s, end))
     out["windows"] = wins
 
     # segments between plant events
@@ -234,3 +237,65 @@ def _f(x: Any) -> str:
     if x != x:
         return "-"
     return f"{x:.4f}" if abs(x) < 100 else f"{x:.1f}"
+
+
+def run_summary(prep, master, result, run_dir) -> dict[str, Any]:
+    """summary.json of a run: status, accuracy per axis and window, events, timing, plant."""
+    from cosim.recording import read_data
+
+    sc = prep.scenario
+    sim = sc.simulation
+    data = read_data(run_dir, mmap=True)
+    names = master.recorded_names
+    sig = {n: data[:, i] for i, n in enumerate(names)}
+    time_col = sig.get("time", np.zeros(0))
+    fired = [{"time_s": e.fired_at_s, "kind": e.kind, "target": e.target, "value": e.value,
+              "name": e.name, "origin": e.origin}
+             for e in result.events if e.fired_at_s is not None]
+    axes = {}
+    for i, axis in enumerate(prep.axes):
+        err = result.command[:, i] - result.gyro[:, i]
+        ft = prep.friction_truth.get(axis)
+        truth = sig.get(f"plant.{ft.name}") if ft is not None else None
+        if truth is not None and (ft.gain != 1.0 or ft.offset != 0.0):
+            truth = ft.gain * truth + ft.offset
+        axes[axis] = axis_summary(
+            axis, err=err, dt=sim.h, t0=sim.start_time_s, stop=sim.stop_time_s, signals=sig,
+            time=time_col, params=dataclasses.asdict(prep.params[axis]),
+            friction_truth=truth, metrics_cfg=sc.metrics, events=fired)
+        axes[axis]["mode"] = sc.axis(axis).mode
+        axes[axis]["gyro"] = prep.wiring.gyro[i].source
+    wall = result.wall_s
+    summary: dict[str, Any] = {
+        "status": result.status,
+        "error": str(result.error) if result.error is not None else None,
+        "error_time_s": getattr(result.error, "time", None),
+        "interrupted_by": result.interrupt,
+        "config": sc.source.file,
+        "title": sc.title,
+        "stop_time_s": sim.stop_time_s,
+        "simulated_s": result.simulated_s,
+        "steps": result.steps,
+        "rate_hz": sim.rate_hz,
+        "seed": sim.seed,
+        "wall_s": wall,
+        "real_time_factor": result.simulated_s / wall if wall > 0 else None,
+        "timing": result.timing,
+        "samples_recorded": int(data.shape[0]),
+        "record_every": sc.recording.every,
+        "axes": axes,
+        "events": fired,
+        "events_after_stop": prep.skipped_events,
+        "plant": {},
+    }
+    plant = prep.plant
+    try:
+        summary["plant"] = dict(plant.summary())
+    except Exception as exc:  # noqa: BLE001 - a report hook must not lose the summary
+        summary["plant"] = {"summary_error": str(exc)}
+    try:
+        rep = plant.report()
+    except Exception as exc:  # noqa: BLE001
+        rep = f"(plant report failed: {exc})"
+    summary["plant_report"] = rep or None
+    return summary

@@ -179,15 +179,20 @@ def _row(sweep: Sweep, point: dict, summary: dict) -> dict:
 
 
 class _Writer:
-    """Appends one CSV line per finished run (so an interrupted sweep keeps its results)."""
+    """Appends one CSV line per finished run (so an interrupted sweep keeps its results).
+
+    :attr:`next_index` is the grid point the file waits for, so that rows land in grid order.
+    """
 
     def __init__(self, path: Path, keys: list[str]):
         self.path = path
         self.keys = keys
         self.fields: list[str] | None = None
         self.fh = None
+        self.next_index = 0
 
     def write(self, row: dict) -> None:
+        self.next_index = row["index"] + 1
         if self.fh is None:
             gains = sorted(k for k in row if k not in self.keys and "." in k)
             self.fields = ["index", *self.keys, "trial", "status", "metric_mrad", "unstable",
@@ -261,7 +266,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
     # check the base and every override once here, before any worker starts
     base_cfg = C.load(sweep.base, [f"{k}={toml_value(v)}" for k, v in sweep.fixed.items()],
                       sweep.stop_time_s)
-    seed = base_cfg["simulation"]["seed"] if base_seed is None else base_seed
+    seed = base_cfg.simulation.seed if base_seed is None else base_seed
     points = sweep.points()
     for point in points:
         C.load(sweep.base, point_overrides(sweep, point, seed), sweep.stop_time_s)
@@ -274,22 +279,27 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
     rows: list[dict] = []
     status = "completed"
     t0 = time.perf_counter()
+    pending: dict[int, dict] = {}  # finished rows waiting for an earlier grid point
     try:
         for i, summary in source:
             row = _row(sweep, points[i], summary)
             rows.append(row)
-            writer.write(row)
+            pending[row["index"]] = row
+            while writer.next_index in pending:  # sweep.csv in grid order
+                writer.write(pending.pop(writer.next_index))
             if progress is not None:
                 progress(len(rows), len(points), row)
     except KeyboardInterrupt:
         status = "interrupted"
     finally:
+        for index in sorted(pending):  # an interrupted sweep keeps every finished point
+            writer.write(pending[index])
         writer.close()
     rows.sort(key=lambda r: r["index"])
     result = {
         "title": sweep.title, "base": sweep.base.name, "status": status,
         "grid": sweep.grid, "fixed": sweep.fixed, "repeats": sweep.repeats,
-        "stop_time_s": sweep.stop_time_s or base_cfg["simulation"]["stop_time_s"],
+        "stop_time_s": sweep.stop_time_s or base_cfg.simulation.stop_time_s,
         "metric": sweep.metric or "first axis, last_quarter", "base_seed": seed,
         "executor": f"dask {scheduler}" if scheduler else f"local pool, {workers} processes",
         "runs": len(points), "finished": len(rows), "wall_s": time.perf_counter() - t0,

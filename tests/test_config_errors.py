@@ -55,8 +55,6 @@ CASES = [
      ["exactly one of 'plant'", "'controller'"]),
     ("event_bad_option", BASE + "[[events]]\ntime_s = 0.01\ncontroller = 'elevation.tuner_trian'"
      "\nvalue = false\n", "events[0].controller", ["did you mean 'tuner_train'"]),
-    ("event_value_type", BASE + "[[events]]\ntime_s = 0.01\nplant = 'speed_kmh'\nvalue = 'x'\n",
-     "events[0].value", ["expected a number", "string 'x'"]),
     ("record_every_zero", BASE + "[recording]\nevery = 0\n", "recording.every",
      ["expected an integer >= 1", "found 0"]),
     ("mapping_unknown_key", BASE + "[plant.mapping.elevation]\nfeedbak = 'gyro_el'\n",
@@ -82,6 +80,8 @@ FMU_CASES = [
      "value = 2.0\n", "events[0].plant", ["'gun_mass_kg'", "cannot be changed during a run"]),
     ("event_actuator_input", BASE + "[[events]]\ntime_s = 0.01\nplant = 'u_el'\nvalue = 0.5\n",
      "events[0].plant", ["actuator input"]),
+    ("event_value_type", BASE + "[[events]]\ntime_s = 0.01\nplant = 'speed_kmh'\nvalue = 'x'\n",
+     "events[0].value", ["expected a number", "string 'x'"]),
     ("event_unknown_variable", BASE + "[[events]]\ntime_s = 0.01\nplant = 'sped_kmh'\n"
      "value = 20.0\n", "events[0].plant", ["no variable 'sped_kmh'", "'speed_kmh'"]),
 ]
@@ -140,8 +140,8 @@ def test_set_overrides_are_validated(tmp_path):
         C.load(cfg, ["simulation.rate_hz=-5"])
     assert exc.value.path == "simulation.rate_hz"
     r = C.load(cfg, ["controller.elevation.tuner.eta=0.01", "simulation.seed=7"])
-    assert r["controller"]["elevation"]["overrides"]["tuner_eta"] == 0.01
-    assert r["simulation"]["seed"] == 7
+    assert r.axis("elevation").overrides["tuner_eta"] == 0.01
+    assert r.simulation.seed == 7
     with pytest.raises(ConfigError) as exc:
         C.load(cfg, ["simulation.stop_time_s"])
     assert exc.value.path == "--set"
@@ -149,23 +149,23 @@ def test_set_overrides_are_validated(tmp_path):
 
 def test_resolved_defaults(tmp_path):
     r = C.load(_write(tmp_path, BASE + "[controller.traverse]\nmode = 'nonstab'\n"))
-    assert r["simulation"]["rate_hz"] == 1000.0
-    assert r["axes"] == ["elevation", "traverse"]
-    m = r["plant"]["mapping"]
+    assert r.simulation.rate_hz == 1000.0
+    assert r.axis_names == ["elevation", "traverse"]
+    m = r.resolved()["plant"]["mapping"]
     assert m["elevation"] == {"u": "u_el", "gyro": "gyro_el", "rel_rate": "rel_rate_el",
                               "accel": "accel_el", "hull_rate": "hull_rate_el",
                               "feedback": "gyro_el"}
     assert m["traverse"]["feedback"] == "rel_rate_tr"  # non-stab mode feeds back rel. rate
     assert m["traverse"]["accel"] == 0.0
-    assert r["command"]["elevation"]["rate_limit_dps2"] == 240.0
+    assert r.commands["elevation"].rate_limit_dps2 == 240.0
 
 
 def test_freeze_gains_option_adds_events(tmp_path):
     r = C.load(_write(tmp_path, BASE.replace("stop_time_s = 0.05", "stop_time_s = 5.0")
                       + "[controller]\nfreeze_gains_at_s = 2.0\n"))
-    ev = r["events"]
-    assert len(ev) == 1 and ev[0]["time_s"] == 2.0
-    assert ev[0]["controller"] == "elevation.freeze_gains" and ev[0]["value"] is True
+    ev = r.events
+    assert len(ev) == 1 and ev[0].time_s == 2.0
+    assert ev[0].target == "elevation.freeze_gains" and ev[0].value is True
 
 
 def test_toml_round_trip():

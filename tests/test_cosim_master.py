@@ -9,7 +9,7 @@ import pytest
 
 from cosim.errors import PlantConfigError, PlantError, PlantFault
 from cosim.fmu_plant import FmuPlant
-from cosim.master import Event, Master
+from cosim.master import Event, Master, Wiring
 from cosim.plant import PlantBase
 from cosim.recording import Recorder, load_run, read_data
 
@@ -48,7 +48,7 @@ class FakePlant(PlantBase):
         self.realtime = sleep_s > 0
         self.values: dict[str, float] = {}
 
-    def configure(self, inputs, outputs):
+    def configure(self, inputs, outputs, key_paths=None):
         self.calls.append("configure")
         self.outputs = list(outputs)
 
@@ -96,11 +96,10 @@ def _master(plant, tmp_path, n=500, events=(), every=1):
     plant.configure(["u"], ["gyro"])
     ctrl = FakeController(1)
     cmd = np.full((n, 1), 0.1)
-    m = Master(plant, ctrl, axes=["elevation"], outputs=["gyro"], inputs=["u"],
-               meas_sources=[[None, "gyro", "gyro", 0.0, 0.0]], gyro_sources=["gyro"],
-               commands=cmd, rate_hz=1000.0, events=events, record_every=every)
+    wiring = Wiring.of(["elevation"], ["u"], ["gyro"], [["gyro", "gyro", 0.0, 0.0]], ["gyro"])
+    m = Master(plant, ctrl, wiring, cmd, rate_hz=1000.0, events=events, record_every=every)
     rec = Recorder(tmp_path, m.recorded_names, chunk_rows=100, sample_dt=every * 1e-3)
-    m.recorder = rec
+    m.attach(rec)
     return m, ctrl
 
 
@@ -214,11 +213,11 @@ def _fmu_master(fmu, tmp_path, params=None, fast=True, n=1000):
     outs = plant.output_names
     plant.configure(["u_el"], outs)
     ctrl = FakeController(1)
-    m = Master(plant, ctrl, axes=["elevation"], outputs=outs, inputs=["u_el"],
-               meas_sources=[[None, "gyro_el", "rel_rate_el", "accel_el", "hull_rate_el"]],
-               gyro_sources=["gyro_el"], commands=np.zeros((n, 1)), rate_hz=1000.0)
+    wiring = Wiring.of(["elevation"], ["u_el"], outs,
+                       [["gyro_el", "rel_rate_el", "accel_el", "hull_rate_el"]], ["gyro_el"])
+    m = Master(plant, ctrl, wiring, np.zeros((n, 1)), rate_hz=1000.0)
     m.use_fast_path = fast
-    m.recorder = Recorder(tmp_path, m.recorded_names, chunk_rows=100, sample_dt=1e-3)
+    m.attach(Recorder(tmp_path, m.recorded_names, chunk_rows=100, sample_dt=1e-3))
     return m, plant
 
 
@@ -298,9 +297,8 @@ def test_realtime_warm_up_leaves_the_controller_untouched(tmp_path):
                                           dt=1e-3, seed=0)
     ref = controller.MultiAxisController({"elevation": controller.AxisParams.elevation()},
                                          dt=1e-3, seed=0)
-    m = Master(plant, ctrl, axes=["elevation"], outputs=["gyro"], inputs=["u"],
-               meas_sources=[[None, "gyro", "gyro", 0.0, 0.0]], gyro_sources=["gyro"],
-               commands=np.full((50, 1), 0.1), rate_hz=1000.0)
+    wiring = Wiring.of(["elevation"], ["u"], ["gyro"], [["gyro", "gyro", 0.0, 0.0]], ["gyro"])
+    m = Master(plant, ctrl, wiring, np.full((50, 1), 0.1), rate_hz=1000.0)
     m._warm_controller()
     meas = np.array([[0.1, 0.0, 0.0, 0.0, 0.0]])
     assert np.array_equal(ctrl.step(meas), ref.step(meas))

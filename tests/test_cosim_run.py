@@ -44,11 +44,11 @@ def test_example_short_run(example, tmp_path, capsys):
     cfg = C.load(example)
     assert run.summary["status"] == "completed"
     assert run.time[-1] == pytest.approx(1.5 - run.sample_dt)
-    for axis in cfg["axes"]:
+    for axis in cfg.axis_names:
         acc = run.summary["axes"][axis]["accuracy_mrad"]
         assert np.isfinite(acc) and acc > 0
         assert f"{axis}.kp" in run.signals and f"{axis}.command" in run.signals
-        gyro = cfg["plant"]["mapping"][axis]["gyro"]
+        gyro = cfg.plant.mapping[axis].gyro.name
         assert np.all(np.isfinite(run.signals[f"plant.{gyro}"]))
         assert (out / "plots" / f"{axis}_gyro.png").stat().st_size > 10000
         assert (out / "plots" / f"{axis}_stab_error.png").exists()

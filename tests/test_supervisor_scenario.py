@@ -6,6 +6,7 @@ tuner (eta 0.05, alpha 0.9, Kp band past the stability limit) takes over.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -20,9 +21,9 @@ STOP_S = 16.0
 
 def run_example(name: str, out: Path):
     cfg = config.load(EXAMPLES / name, stop_time=STOP_S)
-    for ev in cfg["events"]:
-        if ev.get("option") == "tuner_enabled":
-            ev["time_s"] = TUNER_ON_S
+    cfg = dataclasses.replace(cfg, events=tuple(
+        dataclasses.replace(ev, time_s=TUNER_ON_S) if ev.option == "tuner_enabled" else ev
+        for ev in cfg.events))
     outcome = scenario.run(cfg, out, progress=False, plots=False)
     assert outcome.summary["status"] == "completed"
     r = load_run(out)

@@ -9,24 +9,22 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
+
+from cosim.commands.common import (
+    add_out_argument,
+    add_quiet_argument,
+    add_scenario_arguments,
+    check_stop_time,
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("config", help="scenario config (TOML), see docs/config.md")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY.PATH=VALUE",
-                        help="override a config value (TOML syntax; repeatable), e.g. "
-                        "--set controller.elevation.tuner.eta=0.01")
-    parser.add_argument("--stop-time", type=float, default=None, metavar="S",
-                        help="override simulation.stop_time_s")
-    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
-                        help="run directory (default runs/<config stem>-<timestamp>)")
+    add_scenario_arguments(parser)
+    add_out_argument(parser, "runs/<config stem>-<timestamp>")
     parser.add_argument("--force", action="store_true",
                         help="allow --out to point at a directory that holds a previous run")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
-    parser.add_argument("--quiet", "-q", action="store_true",
-                        help="no progress bar and no summary table")
+    add_quiet_argument(parser, "no progress bar and no summary table")
     parser.epilog = ("Exit codes: 0 ok, 1 error, 2 config error, 3 plant error, "
                      "4 safety fault, 130 interrupted (data and summary kept).")
 
@@ -38,6 +36,7 @@ def main(args: argparse.Namespace) -> int:
     from cosim.recording import HEADER_FILE
     from cosim.summary import format_table
 
+    check_stop_time(args.stop_time)
     cfg = C.load(args.config, args.overrides, args.stop_time)
     if args.out is not None:
         run_dir = args.out

@@ -10,6 +10,13 @@ import argparse
 import time
 from pathlib import Path
 
+from cosim.commands.common import (
+    add_out_argument,
+    add_quiet_argument,
+    add_stop_time_argument,
+    check_stop_time,
+)
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sweep", help="sweep file (TOML): base scenario, [grid], [set]; "
@@ -19,11 +26,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "process pool")
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="local pool size (default: number of CPUs)")
-    parser.add_argument("--stop-time", type=float, default=None, metavar="S",
-                        help="override the sweep's stop_time_s for every run")
-    parser.add_argument("--out", type=Path, default=None, metavar="DIR",
-                        help="sweep directory (default runs/<sweep stem>-<timestamp>)")
-    parser.add_argument("--quiet", "-q", action="store_true", help="no per-run lines")
+    add_stop_time_argument(parser)
+    add_out_argument(parser, "runs/<sweep stem>-<timestamp>")
+    add_quiet_argument(parser, "no per-run lines")
 
 
 def main(args: argparse.Namespace) -> int:
@@ -31,9 +36,8 @@ def main(args: argparse.Namespace) -> int:
     from cosim.sweep import format_table, load_sweep, progress_printer, run_sweep
 
     sweep = load_sweep(args.sweep)
+    check_stop_time(args.stop_time)
     if args.stop_time is not None:
-        if not args.stop_time > 0:
-            raise ConfigError("--stop-time", f"expected a number > 0, found {args.stop_time}")
         sweep.stop_time_s = args.stop_time
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", f"expected an integer >= 1, found {args.workers}")

@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import argparse
 
+from cosim.commands.common import add_scenario_arguments, check_stop_time
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("config", help="scenario config (TOML)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY.PATH=VALUE", help="override a config value (repeatable)")
-    parser.add_argument("--stop-time", type=float, default=None, metavar="S")
+    add_scenario_arguments(parser, "scenario config or sweep file (TOML)")
     parser.epilog = "Exit codes: 0 valid, 2 config error, 3 the plant failed to load."
 
 
@@ -22,13 +21,53 @@ def main(args: argparse.Namespace) -> int:
     from cosim import config as C
     from cosim import scenario
 
+    check_stop_time(args.stop_time)
+    if is_sweep(args.config):
+        return _validate_sweep(args)
     cfg = C.load(args.config, args.overrides, args.stop_time)
     info = scenario.validate_only(cfg)
     print(f"{args.config}: valid")
     print(f"  axes: {', '.join(info['axes'])}; {info['steps']} periods of "
-          f"{1e3 / cfg['simulation']['rate_hz']:g} ms; {info['events']} events")
+          f"{1e3 / cfg.simulation.rate_hz:g} ms; {info['events']} events")
+    for line in info["blocks"]:
+        print(f"  {line}")
     print(f"  plant inputs: {', '.join(info['inputs'])}")
     print(f"  plant outputs recorded: {len(info['outputs'])}")
     if info.get("plant"):
         print(f"  {info['plant']}")
+    return 0
+
+
+def is_sweep(path) -> bool:
+    """A sweep file names a base scenario and a grid."""
+    from cosim.tomlio import load_toml
+
+    raw = load_toml(path)
+    return "base" in raw and "grid" in raw
+
+
+def _validate_sweep(args: argparse.Namespace) -> int:
+    """The sweep file, its base scenario with the plant, and every variant's config."""
+    from cosim import config as C
+    from cosim import scenario
+    from cosim.errors import ConfigError
+    from cosim.sweep import load_sweep, point_overrides
+    from cosim.tomlio import toml_value
+
+    sweep = load_sweep(args.config)
+    stop = args.stop_time or sweep.stop_time_s
+    fixed = [f"{k}={toml_value(v)}" for k, v in sweep.fixed.items()]
+    base = C.load(sweep.base, [*fixed, *args.overrides], stop)
+    scenario.validate_only(base)
+    points = sweep.points()
+    for p in points:
+        try:
+            C.load(sweep.base, [*point_overrides(sweep, p, base.simulation.seed),
+                                *args.overrides], stop)
+        except ConfigError as exc:
+            values = ", ".join(f"{k}={toml_value(v)}" for k, v in p["values"].items())
+            raise ConfigError(exc.path, f"{exc.message} (grid point {p['index']}: {values})"
+                              ) from None
+    print(f"{args.config}: valid sweep of {len(points)} runs on {sweep.base.name} "
+          f"({', '.join(sweep.keys)})")
     return 0

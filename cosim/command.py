@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
+from cosim.scenario_spec import CommandSpec
+
 DEG = math.pi / 180.0
 
 
@@ -35,8 +37,8 @@ def rate_limit(x: np.ndarray, max_delta: float, x0: float) -> np.ndarray:
     return y
 
 
-def raw_command(spec: dict, t: np.ndarray) -> np.ndarray:
-    """The command shape of ``spec`` (a resolved ``[command.<axis>]`` table) in rad/s at ``t``.
+def raw_command(spec: CommandSpec, t: np.ndarray) -> np.ndarray:
+    """The command shape of ``spec`` (``[command.<axis>]``) in rad/s at ``t``.
 
     Shapes (amplitude A, offset c, frequency f, phase phi, duty d, local time s = t - start_s):
 
@@ -48,12 +50,12 @@ def raw_command(spec: dict, t: np.ndarray) -> np.ndarray:
 
     Outside ``[start_s, stop_s)`` the command is zero.
     """
-    shape = spec["shape"]
-    a = spec["amplitude_dps"] * DEG
-    c = spec["offset_dps"] * DEG
-    f = spec["frequency_hz"]
-    phi = spec["phase_deg"] * DEG
-    s = t - spec["start_s"]
+    shape = spec.shape
+    a = spec.amplitude_dps * DEG
+    c = spec.offset_dps * DEG
+    f = spec.frequency_hz
+    phi = spec.phase_deg * DEG
+    s = t - spec.start_s
     if shape == "zero":
         x = np.zeros_like(t)
     elif shape == "constant":
@@ -62,23 +64,30 @@ def raw_command(spec: dict, t: np.ndarray) -> np.ndarray:
         x = c + a * np.sin(2 * np.pi * f * s + phi)
     elif shape == "block":
         frac = np.mod(f * s + phi / (2 * np.pi), 1.0)
-        x = c + np.where(frac < spec["duty"], a, -a)
+        x = c + np.where(frac < spec.duty, a, -a)
     elif shape == "sawtooth":
         frac = np.mod(f * s + phi / (2 * np.pi), 1.0)
         x = c + a * (2.0 * frac - 1.0)
     else:
         raise ValueError(f"unknown command shape {shape!r}")
-    active = t >= spec["start_s"]
-    if spec.get("stop_s") is not None:
-        active &= t < spec["stop_s"]
+    active = t >= spec.start_s
+    if spec.stop_s is not None:
+        active &= t < spec.stop_s
     return np.where(active, x, 0.0)
 
 
-def command(spec: dict, n: int, dt: float, t0: float = 0.0) -> np.ndarray:
+def command_series(spec: CommandSpec, n: int, dt: float, t0: float = 0.0) -> np.ndarray:
     """``n`` samples of the rate-limited command (rad/s) at ``t0 + k dt``."""
     t = t0 + dt * np.arange(n, dtype=np.float64)
-    x = raw_command(spec, t)
-    limit = spec.get("rate_limit_dps2", 0.0)
-    if limit and limit > 0 and n:
-        x = rate_limit(np.ascontiguousarray(x), limit * DEG * dt, 0.0)
+    return rate_limited(raw_command(spec, t), dt, spec.rate_limit_dps2 * DEG, 0.0)
+
+
+def rate_limited(x: np.ndarray, dt: float, limit: float, x0: float) -> np.ndarray:
+    """``x`` (rad/s, one sample per ``dt``) through the acceleration limit ``limit`` (rad/s^2;
+    0 = none), starting from ``x0``."""
+    if limit > 0 and x.shape[0]:
+        return rate_limit(np.ascontiguousarray(x, dtype=np.float64), limit * dt, x0)
     return x
+
+
+__all__ = ["DEG", "rate_limit", "raw_command", "command_series", "rate_limited"]

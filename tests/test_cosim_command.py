@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from cosim.command import DEG, command_series, rate_limit, raw_command
 from cosim.recording import DATA_FILE, Recorder, load_run, read_data
-from cosim.signals import DEG, command, rate_limit, raw_command
+from cosim.scenario_spec import CommandSpec, MetricsSpec
 from cosim.summary import accuracy_mrad, axis_summary, format_table
 
 
@@ -18,7 +19,7 @@ def spec(**kw):
             "phase_deg": 0.0, "duty": 0.5, "start_s": 0.0, "stop_s": None,
             "rate_limit_dps2": 0.0}
     base.update(kw)
-    return base
+    return CommandSpec(axis="elevation", **base)
 
 
 T = np.arange(0, 2.0, 1e-3)
@@ -47,7 +48,7 @@ def test_start_and_stop_window():
 
 def test_rate_limiter_keeps_the_acceleration_limit():
     dt = 1e-3
-    c = command(spec(shape="block", amplitude_dps=30.0, frequency_hz=1.0,
+    c = command_series(spec(shape="block", amplitude_dps=30.0, frequency_hz=1.0,
                      rate_limit_dps2=240.0), T.size, dt)
     slope = np.abs(np.diff(c)) / dt
     assert slope.max() <= 240 * DEG * (1 + 1e-9)
@@ -107,7 +108,7 @@ def test_axis_summary_windows():
     s = axis_summary("elevation", err=err, dt=dt, t0=0.0, stop=4.0, signals=sig, time=t,
                      params={"friction_enabled": True, "torque_max_nm": 10000.0},
                      friction_truth=np.full(n, 1000.0),
-                     metrics_cfg={"windows": [], "last_fraction": 0.25, "settle_s": 0.5},
+                     metrics_cfg=MetricsSpec(settle_s=0.5),
                      events=events)
     w = s["windows"]
     assert s["friction_start_s"] == pytest.approx(1.001)
