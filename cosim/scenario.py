@@ -28,7 +28,7 @@ from cosim.command import DEG, command_series
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.master import Event, Master, MasterResult, Wiring
 from cosim.plant import Plant, load_plant
-from cosim.recording import CONFIG_FILE, Recorder, export_csv, export_mat, write_summary
+from cosim.recording import CONFIG_FILE, Recorder, export_all, write_summary, write_text_atomic
 from cosim.scenario_spec import MappedSignal, Scenario
 from cosim.tomlio import dumps_toml
 
@@ -299,7 +299,7 @@ def run(sc: Scenario, run_dir: Path, *, progress: bool = True, plots: bool | Non
         master.use_fast_path = fast_path
         master.select(select_columns(master.column_names, rec_spec.signals))
         run_dir.mkdir(parents=True, exist_ok=True)
-        (run_dir / CONFIG_FILE).write_text(dumps_toml(prep.resolved))
+        write_text_atomic(run_dir / CONFIG_FILE, dumps_toml(prep.resolved))
         chunk = max(1, int(round(rec_spec.flush_interval_s * sim.rate_hz / rec_spec.every)))
         rec = Recorder(run_dir, master.recorded_names, chunk_rows=chunk,
                        sample_dt=rec_spec.every / sim.rate_hz,
@@ -312,30 +312,17 @@ def run(sc: Scenario, run_dir: Path, *, progress: bool = True, plots: bool | Non
         raise
     result = master.run()  # always deactivates and closes the plant
     summary = run_summary(prep, master, result, run_dir)
-    write_summary(run_dir, summary)
+    write_summary(run_dir, summary)  # what ran is on disk before the exports start
+    do_plots = (rec_spec.plots if plots is None else plots) and result.steps > 1
+    summary = export_all(run_dir, summary, csv=rec_spec.csv, mat=rec_spec.mat, plots=do_plots,
+                         stream=stream if progress else None)
     code = 0
-    if result.status == "interrupted":
+    if summary["status"] == "interrupted":
         code = 130
     elif result.status == "failed":
         code = getattr(result.error, "exit_code", 3)
-    try:
-        do_plots = rec_spec.plots if plots is None else plots
-        if progress and (rec_spec.csv or rec_spec.mat or do_plots):
-            what = [w for w, on in (("CSV", rec_spec.csv), (".mat", rec_spec.mat),
-                                    ("plots", do_plots)) if on]
-            stream.write(f"writing {', '.join(what)} ...\n")
-            stream.flush()
-        if rec_spec.csv:
-            export_csv(run_dir)
-        if rec_spec.mat:
-            export_mat(run_dir)
-        if do_plots and result.steps > 1:
-            from cosim.plots import plot_run
-
-            summary["plots"] = [p.name for p in plot_run(run_dir)]
-            write_summary(run_dir, summary)
-    except KeyboardInterrupt:
-        code = 130
+    elif summary["status"] == "failed":  # an export failed
+        code = 1
     return RunOutcome(run_dir=run_dir, summary=summary, result=result, exit_code=code)
 
 
