@@ -476,6 +476,9 @@ class FmuPlant(PlantBase):
             self._check_finite(y, t + 1.0 / self.rate_hz)
         call, st = divmod(int(code), 8)
         inst = self._fmu
+        if call == 2 and st == 2 and inst.terminated():
+            raise PlantError("the FMU terminated the simulation (fmi2Terminated)"
+                             + self._log_tail(), t)
         inst.failed_status = max(inst.failed_status, st)
         try:
             inst.check(F.CALL_NAMES.get(call, "call"), st, t)

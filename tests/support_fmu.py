@@ -1,4 +1,10 @@
-"""A tiny FMI 2.0 co-simulation FMU built from C for the master and adapter tests.
+"""Test FMUs built from C: the adapter's test plant and the FMUs of ``tests/fmus/``.
+
+``build_fmu(name)`` compiles ``tests/fmus/<name>/model.c`` with the shared FMI frame of
+``tests/fmus/common/`` (``frame2.c`` or ``frame3.c``, by the model description's FMI version)
+against the FMI headers of ``fmu_plants/src``, and zips it with the directory's
+``modelDescription.xml``; builds are cached under a hash of every input, so a test session
+compiles each FMU once.
 
 ``build_test_fmu(dir)`` compiles a two-axis rate plant (first-order rigid bodies with Coulomb
 friction, a sinusoidal hull rate) that has the built-in plant's signal names, plus a parameter
@@ -9,13 +15,21 @@ so that the adapter's status handling can be tested on its own. No tests live in
 
 from __future__ import annotations
 
+import hashlib
 import os
+import re
 import shutil
 import subprocess
+import tempfile
 import zipfile
 from pathlib import Path
 
 import fmpy
+
+__all__ = ["FMUS_DIR", "build_fmu", "build_test_fmu", "fmu_cache_dir", "rezip"]
+
+FMUS_DIR = Path(__file__).parent / "fmus"
+FMI_HEADERS = Path(__file__).parent.parent / "fmu_plants" / "src"
 
 # name, vr, causality, variability, start
 VARIABLES = [
@@ -201,3 +215,66 @@ def build_test_fmu(out_dir: Path) -> Path:
         z.write(lib, "binaries/linux64/TestPlant.so")
     shutil.rmtree(work, ignore_errors=True)
     return fmu
+
+
+def fmu_cache_dir() -> Path:
+    """Where built test FMUs are kept (``$TURRET_COSIM_CACHE/test-fmus`` or the temp dir)."""
+    base = os.environ.get("TURRET_COSIM_CACHE")
+    root = Path(base) if base else Path(tempfile.gettempdir()) / "turret-cosim"
+    return root / "test-fmus"
+
+
+def _header(xml: str) -> tuple[int, str]:
+    version = re.search(r'fmiVersion="(\d)', xml)
+    ident = re.search(r'modelIdentifier="([^"]+)"', xml)
+    if not version or not ident:
+        raise ValueError("modelDescription.xml without fmiVersion or modelIdentifier")
+    return int(version.group(1)), ident.group(1)
+
+
+def build_fmu(name: str, cache: Path | None = None) -> Path:
+    """Build ``tests/fmus/<name>`` into the cache (once per source hash); return the .fmu."""
+    src = FMUS_DIR / name
+    xml = (src / "modelDescription.xml").read_text()
+    version, ident = _header(xml)
+    common = FMUS_DIR / "common"
+    inputs = [src / "modelDescription.xml", src / "model.c", common / f"frame{version}.c",
+              common / f"frame{version}.h", *sorted(FMI_HEADERS.glob(f"fmi{version}*.h"))]
+    h = hashlib.sha256()
+    for p in inputs:
+        h.update(p.name.encode() + p.read_bytes())
+    h.update(f"{fmpy.platform} {os.environ.get('CC', 'cc')}".encode())
+    out_dir = Path(cache) if cache else fmu_cache_dir()
+    fmu = out_dir / f"{name}-{h.hexdigest()[:16]}.fmu"
+    if fmu.exists():
+        return fmu
+    out_dir.mkdir(parents=True, exist_ok=True)
+    platform = fmpy.platform if version == 2 else fmpy.platform_tuple
+    with tempfile.TemporaryDirectory(dir=out_dir, prefix=".build-") as tmp:
+        lib = Path(tmp) / f"{ident}{fmpy.sharedLibraryExtension}"
+        cmd = [os.environ.get("CC", "cc"), "-O1", "-shared", "-fPIC", "-std=c99",
+               f"-I{FMI_HEADERS}", f"-I{common}", str(common / f"frame{version}.c"),
+               str(src / "model.c"), "-o", str(lib), "-lm"]
+        subprocess.run(cmd, check=True, capture_output=True, text=True)
+        partial = Path(tmp) / fmu.name
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+            z.writestr("modelDescription.xml", xml)
+            z.write(lib, f"binaries/{platform}/{lib.name}")
+        os.replace(partial, fmu)
+    return fmu
+
+
+def rezip(fmu: Path, out: Path, *, replace: dict[str, bytes | None] | None = None,
+          add: dict[str, bytes] | None = None) -> Path:
+    """Copy the archive ``fmu`` to ``out`` with entries replaced (None drops one) or added."""
+    replace = replace or {}
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(out, "w") as dst:
+        for info in src.infolist():
+            if info.filename in replace:
+                if replace[info.filename] is not None:
+                    dst.writestr(info.filename, replace[info.filename])
+            else:
+                dst.writestr(info, src.read(info))
+        for name, data in (add or {}).items():
+            dst.writestr(zipfile.ZipInfo(name), data)
+    return out

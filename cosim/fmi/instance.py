@@ -270,6 +270,9 @@ class FmuInstance:
         """One co-simulation step (raw call). Returns 1 for Warning; raises otherwise."""
         if self.fmi_version == 2:
             st = self._step(self.component, t, h, 1)
+            if st == 2 and self.terminated():
+                raise FmuCallError("doStep", 0, self.log.tail(), t,
+                                   text="the FMU terminated the simulation (fmi2Terminated)")
             return self.check("doStep", st, t) if st else 0
         st = self._step(self.component, t, h, True, *self._step_refs)
         w = self.check("doStep", st, t) if st else 0
@@ -277,6 +280,16 @@ class FmuInstance:
             raise FmuCallError("doStep", 0, self.log.tail(), t,
                                text="the FMU requested termination (terminateSimulation)")
         return w
+
+    def terminated(self) -> bool:
+        """FMI 2.0 co-simulation: after a Discard, whether the FMU ended the simulation."""
+        if self.fmi_version != 2 or self.interface != "cs":
+            return False
+        from fmpy.fmi2 import fmi2Boolean
+
+        flag = fmi2Boolean()
+        st = self.functions["fmi2GetBooleanStatus"](self.component, 3, byref(flag))  # Terminated
+        return st == 0 and bool(flag.value)
 
     def close(self) -> None:
         """Terminate (if initialized and allowed), free the instance, remove the files."""
