@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import traceback
 
 from cosim import __version__
 from cosim.errors import CosimError
@@ -38,6 +39,8 @@ def build_parser() -> argparse.ArgumentParser:
         "130 interrupted.",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--debug", action="store_true",
+                        help="print the traceback of an internal error (exit code 1)")
     sub = parser.add_subparsers(dest="verb", metavar="VERB", required=True)
     for verb, (module, help_) in VERBS.items():
         p = sub.add_parser(verb, help=help_, description=help_)
@@ -46,7 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
+    argv = [a for a in argv if a != "--debug"]
     parser = build_parser()
     # only the chosen verb's module is imported and given its arguments
     verb = next((a for a in argv if not a.startswith("-")), None)
@@ -63,6 +68,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"cosim {args.verb}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback on request
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        print(f"cosim {args.verb}: internal error: {type(exc).__name__}: {first}"
+              + ("" if debug else " (run again with --debug for the traceback)"),
+              file=sys.stderr)
+        if debug:
+            traceback.print_exc()
+        return 1
 
 
 if __name__ == "__main__":

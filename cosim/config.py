@@ -421,6 +421,40 @@ def _metrics(cfg: dict, stop: float) -> MetricsSpec:
     )
 
 
+def memory_ceiling_bytes() -> int:
+    """What one run may allocate for its arrays: half the machine's physical memory."""
+    import os
+
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+        return 4 << 30
+
+
+#: columns a recorded sample has at most per axis (plant outputs, signals, ARX coefficients)
+_COLUMNS_PER_AXIS = 200
+
+
+def _check_size(sim: Simulation, naxes: int, rec: RecordingSpec) -> None:
+    """At least one period, and arrays that fit the memory ceiling (before anything runs)."""
+    if sim.n_steps < 1:
+        raise ConfigError("simulation.stop_time_s",
+                          f"expected at least one controller period ({sim.h:g} s), found "
+                          f"{sim.stop_time_s:g}")
+    # full-rate command, gyro and the command generator's work arrays, per axis and period
+    full_rate = 8.0 * sim.n_steps * naxes * 4
+    # the recorder's chunk pool (4 chunks of flush_interval_s)
+    chunk = 8.0 * 4 * (rec.flush_interval_s * sim.rate_hz / rec.every) * naxes * _COLUMNS_PER_AXIS
+    need, ceiling = full_rate + chunk, memory_ceiling_bytes()
+    if need > ceiling:
+        gib = 1 << 30
+        key = "simulation.rate_hz" if chunk > full_rate else "simulation.stop_time_s"
+        raise ConfigError(key, f"the run would need about {need / gib:.3g} GiB for its "
+                          f"arrays ({sim.n_steps} periods at {sim.rate_hz:g} Hz, flushes every "
+                          f"{rec.flush_interval_s:g} s), more than the ceiling of "
+                          f"{ceiling / gib:.3g} GiB (half the machine's memory)")
+
+
 TOP_KEYS = ("title", "description", "simulation", "plant", "hil", "controller", "command",
             "events", "recording", "metrics")
 #: keys older resolved configs (config.resolved.toml) add; accepted and recomputed, so that a
@@ -457,9 +491,11 @@ def validate(cfg: dict, base_dir: str | Path | None = None, source: Source | Non
                                     "controller.freeze_gains_at_s", "freeze gains", axis=axis,
                                     option=FREEZE_GAINS))
     events.sort(key=lambda e: e.time_s)  # stable: same-time events keep their order
+    recording = _recording(cfg)
+    _check_size(sim, len(axes), recording)
     return Scenario(
         simulation=sim, plant=plant, axes=tuple(axes), disabled_axes=tuple(disabled),
-        commands=_commands(cfg, names), events=tuple(events), recording=_recording(cfg),
+        commands=_commands(cfg, names), events=tuple(events), recording=recording,
         metrics=_metrics(cfg, sim.stop_time_s),
         title=get_str(cfg, "title", "", None), description=get_str(cfg, "description", "", None),
         bench=dict(cfg["hil"]) if "hil" in cfg else None,

@@ -33,7 +33,7 @@ from cosim.scenario_spec import MappedSignal, Scenario
 from cosim.tomlio import dumps_toml
 
 __all__ = ["Prepared", "RunOutcome", "prepare", "make_controller", "run", "validate_only",
-           "default_run_dir", "select_columns", "block_report", "PlantError"]
+           "default_run_dir", "check_run_dir", "select_columns", "block_report", "PlantError"]
 
 
 @dataclass
@@ -78,14 +78,19 @@ def prepare(sc: Scenario, out_dir: Path | None = None) -> Prepared:
     The plant is configured (FMU instantiated, parameters set) but not activated; on any error
     it is closed again before the error propagates.
     """
-    plant = make_plant(sc, out_dir)
+    try:
+        plant = make_plant(sc, out_dir)
+    except PlantError as exc:  # found before the first step: the user's plant or its table
+        raise PlantConfigError(sc.plant.path, str(exc)) from None
     try:
         return _prepare(sc, plant)
-    except BaseException:
+    except BaseException as exc:
         try:
             plant.deactivate()
         finally:
             plant.close()
+        if isinstance(exc, PlantError):
+            raise PlantConfigError(sc.plant.path, str(exc)) from None
         raise
 
 
@@ -178,10 +183,6 @@ def _prepare(sc: Scenario, plant: Plant) -> Prepared:
     wiring, key_paths, friction = _wiring(sc, plant)
     plant.configure(list(wiring.inputs), list(wiring.outputs), key_paths)
     sim = sc.simulation
-    if sim.n_steps < 1:
-        raise ConfigError("simulation.stop_time_s",
-                          f"expected at least one controller period ({sim.h:g} s), found "
-                          f"{sim.stop_time_s:g}")
     events, skipped = _events(sc, plant, list(wiring.inputs))
     params, from_plant = _params(sc, plant)
     commands = np.zeros((sim.n_steps, len(sc.axes)))
@@ -241,6 +242,28 @@ def make_master(prep: Prepared, ctrl, monitor=None) -> Master:
                   rate_limits=[sc.commands[a].rate_limit_dps2 * DEG for a in prep.axes])
 
 
+def check_run_dir(run_dir: Path, key: str) -> None:
+    """The run directory can be created and written (checked before anything runs)."""
+    import tempfile
+
+    p = Path(run_dir)
+    if p.exists() and not p.is_dir():
+        raise ConfigError(key, f"expected a directory for the run, found a file: {str(p)!r}")
+    probe = p
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(key, f"cannot create {str(p)!r}: {str(probe)!r} is a file")
+    try:  # root passes os.access everywhere: try for real, leaving nothing behind
+        with tempfile.TemporaryFile(dir=probe):
+            pass
+    except OSError as exc:
+        raise ConfigError(key, f"cannot create or write {str(p)!r}: writing into "
+                          f"{str(probe)!r} failed ({exc.strerror})") from None
+
+
 def default_run_dir(sc: Scenario, base: Path | None = None) -> Path:
     parent = Path(sc.simulation.out_dir or "runs")
     if base is not None and not parent.is_absolute():
@@ -280,8 +303,11 @@ class RunOutcome:
 
 
 def run(sc: Scenario, run_dir: Path, *, progress: bool = True, plots: bool | None = None,
-        stream=None, controller_obj=None, fast_path: bool = True, monitor=None) -> RunOutcome:
+        stream=None, controller_obj=None, fast_path: bool = True, monitor=None,
+        replace: bool = False) -> RunOutcome:
     """Run a scenario into ``run_dir``; returns the summary and the exit code.
+
+    ``replace`` removes a previous run's files from ``run_dir``, once every check has passed.
 
     Exit codes as in :mod:`cosim.cli`: 0 completed, 3 plant error (4 safety fault), 130
     interrupted. Config errors are raised before anything is written.
@@ -298,6 +324,11 @@ def run(sc: Scenario, run_dir: Path, *, progress: bool = True, plots: bool | Non
         master = make_master(prep, ctrl, monitor)
         master.use_fast_path = fast_path
         master.select(select_columns(master.column_names, rec_spec.signals))
+        if replace:
+            for pattern in ("timeseries.*", "summary.json", "config.resolved.toml",
+                            "plots/*.png", "events.*"):
+                for f in run_dir.glob(pattern):
+                    f.unlink()
         run_dir.mkdir(parents=True, exist_ok=True)
         write_text_atomic(run_dir / CONFIG_FILE, dumps_toml(prep.resolved))
         chunk = max(1, int(round(rec_spec.flush_interval_s * sim.rate_hz / rec_spec.every)))

@@ -27,8 +27,13 @@ def load_toml(path: str | Path) -> dict:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
         raise ConfigError("", f"config file {str(path)!r} not found") from None
+    except IsADirectoryError:
+        raise ConfigError("", f"config file {str(path)!r} is a directory") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError("", f"{path.name}: expected UTF-8 text (a TOML file), found byte "
+                          f"0x{exc.object[exc.start]:02x} at offset {exc.start}") from None
     except OSError as exc:
-        raise ConfigError("", f"cannot read config file {str(path)!r}: {exc}") from None
+        raise ConfigError("", f"cannot read config file {str(path)!r}: {exc.strerror}") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -40,18 +40,15 @@ def main(args: argparse.Namespace) -> int:
     cfg = C.load(args.config, args.overrides, args.stop_time)
     if args.out is not None:
         run_dir = args.out
+        scenario.check_run_dir(run_dir, "--out")
         if (run_dir / HEADER_FILE).exists() and not args.force:
             raise ConfigError("--out", f"{run_dir} already holds a run; choose another "
                               "directory or pass --force")
-        if args.force:  # remove the previous run's files (nothing else in the directory)
-            for pattern in ("timeseries.*", "summary.json", "config.resolved.toml",
-                            "plots/*.png"):
-                for f in run_dir.glob(pattern):
-                    f.unlink()
     else:
         run_dir = scenario.default_run_dir(cfg)
+        scenario.check_run_dir(run_dir, "simulation.out_dir")
     outcome = scenario.run(cfg, run_dir, progress=not args.quiet,
-                           plots=False if args.no_plots else None)
+                           plots=False if args.no_plots else None, replace=args.force)
     s = outcome.summary
     if not args.quiet:
         print(format_table(s))

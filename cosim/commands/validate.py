@@ -25,6 +25,7 @@ def main(args: argparse.Namespace) -> int:
     if is_sweep(args.config):
         return _validate_sweep(args)
     cfg = C.load(args.config, args.overrides, args.stop_time)
+    scenario.check_run_dir(scenario.default_run_dir(cfg), "simulation.out_dir")
     info = scenario.validate_only(cfg)
     print(f"{args.config}: valid")
     print(f"  axes: {', '.join(info['axes'])}; {info['steps']} periods of "
