@@ -176,8 +176,13 @@ class Recorder:
         self.chunk_rows = max(1, int(chunk_rows))
         header = {"columns": self.names, "dtype": "<f8", "sample_dt": sample_dt,
                   "chunk_rows": self.chunk_rows, **(meta or {})}
-        write_text_atomic(self.run_dir / HEADER_FILE, json.dumps(header, indent=1))
+        # the data file first: a header on disk always has its (maybe empty) data file
         self._file = open(self.run_dir / DATA_FILE, "wb", buffering=0)  # noqa: SIM115
+        try:
+            write_text_atomic(self.run_dir / HEADER_FILE, json.dumps(header, indent=1))
+        except BaseException:
+            self._file.close()
+            raise
         self._free: queue.Queue = queue.Queue()
         for _ in range(max(2, n_buffers)):
             self._free.put(np.zeros((self.chunk_rows, self.ncols)))
@@ -326,7 +331,7 @@ def load_run(run_dir: str | Path, mmap: bool = False) -> Run:
             summary = json.loads(sp.read_text())
         except json.JSONDecodeError:
             summary = {}
-    if (run_dir / HEADER_FILE).exists() and (run_dir / DATA_FILE).exists():
+    if (run_dir / HEADER_FILE).exists():  # a missing data file reads as zero samples
         header = read_header(run_dir)
         data = read_data(run_dir, mmap=mmap)
         names = header["columns"]
