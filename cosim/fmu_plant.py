@@ -21,14 +21,8 @@ columns (``plant.y[0]``). Every numeric output (every integer type, Boolean, Enu
 Float32/64) is offered and read as float64; String and Binary outputs are listed in
 ``summary()["not_recorded"]``.
 
-``[plant]`` keys used here (docs/config.md): ``fmu``, ``fmi_version`` (which built-in FMU),
-``parameters`` (name -> value; type-checked; a list sets a whole array; structural parameters
-are set in configuration mode, before the array sizes are read), ``instance_name``,
-``interface`` (``"cs"`` or ``"me"``; default ``"cs"`` when the FMU has it), and for model
-exchange ``solver`` (``"cvode"``, ``"euler"`` or ``"rk4"``), ``rel_tol`` (1e-6), ``abs_tol``
-(1e-8, times each state's nominal value) and ``max_step_s`` (0: CVode chooses, bounded by the
-period; fixed-step solvers: a tenth of the period). ``kind`` and ``mapping`` belong to the
-scenario.
+The ``[plant]`` keys (docs/config.md) are read and checked by :mod:`cosim.fmu_section`;
+structural parameters are set in configuration mode, the others after instantiation.
 
 The entry point ``cosim.fmu_plant:FmuPlant`` is the class itself: its constructor has the
 factory signature ``FmuPlant(section, *, path, rate_hz, seed, out_dir)``.
@@ -46,51 +40,21 @@ import numpy as np
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.fmi import (
-    SOLVERS,
-    FmuArchive,
     FmuCallError,
     FmuFileError,
     FmuInstance,
     MeIntegrator,
     ReadPlan,
     VariableProblem,
-    VariableTable,
     WritePlan,
 )
 from cosim.fmi.model_exchange import fixed_step
-from cosim.fmi.variables import FLOAT_TYPES, describe, start_as_float
+from cosim.fmi.variables import FLOAT_TYPES, start_as_float
+from cosim.fmu_section import raise_all, read_section, resolve_fmu_path
 from cosim.plant import PlantBase
-from cosim.validation import closest
 
 #: fast-path return code for a non-finite output (see :meth:`FmuPlant.fast_status`)
 NONFINITE_CODE = 40
-_SECTION_KEYS = ("kind", "fmu", "fmi_version", "parameters", "mapping", "instance_name",
-                 "interface", "solver", "rel_tol", "abs_tol", "max_step_s")
-
-
-def resolve_fmu_path(fmu: str, fmi_version: int = 2, base_dir: Path | None = None) -> Path:
-    """Return the .fmu file for ``fmu`` (``"builtin"`` builds the built-in plant on first use)."""
-    if fmu == "builtin":
-        from fmu_plants.build import ensure_built
-
-        return Path(ensure_built(fmi_version))
-    p = Path(fmu).expanduser()
-    if not p.is_absolute() and base_dir is not None:
-        p = Path(base_dir) / p
-    return p
-
-
-def _raise_all(problems: list[tuple[str, str]]) -> None:
-    if problems:
-        raise PlantConfigError(problems[0][0], "; ".join(
-            p[1] if i == 0 else f"{p[0]}: {p[1]}" for i, p in enumerate(problems)))
-
-
-def _number(section: dict, key: str, path: str, default: float) -> float:
-    v = section.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, int | float) or v < 0:
-        raise ConfigError(f"{path}.{key}", f"expected a number >= 0, found {describe(v)}")
-    return float(v)
 
 
 class FmuPlant(PlantBase):
@@ -114,51 +78,15 @@ class FmuPlant(PlantBase):
 
     def __init__(self, section: dict, *, path: str = "plant", rate_hz: float = 1000.0,
                  seed: int = 0, out_dir: Path | None = None):
-        section = dict(section or {})
-        for key in section:
-            if key not in _SECTION_KEYS:
-                raise ConfigError(f"{path}.{key}", f"unknown key{closest(key, _SECTION_KEYS)}; "
-                                  "expected one of " + ", ".join(sorted(_SECTION_KEYS)))
         self.path, self.rate_hz, self.seed = path, float(rate_hz), int(seed)
-        fmi_version = section.get("fmi_version", 2)
-        if fmi_version not in (2, 3):
-            raise ConfigError(f"{path}.fmi_version", f"expected 2 or 3, found {fmi_version!r}")
-        fmu = str(section.get("fmu", "builtin"))
-        self.fmu_path = resolve_fmu_path(fmu, fmi_version)
-        try:
-            self.archive = FmuArchive.open(self.fmu_path)
-        except FmuFileError as exc:
-            raise ConfigError(f"{path}.fmu", str(exc)) from None
-        md = self.archive.model_description
+        cfg = read_section(section, path, seed)
+        self.fmu_path, self.archive, self.table = cfg.fmu_path, cfg.archive, cfg.table
         self.fmi_version = self.archive.fmi_version
-        have = self.archive.interfaces()
-        self.interface = section.get("interface", "cs" if "cs" in have else "me")
-        if self.interface not in ("cs", "me"):
-            raise ConfigError(f"{path}.interface", f"expected 'cs' or 'me', found "
-                              f"{describe(self.interface)}")
-        if self.interface not in have:
-            name = {"cs": "co-simulation", "me": "model-exchange"}[self.interface]
-            raise ConfigError(f"{path}.interface", f"{self.fmu_path.name} has no {name} "
-                              f"interface (it has: {', '.join(have)})")
-        problem = self.archive.binary_problem(self.interface)
-        if problem:
-            raise ConfigError(f"{path}.fmu", problem)
-        self.solver = section.get("solver", "cvode")
-        if self.solver not in SOLVERS:
-            raise ConfigError(f"{path}.solver", f"expected one of {', '.join(SOLVERS)}, found "
-                              f"{describe(self.solver)}{closest(str(self.solver), SOLVERS)}")
-        self.rel_tol = _number(section, "rel_tol", path, 1e-6)
-        self.abs_tol = _number(section, "abs_tol", path, 1e-8)
-        self.max_step_s = _number(section, "max_step_s", path, 0.0)
+        self.interface, self.solver, self.instance_name = cfg.interface, cfg.solver, \
+            cfg.instance_name
+        self.rel_tol, self.abs_tol, self.max_step_s = cfg.rel_tol, cfg.abs_tol, cfg.max_step_s
         self.model_identifier = self.archive.model_identifier(self.interface)
-        self.instance_name = str(section.get("instance_name", "plant"))
-        params = dict(section.get("parameters", {}) or {})
-        self._structural = self._check_structural(params, md)
-        self.table = VariableTable(md, self._structural)
-        self.parameters = self._check_parameters(params)
-        seed_var = self.table.by_name.get("seed")
-        if seed_var is not None and "seed" not in params and seed_var.causality == "parameter":
-            self.parameters["seed"] = [self.table.coerce(seed_var, self.seed, lenient=True)]
+        self.parameters, self._structural = cfg.parameters, cfg.structural
         #: signal name -> config key path, for messages (superseded by configure's key_paths)
         self.key_paths: dict[str, str] = {}
         self.inputs: tuple[str, ...] = ()
@@ -169,44 +97,6 @@ class FmuPlant(PlantBase):
         self._me: MeIntegrator | None = None
         self._active = False
         self._t = 0.0
-
-    # -- config checks ----------------------------------------------------------------------
-
-    def _check_structural(self, params: dict, md: Any) -> dict[str, int]:
-        out, problems = {}, []
-        plain = VariableTable(md)
-        for v in md.modelVariables:
-            if v.causality == "structuralParameter" and v.name in params:
-                value = params[v.name]
-                try:
-                    out[v.name] = plain.coerce(plain.by_name[v.name], value)
-                except VariableProblem as exc:
-                    problems.append((f"{self.path}.parameters.{v.name}", str(exc)))
-        _raise_all(problems)
-        return out
-
-    def _check_parameters(self, params: dict) -> dict[str, list[Any]]:
-        """name -> checked values (a list: one per element set); PlantConfigError otherwise."""
-        out, problems = {}, []
-        for name, value in params.items():
-            key = f"{self.path}.parameters.{name}"
-            try:
-                var = self.table.by_name.get(name)
-                el = None if var is not None and var.is_array else self.table.resolve(name)
-                var = var if el is None else el.var
-                if var.causality not in ("parameter", "structuralParameter", "input"):
-                    raise VariableProblem(f"FMU variable {var.name!r} has causality "
-                                          f"{var.causality!r}, expected a parameter or an input")
-                if var.variability == "constant":
-                    raise VariableProblem(f"FMU variable {var.name!r} is a constant")
-                if el is None:
-                    out[name] = self.table.coerce_all(var, value)
-                else:
-                    out[name] = [self.table.coerce(var, value)]
-            except VariableProblem as exc:
-                problems.append((key, str(exc)))
-        _raise_all(problems)
-        return out
 
     # -- information ------------------------------------------------------------------------
 
@@ -271,7 +161,7 @@ class FmuPlant(PlantBase):
                     msg = None  # recorded only: any numeric type is read as float64
                 if msg:
                     problems.append((self.key_paths.get(name, self.path), msg))
-        _raise_all(problems)
+        raise_all(problems)
         self.inputs, self.outputs = tuple(inputs), tuple(outputs)
         self._instantiate()
 

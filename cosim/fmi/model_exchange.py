@@ -19,6 +19,8 @@ Solvers: ``"cvode"`` (SUNDIALS CVode as shipped with FMPy: BDF with a dense Newt
 stiff mechanical models; relative tolerance ``rel_tol``, absolute tolerance ``abs_tol`` times
 each state's nominal value; it never steps past the communication point), ``"euler"`` and
 ``"rk4"`` (explicit fixed steps of ``max_step`` or less, a whole number per period).
+
+(Just over 400 lines: the CVode wrapper calls the integrator's FMU accessors directly.)
 """
 
 from __future__ import annotations
