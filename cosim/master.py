@@ -15,7 +15,7 @@ Per period ``k`` (``t = t0 + k h``; docs/architecture.md, "one control period"):
 6. ``plant.advance(t, h)`` -- an FMU's ``doStep``, or a board's wait for its next period.
 
 One loop skeleton (:meth:`Master._periods`) serves every plant; what a period does with the
-plant is a :class:`_Stepper`: through the :class:`cosim.plant.Plant` protocol, or, for a
+plant is a :class:`ProtocolStepper`: through the :class:`cosim.plant.Plant` protocol, or, for a
 :class:`cosim.plant.FastPlant` that is not real time, one compiled call of
 :mod:`cosim.fastpath` (set inputs, doStep, get outputs, record, gather).
 
@@ -41,38 +41,19 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
 from cosim import fastpath
-from cosim.command import rate_limited
 from cosim.errors import PlantError
+from cosim.events import Event, EventApplier
+from cosim.frame import N_INPUTS, FrameLayout, Wiring
 from cosim.interrupts import StopSignals
 from cosim.plant import FastPlant
-from cosim.scenario_spec import MappedSignal
+from cosim.steppers import FastStepper, ProtocolStepper
 
-__all__ = ["Event", "MasterResult", "Wiring", "Monitor", "Master"]
-
-#: controller measurement inputs taken from the plant (``controller.INPUT_NAMES`` after command)
-N_INPUTS = 5
-
-
-@dataclass
-class Event:
-    """A scenario event resolved to a step index."""
-
-    step: int
-    time_s: float
-    kind: str  # "plant", "controller" or "command"
-    target: str  # plant variable, "<axis>.<option>", or "<axis>" (command)
-    value: Any
-    name: str | None = None
-    axis: str | None = None
-    option: str | None = None
-    ramp_steps: int = 0
-    fired_at_s: float | None = None
-    origin: str = "config"  # "config", or "live" for a change made during the run
+__all__ = ["Event", "MasterResult", "Monitor", "Master"]
 
 
 @dataclass
@@ -89,43 +70,6 @@ class MasterResult:
     events: list[Event] = field(default_factory=list)
     gyro: np.ndarray | None = None  # (steps, naxes) full-rate feedback gyro (rad/s)
     command: np.ndarray | None = None  # (steps, naxes) full-rate command (rad/s)
-
-
-def _tap(src: Any, role: str) -> MappedSignal:
-    if isinstance(src, MappedSignal):
-        return src
-    if isinstance(src, str):
-        return MappedSignal(role, role, name=src)
-    return MappedSignal(role, role, constant=float(src))
-
-
-@dataclass(frozen=True)
-class Wiring:
-    """Which plant signal feeds which controller input, per axis.
-
-    ``outputs`` are the plant outputs in configure order (all recorded as ``plant.<name>``),
-    ``inputs`` the actuator inputs (one per axis). ``measured[a]`` are the feedback, relative
-    rate, accelerometer and hull-rate taps of axis ``a`` and ``gyro[a]`` the signal the accuracy
-    is measured on; ``actuator[a]`` scales the command written to ``inputs[a]``.
-    """
-
-    axes: tuple[str, ...]
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-    measured: tuple[tuple[MappedSignal, ...], ...]
-    gyro: tuple[MappedSignal, ...]
-    actuator: tuple[MappedSignal, ...]
-
-    @classmethod
-    def of(cls, axes: Sequence[str], inputs: Sequence[Any], outputs: Sequence[str],
-           measured: Sequence[Sequence[Any]], gyro: Sequence[Any]) -> Wiring:
-        """From names (plant variables), numbers (constants) or :class:`MappedSignal` s."""
-        roles = ("feedback", "rel_rate", "accel", "hull_rate")
-        acts = tuple(_tap(i, "u") for i in inputs)
-        return cls(axes=tuple(axes), inputs=tuple(a.name for a in acts), outputs=tuple(outputs),
-                   measured=tuple(tuple(_tap(s, r) for s, r in zip(m, roles, strict=True))
-                                  for m in measured),
-                   gyro=tuple(_tap(g, "gyro") for g in gyro), actuator=acts)
 
 
 class Monitor(Protocol):
@@ -145,101 +89,6 @@ class Monitor(Protocol):
 
     def finish(self, result: MasterResult) -> None:
         """After the run (the plant is closed)."""
-
-
-class _Stepper:
-    """What one period does with the plant: the Plant protocol's read / write / advance."""
-
-    fast = False
-
-    def __init__(self, m: Master):
-        self.m = m
-        self.acc = [0.0, 0.0, 0.0]  # plant, controller, recording seconds
-        self.diag = len(m.diag_names) > 0
-        self.warnings = 0
-
-    def begin(self) -> None:
-        """Before the first period."""
-
-    def refresh(self, k: int) -> None:
-        """After plant values changed at the boundary before period ``k``."""
-
-    def period(self, k: int, t: float, h: float, record: bool, buf) -> int:
-        m = self.m
-        plant, acc = m.plant, self.acc
-        perf = time.perf_counter
-        a = perf()
-        plant.read(m.y)
-        b = perf()
-        fastpath.gather(m.frame, m.ts, m.ix, m.fs, k)
-        u = m.ctrl_step(m.meas)
-        c = perf()
-        fastpath.actuate(m.frame, m.ix, m.fs, u)
-        plant.write(m.u_plant)
-        d = perf()
-        if record:
-            m.refresh_signals()
-            if self.diag:
-                plant.diagnostics(m.diag_dst)
-        fastpath.store_sample(m.frame, m.ts, m.ix, m.fs, u, buf, m.sig, k, m.row, t, record)
-        if record:
-            m.row += 1  # kept even if the step fails
-        e = perf()
-        m.done = k  # if advance fails, period k's sample is kept
-        plant.advance(t, h)
-        f = perf()
-        acc[0] += (b - a) + (d - c) + (f - e)
-        acc[1] += c - b
-        acc[2] += e - d
-        return 0
-
-    def finish(self, t: float) -> None:
-        """After the last period (also on errors)."""
-
-
-class _FastStepper(_Stepper):
-    """One compiled call per period besides the controller (:mod:`cosim.fastpath`)."""
-
-    fast = True
-
-    def __init__(self, m: Master, ctx: np.ndarray):
-        super().__init__(m)
-        self.ctx = ctx
-        self.post = fastpath.post_fmi2 if m.plant.fmi_version == 2 else fastpath.post_fmi3
-
-    def begin(self) -> None:
-        self.refresh(0)
-
-    def refresh(self, k: int) -> None:
-        m = self.m
-        m.plant.read(m.y)
-        fastpath.gather(m.frame, m.ts, m.ix, m.fs, k)
-
-    def period(self, k: int, t: float, h: float, record: bool, buf) -> int:
-        m, acc = self.m, self.acc
-        perf = time.perf_counter
-        a = perf()
-        u = m.ctrl_step(m.meas)
-        b = perf()
-        if record:
-            m.refresh_signals()
-        code = self.post(self.ctx, m.frame, m.ts, m.ix, m.fs, u, buf, m.sig, k, m.row, t, h,
-                         record)
-        c = perf()
-        if record:
-            m.row += 1  # the sample is stored before the step: kept even if the step fails
-        acc[0] += c - b
-        acc[1] += b - a
-        if code:
-            m.done = k  # period k's step failed: its sample is kept
-            m.plant.fast_status(code, t, 0)
-        return code
-
-    def finish(self, t: float) -> None:
-        w = int(self.ctx[fastpath.CTX_WARN])
-        self.ctx[fastpath.CTX_WARN] = 0
-        if w:
-            self.m.plant.warnings = getattr(self.m.plant, "warnings", 0) + w
 
 
 class Master:
@@ -294,73 +143,16 @@ class Master:
         self.progress = None
         #: use the compiled FMU glue (cosim.fastpath) when the plant offers it
         self.use_fast_path = True
-        self._layout()
+        self.layout = FrameLayout(wiring, self.signal_names, self.diag_names)
+        self.column_names = self.layout.names
+        self.frame = self.layout.new_frame()
+        self.fs = self.layout.fs
         self.record_columns = np.asarray([i for i, n in enumerate(self.column_names)
                                           if not n.startswith(("const.", "meas."))], np.intp)
         self._stop = [False]
         self._interrupt: str | None = None
 
     # -- frame layout ---------------------------------------------------------------------------
-
-    def _layout(self) -> None:
-        """Frame columns (see :mod:`cosim.fastpath`) and the index/scale tables of the kernels."""
-        w, naxes = self.wiring, len(self.axes)
-        names = ["time", *(f"plant.{o}" for o in self.outputs)]
-        self.sl_out = slice(1, 1 + len(self.outputs))
-        consts: list[float] = []
-
-        def slot(tap: MappedSignal) -> int:
-            if tap.name is not None:
-                try:
-                    return 1 + self.outputs.index(tap.name)
-                except ValueError:
-                    raise ValueError(f"{tap.name!r} is not a configured plant output") from None
-            consts.append(float(tap.constant or 0.0))
-            return -len(consts)  # resolved below
-
-        raw_meas = [[slot(t) for t in m] for m in w.measured]
-        raw_gyro = [slot(g) for g in w.gyro]
-        c0 = len(names)
-        names += [f"const.{i}" for i in range(len(consts))]
-        cmd0 = len(names)
-        names += [f"{a}.command" for a in self.axes]
-        self.sl_cmd = slice(cmd0, cmd0 + naxes)
-        u0 = len(names)
-        names += [f"plant.{i}" for i in self.inputs]
-        self.sl_u = slice(u0, u0 + naxes)
-        d0 = len(names)
-        names += [f"plant.{d}" for d in self.diag_names]
-        self.sl_diag = slice(d0, d0 + len(self.diag_names))
-        self.sl_sig = []
-        for a, sn in zip(self.axes, self.signal_names, strict=True):
-            s0 = len(names)
-            names += [f"{a}.{s}" for s in sn]
-            self.sl_sig.append(slice(s0, len(names)))
-        m0 = len(names)
-        names += [f"meas.{a}.{c}" for a in self.axes for c in range(N_INPUTS)]
-        self.sl_meas = slice(m0, m0 + N_INPUTS * naxes)
-
-        def fix(i: int) -> int:
-            return i if i >= 0 else c0 + (-i - 1)
-
-        midx = np.zeros((naxes, N_INPUTS), dtype=np.intp)
-        for ai, m in enumerate(raw_meas):
-            midx[ai, 0] = cmd0 + ai
-            for j in range(1, N_INPUTS):
-                midx[ai, j] = fix(m[j - 1])
-        self.meas_index = midx.reshape(-1)
-        self.gyro_index = np.array([fix(g) for g in raw_gyro], dtype=np.intp)
-        self.column_names = names
-        self.frame = np.zeros(len(names))
-        for i, c in enumerate(consts):
-            self.frame[c0 + i] = c
-        # gains and offsets: measurements (naxes*5, the command unscaled), gyros, actuators
-        taps = [[None, *m] for m in w.measured]
-        gains = [1.0 if t is None else t.gain for m in taps for t in m]
-        offs = [0.0 if t is None else t.offset for m in taps for t in m]
-        gains += [g.gain for g in w.gyro] + [a.gain for a in w.actuator]
-        offs += [g.offset for g in w.gyro] + [a.offset for a in w.actuator]
-        self.fs = np.asarray(gains + offs, dtype=np.float64)
 
     @property
     def recorded_names(self) -> list[str]:
@@ -375,81 +167,19 @@ class Master:
         self.recorder = recorder
         self.progress = progress
 
-    def _int_layout(self) -> np.ndarray:
-        naxes = len(self.axes)
-        ix = [naxes, len(self.record_columns), self.sl_cmd.start, self.sl_u.start,
-              self.sl_meas.start, self.sl_out.start]
-        ix += list(self.meas_index)
-        ix += list(self.gyro_index)
-        ix += [s.start for s in self.sl_sig]
-        ix += [s.stop - s.start for s in self.sl_sig]
-        ix += list(self.record_columns)
-        return np.asarray(ix, dtype=np.int64)
-
     # -- events ---------------------------------------------------------------------------------
 
-    def _fire(self, ev: Event, k: int) -> None:
-        if ev.kind == "plant":
-            if ev.ramp_steps > 0:
-                start = self._plant_value(ev.target)
-                self._ramps.append([ev.target, start, float(ev.value), k, ev.ramp_steps])
-            else:
-                self.plant.set_value(ev.target, ev.value)
-                if isinstance(ev.value, int | float):
-                    self._plant_values[ev.target] = float(ev.value)
-        elif ev.kind == "command":
-            self._set_command(self.axes.index(ev.axis), k, float(ev.value) * np.pi / 180.0)
-        elif ev.option == "freeze_gains":
-            self._freeze_gains(ev.axis)
-        else:
-            self.controller.set_option(ev.axis, ev.option, ev.value)
-        ev.fired_at_s = self.t0 + k * self.h
-
-    def _set_command(self, ai: int, k: int, target: float) -> None:
-        """From period ``k`` on, the command of axis ``ai`` goes to ``target`` (rad/s) through
-        the axis' rate limiter, and stays there."""
-        start = self.ts[k - 1, ai] if k > 0 else self.ts[0, ai]
-        n = self.n_steps - k
-        self.ts[k:, ai] = rate_limited(np.full(n, target), self.h, self.rate_limits[ai], start)
-
-    def _freeze_gains(self, axis: str) -> None:
-        """Fix the PID gains at the values the tuner gave in the last period (6.2.1)."""
-        ai = self.axes.index(axis)
-        names = self.signal_names[ai]
-        sig = self.controller.signals[ai]
-        ctrl = self.controller
-        for g in ("kp", "ki", "kd"):
-            ctrl.set_option(axis, f"pid_{g}", float(sig[names.index(g)]))
-        ctrl.set_option(axis, "tuner_enabled", False)
-
-    def _plant_value(self, name: str) -> float:
-        if name in self._plant_values:
-            return self._plant_values[name]
-        v = self.plant.start_value(name)
-        return float(v) if v is not None else 0.0
-
-    def _step_ramps(self, k: int) -> None:
-        keep = []
-        for r in self._ramps:
-            name, v0, v1, k0, n = r
-            frac = min(1.0, (k - k0 + 1) / n)
-            v = v0 + (v1 - v0) * frac
-            self.plant.set_value(name, v)
-            self._plant_values[name] = v
-            if frac < 1.0:
-                keep.append(r)
-        self._ramps = keep
-
-    def _boundary(self, k: int, stepper: _Stepper) -> None:
+    def _boundary(self, k: int, stepper: ProtocolStepper) -> None:
         """Events, ramps and the monitor at the boundary before period ``k``."""
         changed = False
+        fire = self.applier.fire
         while self._ev_i < len(self.events) and self.events[self._ev_i].step == k:
             ev = self.events[self._ev_i]
-            self._fire(ev, k)
-            changed |= ev.kind == "plant"
+            fire(ev, k)
+            changed |= ev.kind != "controller"  # the next period's inputs are gathered anew
             self._ev_i += 1
-        if self._ramps:
-            self._step_ramps(k)
+        if self.applier.ramps:
+            self.applier.step_ramps(k)
             changed = True
         if self.monitor is not None and k >= self._next_mon:
             self._next_mon = k + self.monitor.every
@@ -459,15 +189,15 @@ class Master:
                     self.request_stop("safe stop from the live page")
                     continue
                 ch.step = k
-                self._fire(ch, k)
+                fire(ch, k)
                 self.fired_live.append(ch)
-                changed |= ch.kind == "plant"
+                changed |= ch.kind != "controller"
         if changed:
             stepper.refresh(k)
         nxt = self.events[self._ev_i].step if self._ev_i < len(self.events) else self.n_steps
         if self.monitor is not None:
             nxt = min(nxt, self._next_mon)
-        self._next_point = k + 1 if self._ramps else nxt
+        self._next_point = k + 1 if self.applier.ramps else nxt
 
     # -- signals ----------------------------------------------------------------------------------
 
@@ -508,17 +238,18 @@ class Master:
             for i, s_ in enumerate(self.controller.signals):
                 self.sig[i, :len(s_)] = s_
 
-    def _stepper(self) -> _Stepper:
+    def _stepper(self) -> ProtocolStepper:
         plant = self.plant
         if (self.use_fast_path and isinstance(plant, FastPlant) and not plant.realtime
                 and not self.diag_names):
             try:
-                ctx = plant.fast_context(self.frame, self.sl_out.start, self.sl_u.start)
+                ctx = plant.fast_context(self.frame, self.layout.sl_out.start,
+                                         self.layout.sl_u.start)
             except Exception:  # noqa: BLE001 - the protocol path always works
                 ctx = None
             if ctx is not None:
-                return _FastStepper(self, ctx)
-        return _Stepper(self)
+                return FastStepper(self, ctx)
+        return ProtocolStepper(self)
 
     def run(self) -> MasterResult:
         """Run to the stop time (or until stopped / failed); always deactivate and close."""
@@ -528,14 +259,14 @@ class Master:
         # ts: commands (columns 0..naxes-1) and full-rate gyros (naxes..2 naxes-1)
         self.ts = ts = np.zeros((n, 2 * naxes))
         ts[:, :naxes] = self.commands
-        self._ramps: list = []
-        self._plant_values: dict[str, float] = {}
+        self.applier = EventApplier(self.plant, self.controller, self.axes, self.signal_names,
+                                    ts, self.h, self.t0, self.rate_limits)
         self.fired_live: list[Event] = []
         self._stop[0] = False
         self.done = 0
         signals = StopSignals(self._on_signal).install()
         status, error = "completed", None
-        stepper: _Stepper | None = None
+        stepper: ProtocolStepper | None = None
         warm_up_s = activate_s = 0.0
         wall0 = time.perf_counter()
         try:
@@ -616,19 +347,19 @@ class Master:
         finally:
             ctrl.restore(snap)
 
-    def _periods(self, stepper: _Stepper) -> str:
+    def _periods(self, stepper: ProtocolStepper) -> str:
         """The loop skeleton: boundaries, one stepper period, recording countdown, flushes."""
         n, h, t0 = self.n_steps, self.h, self.t0
         naxes = len(self.axes)
-        frame = self.frame
-        self.ix = self._int_layout()
-        self.y = frame[self.sl_out]
-        self.u_plant = frame[self.sl_u]
-        self.diag_dst = frame[self.sl_diag]
-        self.meas = frame[self.sl_meas].reshape(naxes, N_INPUTS)
+        frame, lay = self.frame, self.layout
+        self.ix = lay.int_layout(self.record_columns)
+        self.y = frame[lay.sl_out]
+        self.u_plant = frame[lay.sl_u]
+        self.diag_dst = frame[lay.sl_diag]
+        self.meas = frame[lay.sl_meas].reshape(naxes, N_INPUTS)
         self.sig, self._sig_own = self._signal_matrix()
         self.ctrl_step = self.controller.step
-        out_cols = np.arange(self.sl_out.start, self.sl_out.stop)
+        out_cols = np.arange(lay.sl_out.start, lay.sl_out.stop)
         rec_out = np.nonzero(np.isin(self.record_columns, out_cols))[0]
         rec = self.recorder
         has_rec = rec is not None

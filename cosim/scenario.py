@@ -26,7 +26,9 @@ import numpy as np
 from cosim import config
 from cosim.command import DEG, command_series
 from cosim.errors import ConfigError, PlantConfigError, PlantError
-from cosim.master import Event, Master, MasterResult, Wiring
+from cosim.events import Event
+from cosim.frame import Wiring
+from cosim.master import Master, MasterResult
 from cosim.plant import Plant, load_plant
 from cosim.recording import CONFIG_FILE, Recorder, export_all, write_summary, write_text_atomic
 from cosim.scenario_spec import MappedSignal, Scenario

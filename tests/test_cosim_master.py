@@ -9,7 +9,8 @@ import pytest
 
 from cosim.errors import PlantConfigError, PlantError, PlantFault
 from cosim.fmu_plant import FmuPlant
-from cosim.master import Event, Master, Wiring
+from cosim.frame import Wiring
+from cosim.master import Event, Master
 from cosim.plant import PlantBase
 from cosim.recording import Recorder, load_run, read_data
 
@@ -340,3 +341,48 @@ def test_non_finite_plant_output_stops_the_run(test_fmu, tmp_path, fast):
     assert r.error.time == pytest.approx(0.501)  # the first sample after the event's doStep
     data = read_data(tmp_path)
     assert np.all(np.isfinite(data[:501, 1:]))  # everything before it is kept and finite
+
+
+def test_mapping_gain_and_offset_scale_measurements_gyro_and_actuator(tmp_path):
+    from cosim.scenario_spec import MappedSignal
+
+    class Recording(FakeController):
+        def step(self, meas):
+            self.last = meas.copy()
+            return super().step(meas)
+
+    plant = FakePlant()
+    plant.configure(["u"], ["gyro"])
+    ctrl = Recording(1)
+    gyro_dps = MappedSignal("gyro", "plant.mapping.elevation.gyro", name="gyro", gain=2.0,
+                            offset=0.5)
+    u = MappedSignal("u", "plant.mapping.elevation.u", name="u", gain=-3.0, offset=0.25)
+    wiring = Wiring.of(["elevation"], [u], ["gyro"], [[gyro_dps, "gyro", 0.0, 0.0]], [gyro_dps])
+    m = Master(plant, ctrl, wiring, np.full((200, 1), 0.1), rate_hz=1000.0)
+    r = m.run()
+    assert r.status == "completed"
+    w = plant.w  # the plant's own value after the last step
+    # the controller saw gain * value + offset (feedback) and the raw value (rel_rate)
+    assert ctrl.last[0, 1] == pytest.approx(2.0 * ctrl.last[0, 2] + 0.5)
+    # the full-rate gyro of the accuracy is scaled like the feedback
+    assert r.gyro[-1, 0] == pytest.approx(ctrl.last[0, 1])
+    # the plant got gain * u + offset
+    assert plant.u == pytest.approx(-3.0 * ctrl._sig[0, 0] + 0.25)
+    assert np.isfinite(w)
+
+
+def test_command_event_moves_the_command_through_the_rate_limiter(tmp_path):
+    plant = FakePlant()
+    ev = Event(step=100, time_s=0.1, kind="command", target="elevation", value=5.0,
+               axis="elevation")
+    m, _ = _master(plant, tmp_path, n=400, events=[ev])
+    m.rate_limits = [240.0 * np.pi / 180.0]
+    r = m.run()
+    cmd = r.command[:, 0]
+    deg = np.pi / 180.0
+    assert np.all(cmd[:100] == 0.1)  # before the event: the configured command
+    step = 240.0 * deg * 1e-3
+    assert cmd[100] == pytest.approx(0.1 - step)  # from 0.1 rad/s down at the limit
+    assert cmd[-1] == pytest.approx(5.0 * deg)
+    assert np.max(np.abs(np.diff(cmd[100:]))) <= step * (1 + 1e-12)
+    assert r.events[0].fired_at_s == pytest.approx(0.1)
