@@ -1,4 +1,7 @@
-"""Crash safety: SIGKILL keeps every flushed chunk; SIGINT / SIGTERM end with a summary."""
+"""SIGINT / SIGTERM end a run with a summary, during the run and during the exports.
+
+(What a SIGKILL leaves at each stage: tests/test_cosim_kill.py.)
+"""
 
 from __future__ import annotations
 
@@ -13,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cosim_kill import EXPORTS, check_promise, start, temp_of, wait_for
 
-from cosim.recording import DATA_FILE, HEADER_FILE, load_run
+from cosim.recording import CSV_FILE, DATA_FILE, HEADER_FILE, load_run, temporary_files
 
 LONG = """
 [simulation]
@@ -54,22 +58,6 @@ def _wait_for_rows(proc, out: Path, chunks: int, timeout: float = 400.0) -> None
     raise AssertionError("no data flushed in time")
 
 
-def test_sigkill_keeps_the_flushed_data(tmp_path):
-    proc, out = _start(tmp_path)
-    _wait_for_rows(proc, out, 3)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=30)
-    run = load_run(out)
-    header = json.loads((out / HEADER_FILE).read_text())
-    assert run.summary == {}  # killed: no summary, but the data are readable
-    n = run.time.size
-    assert n >= 3 * header["chunk_rows"]
-    assert np.allclose(np.diff(run.time), 1e-3)  # contiguous, no torn rows
-    assert run.time[0] == 0.0
-    for name in ("plant.gyro_el", "elevation.kp", "traverse.u"):
-        assert np.all(np.isfinite(run.signals[name]))
-
-
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupt_ends_cleanly_with_a_summary(tmp_path, sig):
     proc, out = _start(tmp_path)
@@ -89,3 +77,25 @@ def test_interrupt_ends_cleanly_with_a_summary(tmp_path, sig):
     assert run.time[-1] == pytest.approx(s["simulated_s"] - 1e-3)
     assert np.isfinite(s["axes"]["elevation"]["accuracy_mrad"])
     assert (out / "timeseries.csv").exists() and (out / "timeseries.mat").exists()
+    assert s["run_status"] == "interrupted" and s["exports"] == {"csv": True, "mat": True}
+    assert temporary_files(out) == []
+    check_promise(out, proc.pid)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupt_during_the_exports(tmp_path, sig):
+    """Ctrl-C / SIGTERM while the CSV is written: exit 130, no half CSV, no temporary file."""
+    proc, out = start(tmp_path, EXPORTS)
+    wait_for(proc, temp_of(out, CSV_FILE), "the CSV's temporary file")
+    os.kill(proc.pid, sig)
+    _, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    s = check_promise(out, proc.pid)
+    assert s["status"] == "interrupted" and s["run_status"] == "completed"
+    assert s["interrupted_during"] == "exports"
+    assert s["interrupted_by"] == signal.Signals(sig).name
+    assert s["exports"] == {"csv": False, "mat": False, "plots": False}
+    assert not (out / CSV_FILE).exists()
+    assert temporary_files(out) == []  # removed on the way out
+    assert load_run(out).time.size == s["steps"] == 40000
