@@ -14,12 +14,17 @@ tuner] eta = 0.025`` -> ``AxisParams.tuner_eta``), ``[command.<axis>]``, ``[[eve
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from cosim.axis_params import (
+    FREEZE_GAINS,
+    check_controller_option,
+    controller_options,
+    parse_axis_params,
+)
 from cosim.errors import ConfigError
 from cosim.scenario_spec import (
     AxisMapping,
@@ -38,7 +43,6 @@ from cosim.scenario_spec import (
 from cosim.tomlio import apply_overrides, load_toml
 from cosim.validation import (
     check_keys,
-    check_like,
     did_you_mean,
     get_bool,
     get_number,
@@ -49,21 +53,9 @@ from cosim.validation import (
 )
 
 AXES = ("elevation", "traverse")
-#: AxisParams field prefixes that become nested tables
-BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "supervisor",
-          "health")
 MODES = ("stab", "nonstab")
 SHAPES = ("zero", "constant", "sinus", "block", "sawtooth")
 MAPPING_KEYS = ("u", "feedback", "gyro", "rel_rate", "accel", "hull_rate", "friction_torque")
-#: controller options an event may change mid-run, if the controller does not list its own
-#: (controller.OPTION_NAMES)
-CONTROLLER_OPTIONS = ("tuner_train", "tuner_enabled", "ident_train", "friction_enabled",
-                      "friction_train", "ff_enabled", "supervisor_enabled")
-
-#: pseudo-option of controller events: fix the PID gains at the tuner's current values (the
-#: thesis' "fixed PID parameters" of 6.2.1): pid_kp/ki/kd := current gains, tuner_enabled off
-FREEZE_GAINS = "freeze_gains"
-
 #: defaults of [plant.mapping.<axis>] for the built-in plant; feedback depends on the mode
 DEFAULT_MAPPING = {
     "elevation": {"u": "u_el", "gyro": "gyro_el", "rel_rate": "rel_rate_el",
@@ -71,77 +63,7 @@ DEFAULT_MAPPING = {
     "traverse": {"u": "u_tr", "gyro": "gyro_tr", "rel_rate": "rel_rate_tr",
                  "accel": 0.0, "hull_rate": "hull_rate_tr"},
 }
-#: controller parameters that default to the plant's start values, per axis
-PLANT_DEFAULTS = {
-    "elevation": {"torque_max_nm": "max_torque_el_nm", "unbalance_mass_kg": "gun_mass_kg",
-                  "unbalance_cog_m": "gun_cog_m"},
-    "traverse": {"torque_max_nm": "max_torque_tr_nm"},
-}
 DEG = math.pi / 180.0
-
-
-# --------------------------------------------------------------------------------------------
-# controller parameters
-
-
-def controller_options() -> tuple[str, ...]:
-    """Options ``MultiAxisController.set_option`` accepts (events may change them)."""
-    try:
-        from controller import OPTION_NAMES
-    except ImportError:  # pragma: no cover - older controller packages
-        return CONTROLLER_OPTIONS
-    return tuple(OPTION_NAMES)
-
-
-def axis_param_fields() -> dict[str, dataclasses.Field]:
-    from controller.params import AxisParams
-
-    return {f.name: f for f in dataclasses.fields(AxisParams)}
-
-
-def base_axis_params(axis: str):
-    from controller.params import AxisParams
-
-    return AxisParams.elevation() if axis == "elevation" else AxisParams.traverse()
-
-
-def _split_field(name: str) -> tuple[str | None, str]:
-    for b in BLOCKS:
-        if name.startswith(b + "_"):
-            return b, name[len(b) + 1:]
-    return None, name
-
-
-def parse_axis_params(table: dict, axis: str, path: str) -> dict[str, Any]:
-    """Controller overrides of one axis: nested block tables and axis-level fields -> flat dict.
-
-    Returns only the fields the config sets (``{"tuner_eta": 0.025, ...}``).
-    """
-    fields = axis_param_fields()
-    base = base_axis_params(axis)
-    by_block: dict[str, set[str]] = {b: set() for b in BLOCKS}
-    top: set[str] = set()
-    for name in fields:
-        b, rest = _split_field(name)
-        (by_block[b] if b else top).add(rest if b else name)
-    out: dict[str, Any] = {}
-    allowed_top = {"enabled", "mode", "from_plant"} | set(BLOCKS) | top
-    check_keys(table, allowed_top | set(fields), path)
-    for key, value in table.items():
-        p = join_path(path, key)
-        if key in ("enabled", "mode", "from_plant"):  # from_plant: written by resolved configs
-            continue
-        if key in BLOCKS:
-            if not isinstance(value, dict):
-                raise ConfigError(p, f"expected a table of {key} parameters, found "
-                                     f"{type_name(value)}")
-            check_keys(value, sorted(by_block[key]), p)
-            for sub, v in value.items():
-                name = f"{key}_{sub}"
-                out[name] = check_like(v, getattr(base, name), join_path(p, sub))
-        else:  # axis-level field (torque_max_nm, sign_dydu) or a flat block field
-            out[key] = check_like(value, getattr(base, key), p)
-    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -286,20 +208,6 @@ def _commands(cfg: dict, axes: list[str]) -> dict[str, CommandSpec]:
                               f"expected a number > 0 for shape {spec.shape!r}, found 0")
         out[axis] = spec
     return out
-
-
-def check_controller_option(axis: str, option: str, value: Any, path: str) -> Any:
-    """``value`` for the controller option ``option`` of ``axis`` (events, the live page)."""
-    options = (*controller_options(), FREEZE_GAINS)
-    if option not in options:
-        raise ConfigError(path, f"expected an option, one of {', '.join(options)}; found "
-                          f"{option!r}{did_you_mean(option, options)}")
-    if option == FREEZE_GAINS:
-        if value is not True:
-            raise ConfigError(path, f"expected true (freeze the gains), found "
-                              f"{type_name(value)}")
-        return True
-    return check_like(value, getattr(base_axis_params(axis), option), path)
 
 
 def check_command_value(value: Any, path: str) -> float:
@@ -519,15 +427,3 @@ def load(path: str | Path, overrides: Iterable[str] = (), stop_time: float | Non
     return validate(cfg, base_dir=path.parent, source=src)
 
 
-def nest_axis_params(params: dict[str, Any]) -> dict[str, Any]:
-    """Flat AxisParams fields -> nested block tables (the config's own layout)."""
-    out: dict[str, Any] = {}
-    for name, value in params.items():
-        b, rest = _split_field(name)
-        if isinstance(value, tuple):
-            value = list(value)
-        if b:
-            out.setdefault(b, {})[rest] = value
-        else:
-            out[name] = value
-    return out

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim import config
+from cosim import axis_params
 from cosim.command import DEG, command_series
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.events import Event
@@ -164,7 +164,7 @@ def _params(sc: Scenario, plant: Plant) -> tuple[dict[str, Any], dict[str, dict]
     for ax in sc.axes:
         ov: dict[str, Any] = {}
         used: dict[str, str] = {}
-        for field_name, var in config.PLANT_DEFAULTS[ax.name].items():
+        for field_name, var in axis_params.PLANT_DEFAULTS[ax.name].items():
             if field_name in ax.overrides:
                 continue
             v = plant.start_value(var)
@@ -173,7 +173,7 @@ def _params(sc: Scenario, plant: Plant) -> tuple[dict[str, Any], dict[str, dict]
                 used[field_name] = var
         ov.update(ax.overrides)
         try:
-            params[ax.name] = dataclasses.replace(config.base_axis_params(ax.name), **ov)
+            params[ax.name] = dataclasses.replace(axis_params.base_axis_params(ax.name), **ov)
         except (ValueError, TypeError) as exc:
             raise ConfigError(ax.path, str(exc)) from None
         if used:
@@ -203,7 +203,7 @@ def _resolved(prep: Prepared) -> dict:
     out = sc.resolved()
     for axis in sc.axis_names:
         entry = out["controller"][axis]
-        entry.update(config.nest_axis_params(dataclasses.asdict(prep.params[axis])))
+        entry.update(axis_params.nest_axis_params(dataclasses.asdict(prep.params[axis])))
         if prep.from_plant.get(axis):
             entry["from_plant"] = prep.from_plant[axis]
     for axis, ft in prep.friction_truth.items():

@@ -1,0 +1,126 @@
+"""Controller parameters in scenario configs: ``[controller.<axis>]`` and its block tables.
+
+Every field of :class:`controller.AxisParams` can be set, in nested block tables
+(``[controller.elevation.tuner] eta = 0.025`` sets ``tuner_eta``); each value is checked
+against the field's default type (:func:`cosim.validation.check_like`). Events and the live
+page change the options of :data:`controller.OPTION_NAMES` during a run, with the same checks
+(:func:`check_controller_option`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from cosim.errors import ConfigError
+from cosim.validation import check_keys, check_like, did_you_mean, join_path, type_name
+
+__all__ = ["BLOCKS", "FREEZE_GAINS", "PLANT_DEFAULTS", "controller_options",
+           "axis_param_fields", "base_axis_params", "parse_axis_params", "nest_axis_params",
+           "check_controller_option"]
+
+#: AxisParams field prefixes that become nested tables
+BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "supervisor",
+          "health")
+#: controller options an event may change mid-run, if the controller does not list its own
+#: (controller.OPTION_NAMES)
+CONTROLLER_OPTIONS = ("tuner_train", "tuner_enabled", "ident_train", "friction_enabled",
+                      "friction_train", "ff_enabled", "supervisor_enabled")
+
+#: pseudo-option of controller events: fix the PID gains at the tuner's current values (the
+#: thesis' "fixed PID parameters" of 6.2.1): pid_kp/ki/kd := current gains, tuner_enabled off
+FREEZE_GAINS = "freeze_gains"
+
+#: controller parameters that default to the plant's start values, per axis
+PLANT_DEFAULTS = {
+    "elevation": {"torque_max_nm": "max_torque_el_nm", "unbalance_mass_kg": "gun_mass_kg",
+                  "unbalance_cog_m": "gun_cog_m"},
+    "traverse": {"torque_max_nm": "max_torque_tr_nm"},
+}
+
+def controller_options() -> tuple[str, ...]:
+    """Options ``MultiAxisController.set_option`` accepts (events may change them)."""
+    try:
+        from controller import OPTION_NAMES
+    except ImportError:  # pragma: no cover - older controller packages
+        return CONTROLLER_OPTIONS
+    return tuple(OPTION_NAMES)
+
+
+def axis_param_fields() -> dict[str, dataclasses.Field]:
+    from controller.params import AxisParams
+
+    return {f.name: f for f in dataclasses.fields(AxisParams)}
+
+
+def base_axis_params(axis: str):
+    from controller.params import AxisParams
+
+    return AxisParams.elevation() if axis == "elevation" else AxisParams.traverse()
+
+
+def _split_field(name: str) -> tuple[str | None, str]:
+    for b in BLOCKS:
+        if name.startswith(b + "_"):
+            return b, name[len(b) + 1:]
+    return None, name
+
+
+def parse_axis_params(table: dict, axis: str, path: str) -> dict[str, Any]:
+    """Controller overrides of one axis: nested block tables and axis-level fields -> flat dict.
+
+    Returns only the fields the config sets (``{"tuner_eta": 0.025, ...}``).
+    """
+    fields = axis_param_fields()
+    base = base_axis_params(axis)
+    by_block: dict[str, set[str]] = {b: set() for b in BLOCKS}
+    top: set[str] = set()
+    for name in fields:
+        b, rest = _split_field(name)
+        (by_block[b] if b else top).add(rest if b else name)
+    out: dict[str, Any] = {}
+    allowed_top = {"enabled", "mode", "from_plant"} | set(BLOCKS) | top
+    check_keys(table, allowed_top | set(fields), path)
+    for key, value in table.items():
+        p = join_path(path, key)
+        if key in ("enabled", "mode", "from_plant"):  # from_plant: written by resolved configs
+            continue
+        if key in BLOCKS:
+            if not isinstance(value, dict):
+                raise ConfigError(p, f"expected a table of {key} parameters, found "
+                                     f"{type_name(value)}")
+            check_keys(value, sorted(by_block[key]), p)
+            for sub, v in value.items():
+                name = f"{key}_{sub}"
+                out[name] = check_like(v, getattr(base, name), join_path(p, sub))
+        else:  # axis-level field (torque_max_nm, sign_dydu) or a flat block field
+            out[key] = check_like(value, getattr(base, key), p)
+    return out
+
+
+def check_controller_option(axis: str, option: str, value: Any, path: str) -> Any:
+    """``value`` for the controller option ``option`` of ``axis`` (events, the live page)."""
+    options = (*controller_options(), FREEZE_GAINS)
+    if option not in options:
+        raise ConfigError(path, f"expected an option, one of {', '.join(options)}; found "
+                          f"{option!r}{did_you_mean(option, options)}")
+    if option == FREEZE_GAINS:
+        if value is not True:
+            raise ConfigError(path, f"expected true (freeze the gains), found "
+                              f"{type_name(value)}")
+        return True
+    return check_like(value, getattr(base_axis_params(axis), option), path)
+
+
+def nest_axis_params(params: dict[str, Any]) -> dict[str, Any]:
+    """Flat AxisParams fields -> nested block tables (the config's own layout)."""
+    out: dict[str, Any] = {}
+    for name, value in params.items():
+        b, rest = _split_field(name)
+        if isinstance(value, tuple):
+            value = list(value)
+        if b:
+            out.setdefault(b, {})[rest] = value
+        else:
+            out[name] = value
+    return out
