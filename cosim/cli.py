@@ -17,6 +17,8 @@ import traceback
 from cosim import __version__
 from cosim.errors import CosimError
 
+__all__ = ["EXIT_INTERRUPTED", "build_parser", "main"]
+
 #: verb -> (module, one-line help)
 VERBS: dict[str, tuple[str, str]] = {
     "run": ("cosim.commands.run", "run a scenario config (FMU plant or HIL board)"),

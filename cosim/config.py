@@ -52,6 +52,11 @@ from cosim.validation import (
     type_name,
 )
 
+__all__ = [
+    "AXES", "MODES", "SHAPES", "MAPPING_KEYS", "DEFAULT_MAPPING", "DEG", "check_command_value",
+    "memory_ceiling_bytes", "TOP_KEYS", "RESOLVED_KEYS", "validate", "load",
+]
+
 AXES = ("elevation", "traverse")
 MODES = ("stab", "nonstab")
 SHAPES = ("zero", "constant", "sinus", "block", "sawtooth")

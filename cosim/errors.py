@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+__all__ = ["CosimError", "ConfigError", "PlantConfigError", "PlantError", "PlantFault"]
+
 
 class CosimError(Exception):
     """Base of every error the tool reports to the user (no traceback needed)."""

@@ -31,6 +31,12 @@ import numpy as np
 
 from cosim.plant import PlantBase
 
+__all__ = [
+    "AXIS_SIGNALS", "Multisine", "multisine", "FrequencyExperiment", "frd_from_dict",
+    "measure_frequency_response", "DiscreteLTIPlant", "documented_model", "documented_from_plant",
+    "fit_figures", "fmu_experiment",
+]
+
 #: FMU variable names per axis: (command input, feedback output, relative rate, friction scale)
 AXIS_SIGNALS = {
     "elevation": ("u_el", "gyro_el", "rel_rate_el", "friction_scale_el"),

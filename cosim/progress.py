@@ -9,6 +9,8 @@ from __future__ import annotations
 import sys
 import time
 
+__all__ = ["Progress"]
+
 
 def _fmt_s(s: float) -> str:
     if s != s or s == float("inf"):

@@ -30,6 +30,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+__all__ = [
+    "SensorErrors", "max_error", "output_std", "arx_output", "monte_carlo", "SensitivitySeries",
+    "sensitivity_series",
+]
+
 
 @dataclass(frozen=True)
 class SensorErrors:

@@ -25,6 +25,8 @@ import numpy as np
 
 from cosim.scenario_spec import MetricsSpec
 
+__all__ = ["accuracy_mrad", "axis_summary", "format_table", "run_summary"]
+
 
 def accuracy_mrad(rate_error: np.ndarray, dt: float) -> float:
     """Eq. 3.26: std of the integrated rate error (rad/s samples at period dt), in mrad."""

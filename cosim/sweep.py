@@ -41,6 +41,11 @@ from cosim.recording import jsonable
 from cosim.tomlio import load_toml, toml_value
 from cosim.validation import check_keys, get_number, get_str
 
+__all__ = [
+    "SWEEP_KEYS", "RESULT_FILE", "SUMMARY_FILE", "LEAN", "Sweep", "load_sweep", "point_overrides",
+    "run_point", "metric_of", "run_sweep", "format_table", "progress_printer", "plot_sweep",
+]
+
 SWEEP_KEYS = ("title", "base", "stop_time_s", "repeats", "metric", "unstable_above_mrad",
               "set", "grid")
 RESULT_FILE = "sweep.csv"

@@ -30,6 +30,12 @@ from typing import Any
 import control
 import numpy as np
 
+__all__ = [
+    "STABILITY_TOL", "arx_tf", "pid_polynomials", "pid_tf", "closed_loop_poles", "omega_grid",
+    "freqresp", "time_constants", "dc_gain", "Margins", "margins", "grid_margins", "LoopAnalysis",
+    "analyze_loop", "step_responses", "json_float",
+]
+
 #: stability tolerance on the closed-loop spectral radius
 STABILITY_TOL = 1e-9
 
@@ -198,7 +204,7 @@ class Margins:
     pm_min_deg: float = math.inf
 
     def as_dict(self) -> dict[str, float]:
-        return {k: _jsonable(v) for k, v in asdict(self).items()}
+        return {k: json_float(v) for k, v in asdict(self).items()}
 
 
 def margins(L: control.TransferFunction, *, omega: np.ndarray | None = None) -> Margins:
@@ -337,12 +343,12 @@ class LoopAnalysis:
             "plant": {
                 "poles": _cplx(self.plant_poles),
                 "zeros": _cplx(self.plant_zeros),
-                "dc_gain": _jsonable(self.plant_dc_gain),
+                "dc_gain": json_float(self.plant_dc_gain),
                 "time_constants": self.plant_time_constants[:5],
             },
             "closed_loop": {
                 "poles": _cplx(self.cl_poles),
-                "spectral_radius": _jsonable(self.spectral_radius),
+                "spectral_radius": json_float(self.spectral_radius),
                 "stable": bool(self.stable),
             },
             "margins": self.margins.as_dict(),
@@ -433,7 +439,7 @@ def _cplx(x) -> list[list[float]]:
     return [[float(np.real(v)), float(np.imag(v))] for v in np.asarray(x, dtype=complex)]
 
 
-def _jsonable(v):
+def json_float(v):
     """Floats for JSON: inf/nan become the strings "inf", "-inf", "nan"."""
     if isinstance(v, (float, np.floating)):
         v = float(v)

@@ -17,6 +17,8 @@ import numpy as np  # noqa: E402
 
 from cosim.analysis.linear import LoopAnalysis, freqresp, omega_grid  # noqa: E402
 
+__all__ = ["bode", "fit", "nyquist", "pzmap", "step", "margins_vs_time", "sensitivity"]
+
 
 def _save(fig, path: Path) -> Path:
     path = Path(path)

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from cosim.analysis import plots
-from cosim.analysis.linear import _jsonable, freqresp, omega_grid, step_responses
+from cosim.analysis.linear import freqresp, json_float, omega_grid, step_responses
 from cosim.analysis.run import (
     axis_data,
     format_table,
@@ -35,6 +35,11 @@ from cosim.analysis.run import (
 from cosim.recording import jsonable
 from cosim.sensitivity import SensorErrors, sensitivity_series
 
+__all__ = [
+    "EXPERIMENT_DEFAULTS", "json_ready", "measure_for_run", "documented_for_run", "analyze_run",
+    "print_report",
+]
+
 #: operating point of the frequency-response experiment per axis (built-in plant)
 EXPERIMENT_DEFAULTS = {
     "elevation": {"bias_rate": 0.04, "parameters": {"initial_elevation_deg": -8.0}},
@@ -42,9 +47,9 @@ EXPERIMENT_DEFAULTS = {
 }
 
 
-def _clean(x: Any) -> Any:
+def json_ready(x: Any) -> Any:
     """JSON-ready; infinite margins are kept as the strings "inf" / "-inf" (and "nan")."""
-    return jsonable(x, nonfinite=_jsonable)
+    return jsonable(x, nonfinite=json_float)
 
 
 def measure_for_run(run, axis: str, *, amplitude: float = 0.1, periods: int = 3) -> tuple:
@@ -218,7 +223,7 @@ def analyze_run(
                 res, vals, gd = measure_for_run(run, axis)
                 meas = (res.omega, res.response)
                 ax_rep["measured"] = {"source": "experiment", **res.as_dict()}
-                (out / f"frd_{axis}.json").write_text(json.dumps(_clean(res.as_dict())))
+                (out / f"frd_{axis}.json").write_text(json.dumps(json_ready(res.as_dict())))
                 if gd is not None and doc is None:
                     doc = (vals, gd)
             except Exception as exc:  # noqa: BLE001 - report, keep the rest of the analysis
@@ -312,7 +317,7 @@ def analyze_run(
                     f"{axis}: identifier output and error bounds (6.7, 6.8)")
             ax_rep["figures"] = {k: p.name for k, p in figs.items()}
         report["axes"][axis] = ax_rep
-    (out / "analysis.json").write_text(json.dumps(_clean(report), indent=1))
+    (out / "analysis.json").write_text(json.dumps(json_ready(report), indent=1))
     report["out_dir"] = str(out)
     return report
 

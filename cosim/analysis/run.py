@@ -17,12 +17,17 @@ from typing import Any
 
 import numpy as np
 
-from cosim.analysis.linear import LoopAnalysis, _jsonable, analyze_loop
+from controller import AxisParams
+from cosim.analysis.linear import LoopAnalysis, analyze_loop, json_float
 from cosim.errors import CosimError
 
-#: low-margin thresholds used when the run's config gives none (supervisor defaults)
-DEFAULT_GM_DB = 6.0
-DEFAULT_PM_DEG = 45.0
+__all__ = [
+    "AxisData", "axis_params", "axis_data", "loop_at",
+    "margins_along", "intervals", "trajectory_summary", "table_rows", "format_table",
+]
+
+#: what a run's config leaves out is the controller's own default (older run directories)
+_DEFAULTS = AxisParams()
 
 
 @dataclass
@@ -119,10 +124,12 @@ def axis_data(run, axis: str) -> AxisData:
         ready=np.asarray(sig.get(pre + "ident_ready", ones), dtype=float) > 0.5,
         ident_y=np.asarray(sig[pre + "ident_y"], dtype=float) if pre + "ident_y" in sig
         else None,
-        y_scale=float(params.get("ident_y_scale", 0.05)),
-        gain_unit=float(params.get("pid_gain_unit", 1.0)),
-        gm_min_db=float(params.get("supervisor_gain_margin_db", DEFAULT_GM_DB)),
-        pm_min_deg=float(params.get("supervisor_phase_margin_deg", DEFAULT_PM_DEG)),
+        y_scale=float(params.get("ident_y_scale", _DEFAULTS.ident_y_scale)),
+        gain_unit=float(params.get("pid_gain_unit", _DEFAULTS.pid_gain_unit)),
+        gm_min_db=float(params.get("supervisor_gain_margin_db",
+                                   _DEFAULTS.supervisor_gain_margin_db)),
+        pm_min_deg=float(params.get("supervisor_phase_margin_deg",
+                                      _DEFAULTS.supervisor_phase_margin_deg)),
         params=params,
     )
 
@@ -200,7 +207,7 @@ def trajectory_summary(tr: dict) -> dict:
     out = {}
     for k, v in tr.items():
         if isinstance(v, np.ndarray):
-            out[k] = [_jsonable(float(x)) for x in v.astype(float)]
+            out[k] = [json_float(float(x)) for x in v.astype(float)]
         else:
             out[k] = v
     return out

@@ -11,6 +11,8 @@ import json
 import tomllib
 from pathlib import Path
 
+__all__ = ["add_arguments", "main"]
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("config", type=Path, nargs="?", default=None,
@@ -95,10 +97,10 @@ def main(args: argparse.Namespace) -> int:
     d = res.as_dict()
     if vals is not None:
         d["documented"] = vals
-    from cosim.analysis.report import _clean
+    from cosim.analysis.report import json_ready
 
     path = args.out / f"frd_{args.axis}.json"
-    path.write_text(json.dumps(_clean(d), indent=1))
+    path.write_text(json.dumps(json_ready(d), indent=1))
     print(f"{args.axis}: {len(res.omega)} lines {res.omega[0] / 2 / np.pi:.3g}-"
           f"{res.omega[-1] / 2 / np.pi:.3g} Hz, bias {args.bias_rate} rad/s, relative rate "
           f"{res.operating_point['rel_rate_min_rad_s']:.4g}.."

@@ -17,6 +17,8 @@ from cosim.commands.common import (
     check_stop_time,
 )
 
+__all__ = ["add_arguments", "main"]
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("sweep", help="sweep file (TOML): base scenario, [grid], [set]; "

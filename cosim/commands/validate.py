@@ -11,6 +11,8 @@ import argparse
 
 from cosim.commands.common import add_scenario_arguments, check_stop_time
 
+__all__ = ["add_arguments", "main", "is_sweep"]
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_scenario_arguments(parser, "scenario config or sweep file (TOML)")
