@@ -67,23 +67,34 @@ def apply_overrides(cfg: dict, overrides: Iterable[str]) -> dict:
         parts, value = parse_override(item)
         node: Any = cfg
         path = ""
-        for part in parts[:-1]:
-            path = join_path(path, part)
+        for i, part in enumerate(parts):
+            last = i == len(parts) - 1
+            here = join_path(path, part)
             if isinstance(node, list):
-                if not isinstance(part, int) or part >= len(node):
-                    raise ConfigError(path, f"--set: no list item {part!r}")
-                node = node[part]
+                if not isinstance(part, int):
+                    raise ConfigError(f"--set {here}", f"{path} is an array: expected an index "
+                                      f"0..{len(node) - 1}, found {part!r}")
+                if part >= len(node):
+                    raise ConfigError(f"--set {here}", f"{path} has {len(node)} item(s) "
+                                      f"(indices 0..{len(node) - 1}), found index {part}"
+                                      if node else f"{path} is an empty array")
+            elif isinstance(part, int):
+                raise ConfigError(f"--set {here}", f"{path or 'the config'} is not an array but "
+                                  f"{type_name(node)}")
+            elif not isinstance(node, dict):
+                raise ConfigError(f"--set {path}", f"expected a table, found {type_name(node)}")
+            if last:
+                node[part] = value
             else:
-                if isinstance(part, int):
-                    raise ConfigError(path, "--set: not a list")
-                node = node.setdefault(part, {})
-                if not isinstance(node, dict | list):
-                    raise ConfigError(path, f"--set: expected a table, found {type_name(node)}")
-        last = parts[-1]
-        if isinstance(node, list):
-            if not isinstance(last, int) or last >= len(node):
-                raise ConfigError(join_path(path, last), "--set: no such list item")
-        node[last] = value
+                if isinstance(node, dict):
+                    node = node.setdefault(part, [] if isinstance(parts[i + 1], int) else {})
+                    if isinstance(node, list) and not node and isinstance(parts[i + 1], int):
+                        raise ConfigError(f"--set {join_path(here, parts[i + 1])}",
+                                          f"the config has no {here} (its [[{here}]] tables "
+                                          "are added in the file)")
+                else:
+                    node = node[part]
+            path = here
     return cfg
 
 
