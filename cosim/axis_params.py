@@ -22,11 +22,6 @@ __all__ = ["BLOCKS", "FREEZE_GAINS", "PLANT_DEFAULTS", "controller_options",
 #: AxisParams field prefixes that become nested tables
 BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "supervisor",
           "health")
-#: controller options an event may change mid-run, if the controller does not list its own
-#: (controller.OPTION_NAMES)
-CONTROLLER_OPTIONS = ("tuner_train", "tuner_enabled", "ident_train", "friction_enabled",
-                      "friction_train", "ff_enabled", "supervisor_enabled")
-
 #: pseudo-option of controller events: fix the PID gains at the tuner's current values (the
 #: thesis' "fixed PID parameters" of 6.2.1): pid_kp/ki/kd := current gains, tuner_enabled off
 FREEZE_GAINS = "freeze_gains"
@@ -40,10 +35,8 @@ PLANT_DEFAULTS = {
 
 def controller_options() -> tuple[str, ...]:
     """Options ``MultiAxisController.set_option`` accepts (events may change them)."""
-    try:
-        from controller import OPTION_NAMES
-    except ImportError:  # pragma: no cover - older controller packages
-        return CONTROLLER_OPTIONS
+    from controller import OPTION_NAMES
+
     return tuple(OPTION_NAMES)
 
 

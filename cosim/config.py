@@ -146,6 +146,7 @@ def _plant(cfg: dict, axes: list[AxisSpec], base_dir: Path | None) -> PlantSpec:
                          mapping=_mapping(t, axes))
     kind = get_str(t, "kind", "plant", "fmu")
     section = {k: v for k, v in t.items() if k != "mapping"}
+    _check_finite_values(get_table(t, "parameters", "plant"), "plant.parameters")
     if kind == "fmu":
         fmu = get_str(t, "fmu", "plant", "builtin")
         if fmu != "builtin":
@@ -157,6 +158,17 @@ def _plant(cfg: dict, axes: list[AxisSpec], base_dir: Path | None) -> PlantSpec:
                                   f"found {t['fmu']!r}: no such file")
             section["fmu"] = str(p)
     return PlantSpec(kind=kind, section=section, path="plant", mapping=_mapping(t, axes))
+
+
+def _check_finite_values(table: dict, path: str) -> None:
+    """No NaN or inf among plant parameter values (no FMU takes them; arrays included)."""
+    for k, v in table.items():
+        items = v if isinstance(v, list) else [v]
+        for i, x in enumerate(items):
+            if isinstance(x, float) and not math.isfinite(x):
+                where = join_path(path, k) if not isinstance(v, list) else \
+                    join_path(join_path(path, k), i)
+                raise ConfigError(where, f"expected a finite value, found {x}")
 
 
 def _controller(cfg: dict) -> tuple[list[AxisSpec], list[AxisSpec], float | None]:
