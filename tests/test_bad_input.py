@@ -174,3 +174,25 @@ def test_force_keeps_the_previous_run_when_the_new_config_is_bad(tmp_path, capsy
     code, _ = _run(["run", str(bad), "--out", str(out), "-q", "--force"], capsys)
     assert code == 2
     assert sorted(os.listdir(out)) == before
+
+
+@pytest.mark.parametrize("line,key,words", [
+    ('speed_kmh = "fast"', "plant.parameters.speed_kmh", ["expected a number", "'fast'"]),
+    ("terrain = 1.5", "plant.parameters.terrain", ["expected an integer", "1.5"]),
+    ("terrain = true", "plant.parameters.terrain", ["expected an integer", "boolean"]),
+    ("speed_kmh = 1e300", "plant.parameters.speed_kmh", ["outside its range"]),
+    ("gun_mass_kg = -5.0", "plant.parameters.gun_mass_kg", ["outside its range"]),
+])
+def test_plant_parameters_of_the_wrong_type_or_range_exit_2_with_their_key(
+        tmp_path, capsys, line, key, words):
+    cfg = _cfg(tmp_path, BASE + f"[plant.parameters]\n{line}\n")
+    for verb in ("validate", "run"):
+        args = [verb, str(cfg)] + (["--out", str(tmp_path / "run"), "-q"] if verb == "run"
+                                   else [])
+        code, err = _run(args, capsys)
+        assert code == 2
+        msg = _one_error_line(err, verb)
+        assert f"{key}:" in msg
+        for w in words:
+            assert w in msg
+    assert not (tmp_path / "run").exists()
