@@ -4,7 +4,7 @@ The identifier (thesis 3.27) learns
 
 ``y(k) = (a0 + a1 z^-1 + ... + ar z^-r) / (1 + b1 z^-1 + ... + br z^-r) u(k)``
 
-and the low-level controller is the incremental PID (3.1)
+and the low-level controller is the incremental PID (eq. 3.1)
 
 ``u(k) = u(k-1) + Kp (e(k) - e(k-1)) + Ki e(k) + Kd (e(k) - 2 e(k-1) + e(k-2))``,
 
@@ -83,7 +83,7 @@ def arx_tf(
 
 
 def pid_polynomials(kp: float, ki: float, kd: float, scale: float = 1.0):
-    """Numerator and denominator (positive powers of z) of the incremental PID (3.1).
+    """Numerator and denominator (positive powers of z) of the incremental PID (eq. 3.1).
 
     ``C(z) = ((Kp+Ki+Kd) z^2 - (Kp+2Kd) z + Kd) / (z^2 - z)``, each gain multiplied by
     ``scale``. With ``Ki = 0`` the numerator has a root at z = 1 that cancels the
@@ -97,7 +97,7 @@ def pid_polynomials(kp: float, ki: float, kd: float, scale: float = 1.0):
 
 
 def pid_tf(kp: float, ki: float, kd: float, dt: float, *, scale: float = 1.0):
-    """The incremental PID (3.1) from error to command as a discrete TransferFunction.
+    """The incremental PID (eq. 3.1) from error to command as a discrete TransferFunction.
 
     Parameters
     ----------
@@ -369,7 +369,7 @@ def analyze_loop(
     omega: np.ndarray | None = None,
     G: control.TransferFunction | None = None,
 ) -> LoopAnalysis:
-    """Analyse the loop ``L = C G`` of the incremental PID (3.1) and the ARX model (3.27).
+    """Analyse the loop ``L = C G`` of the incremental PID (eq. 3.1) and the ARX model (eq. 3.27).
 
     Parameters
     ----------

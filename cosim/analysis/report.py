@@ -3,7 +3,7 @@
 Per analysed axis:
 
 1. the loop at a time (default: the end): identified plant G (3.27, python-control TF with
-   ``dt`` = controller period), incremental PID C (3.1) with the recorded gains times
+   ``dt`` = controller period), incremental PID C (eq. 3.1) with the recorded gains times
    ``gain_scale``, L = C G; poles/zeros/DC gain/time constants of G, closed-loop poles,
    margins, Ms, bandwidth, step responses;
 2. margins along the run on a time grid, with unstable / low-margin intervals;
@@ -211,7 +211,7 @@ def analyze_run(
         g_id = freqresp(la.G, w_id)
         curves = []
         if ad.G_override is None:
-            curves.append(("identified ARX (3.27)", w_id, g_id, {"color": "C0"}))
+            curves.append(("identified ARX (eq. 3.27)", w_id, g_id, {"color": "C0"}))
         meas = None
         doc = None if doc_early is None else (doc_early[0], doc_early[1])
         if frd and axis in frd:

@@ -52,7 +52,7 @@ class AxisData:
     params: dict[str, Any]
     #: plant model used instead of the ARX weights (identifier off), and its name
     G_override: Any = None
-    model_name: str = "identified ARX (3.27)"
+    model_name: str = "identified ARX (eq. 3.27)"
 
     def index_at(self, t: float | None) -> int:
         """Sample index at time ``t`` (default: the last sample)."""
@@ -213,7 +213,7 @@ def trajectory_summary(tr: dict) -> dict:
     return out
 
 
-def table_rows(axis: str, t: float, la: LoopAnalysis, model: str = "identified ARX (3.27)"
+def table_rows(axis: str, t: float, la: LoopAnalysis, model: str = "identified ARX (eq. 3.27)"
                ) -> list[tuple[str, str]]:
     """Rows ``(quantity, value)`` of the printed table."""
     m = la.margins
