@@ -64,11 +64,21 @@ class Variable:
     start: float | int
     unit: str
     description: str
+    min: float | int | None = None  # declared range (None: outputs declare none)
+    max: float | int | None = None
 
 
 _X_LINE = re.compile(
-    r'X\((\w+),\s*"([^"]+)",\s*(\w+),\s*(\w+),\s*([^,]+),\s*"([^"]*)",\s*"([^"]*)"\)'
+    r'X\((\w+),\s*"([^"]+)",\s*(\w+),\s*(\w+),\s*([^,]+),\s*([^,]+),\s*([^,]+),'
+    r'\s*"([^"]*)",\s*"([^"]*)"\)'
 )
+
+
+def _bound(text: str, typ: str) -> float | int | None:
+    text = text.strip()
+    if text == "NOLIM":
+        return None
+    return float(text) if typ == "Real" else int(text)
 
 
 def variables() -> list[Variable]:
@@ -85,10 +95,21 @@ def variables() -> list[Variable]:
     out: list[Variable] = []
     for block, typ, vr0 in ((reals_block, "Real", VR_REAL0), (ints_block, "Integer", VR_INT0)):
         for k, m in enumerate(_X_LINE.finditer(block)):
-            _, name, caus, var, start, unit, desc = m.groups()
+            _, name, caus, var, start, lo, hi, unit, desc = m.groups()
             value: float | int = float(start) if typ == "Real" else int(start)
-            out.append(Variable(name, typ, vr0 + k, caus, var, value, unit, desc))
+            out.append(Variable(name, typ, vr0 + k, caus, var, value, unit, desc,
+                                _bound(lo, typ), _bound(hi, typ)))
     return out
+
+
+def _range_attrs(v: Variable) -> str:
+    """` min=".." max=".."` of a variable that declares a range, else ""."""
+    attrs = ""
+    if v.min is not None:
+        attrs += f' min="{_fmt(v.min)}"'
+    if v.max is not None:
+        attrs += f' max="{_fmt(v.max)}"'
+    return attrs
 
 
 def _source_files(version: int) -> list[Path]:
@@ -135,7 +156,7 @@ def model_description(version: int, digest: str | None = None) -> str:
             '      <Real unit="s"/>\n    </ScalarVariable>'
         )
         for v in vs:
-            attrs = ""
+            attrs = _range_attrs(v)
             if v.causality != "output":
                 attrs += f' start="{_fmt(v.start)}"'
             if v.type == "Real" and v.unit and v.unit != "1":
@@ -164,6 +185,7 @@ def model_description(version: int, digest: str | None = None) -> str:
         attrs = ""
         if v.type == "Real" and v.unit and v.unit != "1":
             attrs += f' unit="{escape(v.unit)}"'
+        attrs += _range_attrs(v)
         if v.causality != "output":
             attrs += f' start="{_fmt(v.start)}"'
         lines.append(

@@ -21,18 +21,35 @@
 #define TM_PI 3.14159265358979323846
 #define TM_G 9.80665
 #define DEG (TM_PI / 180.0)
+#define TM_MAX_STEP 1000.0 /* longest communication step, s */
+#define TM_MAX_TABLE (1 << 21) /* most points of one terrain table */
 
 #define P(id) (s->r[R_##id])
 #define IP(id) (s->iv[I_##id])
 
 static const char *const real_names[] = {
-#define TV_NAME(id, name, caus, var, start, unit, desc) name,
+#define TV_NAME(id, name, caus, var, start, lo, hi, unit, desc) name,
     TURRET_REALS(TV_NAME)
 };
 static const char *const int_names[] = {
     TURRET_INTS(TV_NAME)
 };
 #undef TV_NAME
+
+/* Declared ranges (the modelDescription's min/max). Outputs declare none (NOLIM). */
+#define NOLIM 0.0
+#define TV_LO(id, name, caus, var, start, lo, hi, unit, desc) (lo),
+#define TV_HI(id, name, caus, var, start, lo, hi, unit, desc) (hi),
+#define TV_UNIT(id, name, caus, var, start, lo, hi, unit, desc) unit,
+static const double real_lo[] = {TURRET_REALS(TV_LO)};
+static const double real_hi[] = {TURRET_REALS(TV_HI)};
+static const char *const real_units[] = {TURRET_REALS(TV_UNIT)};
+static const int32_t int_lo[] = {TURRET_INTS(TV_LO)};
+static const int32_t int_hi[] = {TURRET_INTS(TV_HI)};
+#undef TV_LO
+#undef TV_HI
+#undef TV_UNIT
+#undef NOLIM
 
 static void logf_(TurretModel *m, int is_error, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
@@ -147,9 +164,15 @@ static int terrain_build(TurretModel *m) {
         n = 16;
         t->dx = 1.0;
     } else {
-        n = (int)ceil(period / 0.02);
+        double nd = ceil(period / 0.02);
+        n = nd > TM_MAX_TABLE ? TM_MAX_TABLE + 1 : (int)nd;
         if (n < 16) n = 16;
         t->dx = period / n;
+    }
+    if (!(n >= 16 && n <= TM_MAX_TABLE)) { /* the declared ranges keep n far below this */
+        logf_(m, 1, "terrain table of %d points outside [16, %d]: terrain period %g m", n,
+              TM_MAX_TABLE, period);
+        return -1;
     }
     t->n = n;
     t->inv_dx = 1.0 / t->dx;
@@ -286,8 +309,8 @@ void tm_set_defaults(TurretModel *m) {
     memset(s, 0, sizeof *s);
     s->magic = TM_STATE_MAGIC;
     s->size = (uint32_t)sizeof(TurretState);
-#define TV_START_R(id, name, caus, var, start, unit, desc) s->r[R_##id] = (start);
-#define TV_START_I(id, name, caus, var, start, unit, desc) s->iv[I_##id] = (start);
+#define TV_START_R(id, name, caus, var, start, lo, hi, unit, desc) s->r[R_##id] = (start);
+#define TV_START_I(id, name, caus, var, start, lo, hi, unit, desc) s->iv[I_##id] = (start);
     TURRET_REALS(TV_START_R)
     TURRET_INTS(TV_START_I)
 #undef TV_START_R
@@ -296,81 +319,68 @@ void tm_set_defaults(TurretModel *m) {
 
 int tm_is_input_real(size_t index) { return index <= R_INERTIA_SCALE_TR; }
 
-int tm_check_real(TurretModel *m, size_t index, double v) {
+/* a unit to append to a message: "" for dimensionless values */
+static const char *unit_of(size_t index) {
+    const char *u = real_units[index];
+    return strcmp(u, "1") == 0 ? "" : u;
+}
+
+int tm_check_range(TurretModel *m, const char *fn, size_t index, double v) {
+    if (index >= R_GYRO_EL) return 0; /* outputs declare no range */
     if (!isfinite(v)) {
-        logf_(m, 1, "%s: value %g is not finite", real_names[index], v);
+        logf_(m, 1, "%s: %s = %g is not a finite number (range [%g, %g]%s%s)", fn,
+              real_names[index], v, real_lo[index], real_hi[index], *unit_of(index) ? " " : "",
+              unit_of(index));
         return -1;
     }
-    switch (index) {
-    case R_FRICTION_SCALE_EL: case R_FRICTION_SCALE_TR:
-        if (v < 0.0) {
-            logf_(m, 1, "%s = %g: must be >= 0", real_names[index], v);
-            return -1;
-        }
-        break;
-    case R_INERTIA_SCALE_EL: case R_INERTIA_SCALE_TR:
-        if (!(v > 0.0)) {
-            logf_(m, 1, "%s = %g: must be > 0", real_names[index], v);
-            return -1;
-        }
-        break;
-    default: break;
+    if (v < real_lo[index] || v > real_hi[index]) {
+        logf_(m, 1, "%s: %s = %g is outside its range [%g, %g]%s%s", fn, real_names[index], v,
+              real_lo[index], real_hi[index], *unit_of(index) ? " " : "", unit_of(index));
+        return -1;
     }
     return 0;
 }
 
-#define REQUIRE(cond, fmt, ...)                                                  \
-    do {                                                                         \
-        if (!(cond)) {                                                           \
-            logf_(m, 1, "bad parameter: " fmt, __VA_ARGS__);                     \
-            return -1;                                                           \
-        }                                                                        \
-    } while (0)
+int tm_check_int(TurretModel *m, const char *fn, size_t index, int32_t v) {
+    if (v < int_lo[index] || v > int_hi[index]) {
+        logf_(m, 1, "%s: %s = %d is outside its range [%d, %d]", fn, int_names[index], (int)v,
+              (int)int_lo[index], (int)int_hi[index]);
+        return -1;
+    }
+    return 0;
+}
 
-static int check_parameters(TurretModel *m) {
-    TurretState *s = &m->s;
-    for (size_t i = 0; i < N_REALS; i++)
-        if (tm_check_real(m, i, s->r[i])) return -1;
-#define POS(id) REQUIRE(P(id) > 0.0, "%s = %g must be > 0", real_names[R_##id], P(id))
-#define NONNEG(id) REQUIRE(P(id) >= 0.0, "%s = %g must be >= 0", real_names[R_##id], P(id))
-    POS(J_EL); NONNEG(GUN_MASS); POS(MAX_TORQUE_EL); NONNEG(FRICTION_EL); NONNEG(VISCOUS_EL);
-    NONNEG(EL_STOP_K); NONNEG(EL_STOP_C);
-    POS(J_TR); POS(MAX_TORQUE_TR); NONNEG(FRICTION_TR); NONNEG(VISCOUS_TR); NONNEG(CURRENT_TAU);
-    POS(VEHICLE_MASS); POS(WHEEL_MASS); POS(PITCH_INERTIA); POS(ROLL_INERTIA);
-    POS(WHEEL_SPACING); POS(TRACK_WIDTH); POS(SPRING_RATE); NONNEG(DAMPER_RATE);
-    POS(WHEEL_TRAVEL); NONNEG(BUMP_K); POS(GROUND_K); NONNEG(GROUND_C); NONNEG(CONTACT_LENGTH);
-    NONNEG(TERRAIN_START); NONNEG(APG_HEIGHT); POS(APG_LENGTH); POS(APG_SPACING);
-    REQUIRE(P(APG_JITTER) >= 0.0 && P(APG_JITTER) < 1.0, "apg_spacing_jitter = %g must be in [0, 1)",
-            P(APG_JITTER));
-    NONNEG(SINUS_AMPLITUDE); POS(SINUS_WAVELENGTH); NONNEG(PATH_HEADING_AMP);
-    POS(PATH_WAVELENGTH); NONNEG(GYRO_NOISE_SIGMA); NONNEG(GYRO_NOISE_MAX); NONNEG(GYRO_QUANT);
-    POS(SUBSTEP);
-#undef POS
-#undef NONNEG
-    REQUIRE(P(STICTION_RATIO_EL) >= 1.0, "stiction_ratio_el = %g must be >= 1", P(STICTION_RATIO_EL));
-    REQUIRE(P(STICTION_RATIO_TR) >= 1.0, "stiction_ratio_tr = %g must be >= 1", P(STICTION_RATIO_TR));
-    REQUIRE(P(EL_MIN) < P(EL_MAX), "elevation_min_deg = %g must be below elevation_max_deg = %g",
-            P(EL_MIN), P(EL_MAX));
-    REQUIRE(P(INIT_ELEVATION) >= P(EL_MIN) && P(INIT_ELEVATION) <= P(EL_MAX),
-            "initial_elevation_deg = %g outside the stops [%g, %g]", P(INIT_ELEVATION), P(EL_MIN),
-            P(EL_MAX));
-    REQUIRE(P(APG_LENGTH) <= P(APG_SPACING), "apg_length_m = %g longer than apg_spacing_m = %g",
-            P(APG_LENGTH), P(APG_SPACING));
-    REQUIRE(P(SUBSTEP) <= 0.01, "substep_s = %g must be <= 0.01 s for the stiff contact", P(SUBSTEP));
-    double ms = P(VEHICLE_MASS) - TM_WHEELS * P(WHEEL_MASS);
-    REQUIRE(ms > 0.0, "vehicle_mass_kg = %g must exceed the %d wheel masses", P(VEHICLE_MASS),
-            TM_WHEELS);
-    REQUIRE(IP(TERRAIN) >= 0 && IP(TERRAIN) <= 3, "terrain = %d must be 0 (flat), 1 (apg), "
-            "2 (sinus) or 3 (iso8608)", IP(TERRAIN));
-    REQUIRE(IP(ISO_CLASS) >= 1 && IP(ISO_CLASS) <= 8, "iso_class = %d must be 1..8 (A..H)",
-            IP(ISO_CLASS));
-    REQUIRE(IP(PATH) == 0 || IP(PATH) == 1, "path = %d must be 0 (straight) or 1 (slalom)", IP(PATH));
-    REQUIRE(IP(DAMPER_MASK) >= 0 && IP(DAMPER_MASK) < 128, "damper_mask = %d must be 0..127",
-            IP(DAMPER_MASK));
-    REQUIRE(IP(DAC_BITS) >= 0 && IP(DAC_BITS) <= 30, "dac_bits = %d must be 0..30", IP(DAC_BITS));
-    double sag = ms * TM_G / (TM_WHEELS * P(SPRING_RATE));
-    REQUIRE(sag < P(WHEEL_TRAVEL), "static spring deflection %g m exceeds wheel_travel_m = %g",
-            sag, P(WHEEL_TRAVEL));
+/* Sub-step of a parameter set: the one doStep will use for a 1 ms or shorter step is at
+   most substep_s, so the stability checks below use substep_s itself. */
+
+/* Explicit parts of one axis (viscous friction, elevation stop spring and damper) must be
+   stable for the sub-step h: symplectic Euler on J x'' = -K x - C x' is stable for
+   h^2 K/J + 2 h C/J < 4; we require <= 2. Returns 0, or -1 after logging (prefixed fn). */
+static int axis_stable(TurretModel *m, const TurretState *s, const char *fn, int el,
+                       double scale) {
+    double h = s->r[R_SUBSTEP];
+    double j = (el ? s->r[R_J_EL] : s->r[R_J_TR]) * scale;
+    double b = el ? s->r[R_VISCOUS_EL] : s->r[R_VISCOUS_TR];
+    double k = el ? s->r[R_EL_STOP_K] : 0.0, c = el ? s->r[R_EL_STOP_C] : 0.0;
+    double q = (h * h * k + 2.0 * h * (b + c)) / j;
+    if (q <= 2.0) return 0;
+    if (el)
+        logf_(m, 1, "%s: elevation axis too stiff for substep_s = %g s: with j_el_kgm2 x "
+              "inertia_scale_el = %g kg.m2, (substep_s^2 elevation_stop_stiffness + 2 substep_s "
+              "(elevation_stop_damping + viscous_el_nms)) / J = %g must be <= 2: lower the "
+              "stop stiffness/damping or substep_s, or raise the inertia", fn, h, j, q);
+    else
+        logf_(m, 1, "%s: traverse axis too stiff for substep_s = %g s: with j_tr_kgm2 x "
+              "inertia_scale_tr = %g kg.m2, 2 substep_s viscous_tr_nms / J = %g must be <= 2",
+              fn, h, j, q);
+    return -1;
+}
+
+int tm_check_real(TurretModel *m, const char *fn, size_t index, double v) {
+    if (tm_check_range(m, fn, index, v)) return -1;
+    /* a run-time change of an inertia scale must keep the axis stable */
+    if (m->s.initialized && (index == R_INERTIA_SCALE_EL || index == R_INERTIA_SCALE_TR))
+        return axis_stable(m, &m->s, fn, index == R_INERTIA_SCALE_EL, v);
     return 0;
 }
 
@@ -541,6 +551,75 @@ static void update_outputs(TurretModel *m) {
     P(TERRAIN_RIGHT) = gr;
 }
 
+/* ------------------------------------------------------------------ parameter checks */
+
+#define REQUIRE(cond, fmt, ...)                                                  \
+    do {                                                                         \
+        if (!(cond)) {                                                           \
+            logf_(m, 1, "bad parameter: " fmt, __VA_ARGS__);                     \
+            return -1;                                                           \
+        }                                                                        \
+    } while (0)
+
+/* The suspension is integrated explicitly: each body's springs and dampers must be stable
+   for the sub-step, (h^2 K + 2 h C) / M <= 1 per body (symplectic Euler's limit is 4 for a
+   single mass; the margin covers the coupling between hull and wheels). */
+static int hull_stable(TurretModel *m, const TurretState *s) {
+    Hull hc;
+    hull_constants(s, &hc);
+    double h = P(SUBSTEP), kk = hc.k + hc.kb, cmax = 0.0, csum = 0.0;
+    double kx = 0.0, cx = 0.0, ky = 0.0, cy = 0.0;
+    for (int i = 0; i < TM_WHEELS; i++) {
+        if (hc.c[i] > cmax) cmax = hc.c[i];
+        csum += hc.c[i];
+        kx += hc.xs[i] * hc.xs[i] * kk;
+        cx += hc.xs[i] * hc.xs[i] * hc.c[i];
+        ky += hc.ys[i] * hc.ys[i] * kk;
+        cy += hc.ys[i] * hc.ys[i] * hc.c[i];
+    }
+    struct { const char *mode; double k, c, mass; } body[4] = {
+        {"wheel hop (wheel_mass_kg)", kk + hc.kg, cmax + hc.cg, hc.mw},
+        {"hull bounce (sprung mass)", TM_WHEELS * kk, csum, hc.ms},
+        {"hull pitch (hull_pitch_inertia_kgm2)", kx, cx, hc.iyy},
+        {"hull roll (hull_roll_inertia_kgm2)", ky, cy, hc.ixx},
+    };
+    for (int b = 0; b < 4; b++) {
+        double q = (h * h * body[b].k + 2.0 * h * body[b].c) / body[b].mass;
+        REQUIRE(q <= 1.0, "suspension too stiff for substep_s = %g s: %s has (substep_s^2 K + "
+                "2 substep_s C) / M = %g, must be <= 1 (K from spring_rate_npm, "
+                "bump_stop_stiffness_npm, ground_stiffness_npm; C from damper_nspm, "
+                "ground_damping_nspm)", h, body[b].mode, q);
+    }
+    return 0;
+}
+
+/* Every input and parameter of state s within its declared range, then the relations
+   between them. Returns 0, or -1 after logging. */
+static int check_parameters(TurretModel *m, const TurretState *s, const char *fn) {
+    for (size_t i = 0; i < R_GYRO_EL; i++)
+        if (tm_check_range(m, fn, i, s->r[i])) return -1;
+    for (size_t i = 0; i < N_INTS; i++)
+        if (tm_check_int(m, fn, i, s->iv[i])) return -1;
+    REQUIRE(P(EL_MIN) < P(EL_MAX), "elevation_min_deg = %g must be below elevation_max_deg = %g",
+            P(EL_MIN), P(EL_MAX));
+    REQUIRE(P(INIT_ELEVATION) >= P(EL_MIN) && P(INIT_ELEVATION) <= P(EL_MAX),
+            "initial_elevation_deg = %g outside the stops [%g, %g]", P(INIT_ELEVATION), P(EL_MIN),
+            P(EL_MAX));
+    REQUIRE(P(APG_LENGTH) <= P(APG_SPACING), "apg_length_m = %g longer than apg_spacing_m = %g",
+            P(APG_LENGTH), P(APG_SPACING));
+    double ms = P(VEHICLE_MASS) - TM_WHEELS * P(WHEEL_MASS);
+    REQUIRE(ms > 0.0, "vehicle_mass_kg = %g must exceed the %d wheel masses (wheel_mass_kg = %g)",
+            P(VEHICLE_MASS), TM_WHEELS, P(WHEEL_MASS));
+    double sag = ms * TM_G / (TM_WHEELS * P(SPRING_RATE));
+    REQUIRE(sag < P(WHEEL_TRAVEL), "static spring deflection %g m (vehicle_mass_kg = %g, "
+            "spring_rate_npm = %g) exceeds wheel_travel_m = %g", sag, P(VEHICLE_MASS),
+            P(SPRING_RATE), P(WHEEL_TRAVEL));
+    if (hull_stable(m, s)) return -1;
+    if (axis_stable(m, s, "bad parameter", 1, P(INERTIA_SCALE_EL))) return -1;
+    if (axis_stable(m, s, "bad parameter", 0, P(INERTIA_SCALE_TR))) return -1;
+    return 0;
+}
+
 void tm_lazy_outputs(TurretModel *m) {
     TurretState *s = &m->s;
     if (s->lazy_valid || !s->initialized) return;
@@ -555,7 +634,7 @@ void tm_lazy_outputs(TurretModel *m) {
 
 int tm_initialize(TurretModel *m) {
     TurretState *s = &m->s;
-    if (check_parameters(m)) return -1;
+    if (check_parameters(m, s, "bad parameter")) return -1;
     if (terrain_build(m)) return -1;
     Hull h;
     hull_constants(s, &h);
@@ -603,12 +682,14 @@ static inline double command(double u, int bits) {
 
 int tm_do_step(TurretModel *m, double H) {
     TurretState *s = &m->s;
-    if (!(H > 0.0) || !isfinite(H)) {
-        logf_(m, 1, "doStep: communication step size %g must be finite and > 0", H);
+    if (!(H > 0.0 && H <= TM_MAX_STEP)) {
+        logf_(m, 1, "doStep: communication step size %g s must be finite, > 0 and <= %g s", H,
+              TM_MAX_STEP);
         return -1;
     }
     for (size_t i = 0; i <= R_INERTIA_SCALE_TR; i++)
-        if (tm_check_real(m, i, s->r[i])) return -1;
+        if (tm_check_range(m, "doStep", i, s->r[i])) return -1;
+    /* H <= TM_MAX_STEP and substep_s >= its declared minimum keep n far below INT_MAX */
     int n = (int)ceil(H / P(SUBSTEP) - 1e-9);
     if (n < 1) n = 1;
     double h = H / n;
@@ -675,6 +756,14 @@ int tm_do_step(TurretModel *m, double H) {
     s->phdd = phdd;
     s->time += H;
     update_outputs(m);
+    /* every state feeds the rates within one sub-step: a non-finite one shows here */
+    double chk = (s->zd + s->thd) + (s->phd + s->x) + (s->eld + s->trd) + (s->tm_el + s->tm_tr) +
+                 (s->accel_el + s->wd[0]);
+    if (!isfinite(chk)) {
+        logf_(m, 1, "doStep: the plant state became non-finite at t = %g s (parameters beyond "
+              "what the integration can hold)", s->time);
+        return -1;
+    }
     return 0;
 }
 
@@ -716,7 +805,7 @@ int tm_set_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t 
                   real_names[idx]);
             return -1;
         }
-        if (tm_check_real(m, idx, values[k])) return -1;
+        if (tm_check_real(m, fn, idx, values[k])) return -1;
         m->s.r[idx] = values[k];
     }
     return 0;
@@ -746,6 +835,7 @@ int tm_set_ints(TurretModel *m, const char *fn, const unsigned int *vr, size_t n
             logf_(m, 1, "%s: %s is a parameter, fixed after initialization", fn, int_names[idx]);
             return -1;
         }
+        if (tm_check_int(m, fn, idx, values[k])) return -1;
         m->s.iv[idx] = values[k];
     }
     return 0;
@@ -780,6 +870,9 @@ int tm_state_check(TurretModel *m, const char *fn, const void *bytes, size_t siz
 
 int tm_state_restore(TurretModel *m, const char *fn, const TurretState *state) {
     if (tm_state_check(m, fn, state, sizeof(TurretState))) return -1;
+    /* the bytes may come from anywhere: their parameters must pass the same checks as set
+       values before the terrain tables are built from them */
+    if (check_parameters(m, state, fn)) return -1;
     memcpy(&m->s, state, sizeof(TurretState));
     if (!m->s.initialized) return 0;
     return terrain_build(m); /* the restored parameters may need other tables */

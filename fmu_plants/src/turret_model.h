@@ -77,8 +77,13 @@ TM_API void tm_set_defaults(TurretModel *m);
 TM_API int tm_initialize(TurretModel *m);
 /* Validates the inputs and advances by h. Returns 0, or -1 after logging. */
 TM_API int tm_do_step(TurretModel *m, double h);
-/* Checks a new input or parameter value; returns 0 if acceptable, -1 after logging. */
-TM_API int tm_check_real(TurretModel *m, size_t index, double value);
+/* Checks a new value of Real variable index against its declared range (finite, within
+   [min, max]) and, for run-time inputs, the relations that keep the plant stable; returns 0
+   if acceptable, -1 after logging (prefixed with the FMI function name fn). */
+TM_API int tm_check_real(TurretModel *m, const char *fn, size_t index, double value);
+/* The declared range alone (no relations). */
+TM_API int tm_check_range(TurretModel *m, const char *fn, size_t index, double value);
+TM_API int tm_check_int(TurretModel *m, const char *fn, size_t index, int32_t value);
 /* Variable access by value reference (0 = time, reals 1.., integers 1001..). Each returns
    0, or -1 after logging what is wrong, prefixed with the FMI function name fn. */
 TM_API int tm_get_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t n,
