@@ -26,6 +26,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from cosim.errors import ConfigError
+from cosim.units import Unit
 
 ENTRY_POINT_GROUP = "turret_cosim.plants"
 
@@ -56,6 +57,9 @@ class Plant(Protocol):
 
     def check_value(self, name: str, value: Any) -> str | None:
         """Why ``name`` cannot be set to ``value`` during the run (type, range), or None."""
+
+    def unit(self, name: str) -> Unit | None:
+        """The unit the plant declares for ``name`` (:mod:`cosim.units`), or None."""
 
     def configure(self, inputs: Sequence[str], outputs: Sequence[str],
                   key_paths: Mapping[str, str] | None = None) -> None:
@@ -130,6 +134,9 @@ class PlantBase:
 
     def check_value(self, name: str, value: Any) -> str | None:
         return self.check_settable(name)
+
+    def unit(self, name: str) -> Unit | None:
+        return None
 
     def diagnostics(self, out: np.ndarray) -> None:
         """No diagnostics by default."""

@@ -33,9 +33,11 @@ from cosim.plant import Plant, load_plant
 from cosim.recording import CONFIG_FILE, Recorder, export_all, write_summary, write_text_atomic
 from cosim.scenario_spec import MappedSignal, Scenario
 from cosim.tomlio import dumps_toml
+from cosim.units import conversion, describe
 
 __all__ = ["Prepared", "RunOutcome", "prepare", "make_controller", "run", "validate_only",
-           "default_run_dir", "check_run_dir", "select_columns", "block_report", "PlantError"]
+           "default_run_dir", "check_run_dir", "select_columns", "block_report", "mapping_report",
+           "in_controller_units", "PlantError"]
 
 
 @dataclass
@@ -125,11 +127,59 @@ def _wiring(sc: Scenario, plant: Plant) -> tuple[Wiring, dict[str, str], dict]:
     for o in mapped:
         if o not in outputs:
             outputs.append(o)
-    wiring = Wiring(axes=tuple(sc.axis_names), inputs=tuple(names), outputs=tuple(outputs),
-                    measured=tuple(tuple(sc.plant.mapping[a].measured()) for a in sc.axis_names),
-                    gyro=tuple(sc.plant.mapping[a].gyro for a in sc.axis_names),
-                    actuator=tuple(inputs))
+    in_si = {}
+    wiring = Wiring(
+        axes=tuple(sc.axis_names), inputs=tuple(names), outputs=tuple(outputs),
+        measured=tuple(tuple(in_controller_units(e, plant, in_si) for e in
+                             sc.plant.mapping[a].measured()) for a in sc.axis_names),
+        gyro=tuple(in_controller_units(sc.plant.mapping[a].gyro, plant, in_si)
+                   for a in sc.axis_names),
+        actuator=tuple(in_controller_units(u, plant, in_si) for u in inputs))
+    friction = {a: in_controller_units(f, plant, in_si) if f is not None else None
+                for a, f in friction.items()}
     return wiring, key_paths, friction
+
+
+def in_controller_units(e: MappedSignal, plant: Plant, seen: dict | None = None
+                        ) -> MappedSignal:
+    """``e`` with the plant's declared unit folded into its gain and offset.
+
+    Measurements: ``controller = gain * (factor * value + offset_si) + offset``. The actuator
+    input: the mapping's gain and offset give the plant's value in SI units, which the declared
+    unit turns into the plant's own: ``value = (gain * u + offset - offset_si) / factor``.
+    """
+    if e.name is None:
+        return e
+    try:
+        unit = plant.unit(e.name)
+        if e.role == "u":
+            f, o = (unit.factor, unit.offset) if unit is not None else (1.0, 0.0)
+            if (f, o) == (1.0, 0.0):
+                return e
+            return dataclasses.replace(e, gain=e.gain / f, offset=(e.offset - o) / f)
+        f, o = conversion(e.role, unit)
+    except ValueError as exc:
+        raise PlantConfigError(e.path, f"{e.name!r}: {exc}") from None
+    if (f, o) == (1.0, 0.0):
+        return e
+    return dataclasses.replace(e, gain=e.gain * f, offset=e.gain * o + e.offset)
+
+
+def mapping_report(prep: Prepared) -> list[str]:
+    """Per mapped signal: the plant variable, its unit, and the conversion the run applies."""
+    lines = []
+    w = prep.wiring
+    for i, axis in enumerate(w.axes):
+        taps = [w.actuator[i], *w.measured[i], w.gyro[i]]
+        if prep.friction_truth.get(axis) is not None:
+            taps.append(prep.friction_truth[axis])
+        for t in taps:
+            if t.name is None:
+                lines.append(f"{axis}.{t.role:<16} constant {t.constant:g}")
+                continue
+            lines.append(f"{axis}." + describe(t.role, t.name, prep.plant.unit(t.name), t.gain,
+                                               t.offset))
+    return lines
 
 
 def _events(sc: Scenario, plant: Plant, inputs: list[str]) -> tuple[list[Event], list[str]]:
@@ -368,6 +418,6 @@ def validate_only(sc: Scenario) -> dict:
         return {"axes": prep.axes, "inputs": list(prep.wiring.inputs),
                 "outputs": list(prep.wiring.outputs), "steps": prep.n_steps,
                 "events": len(prep.events), "plant": prep.plant.report(),
-                "blocks": block_report(prep)}
+                "blocks": block_report(prep), "mapping": mapping_report(prep)}
     finally:
         prep.close()

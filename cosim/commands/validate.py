@@ -34,6 +34,9 @@ def main(args: argparse.Namespace) -> int:
           f"{1e3 / cfg.simulation.rate_hz:g} ms; {info['events']} events")
     for line in info["blocks"]:
         print(f"  {line}")
+    print("  mapped signals (plant variable [unit] -> controller unit):")
+    for line in info["mapping"]:
+        print(f"    {line}")
     print(f"  plant inputs: {', '.join(info['inputs'])}")
     print(f"  plant outputs recorded: {len(info['outputs'])}")
     if info.get("plant"):
