@@ -1,0 +1,459 @@
+"""Crash isolation: a plant in a child process behind shared memory (``[plant] isolate = true``).
+
+:class:`IsolatedPlant` is a :class:`cosim.plant.Plant` whose real plant (any registered kind,
+usually an :class:`cosim.fmu_plant.FmuPlant`) lives in a child process,
+``python -m cosim.isolation_child``, built there from the same factory arguments. An FMU that
+segfaults, aborts, exits, hangs or is killed takes only the child with it; the parent turns
+that into a :class:`cosim.errors.PlantError` naming what happened, in which call and at which
+time, so the master keeps the data up to the failing step and the run exits 3.
+
+Transport (:mod:`cosim.isolation_transport`):
+
+* per period, one round trip through a shared block of float64 values: header (counters,
+  ``t``, ``h``, status, phase, sleeping flags), then the inputs, outputs and diagnostics.
+  :meth:`IsolatedPlant.write` copies the inputs into the block, :meth:`IsolatedPlant.advance`
+  publishes ``t``, ``h`` and the request counter and waits for the acknowledgement; the child
+  writes the inputs, advances and reads the outputs straight into the block, so
+  :meth:`IsolatedPlant.read` is a copy. Both sides spin for ``spin_s`` (1 ms) before they
+  sleep on the doorbell socket;
+* control calls (configure, activate, set_value, deactivate, close, the start-value and
+  settable queries, summary) are pickled messages on a socket, announced through the block's
+  control counter once the block exists;
+* a read that fails after a step (a non-finite output) is raised by the next
+  :meth:`IsolatedPlant.read`, as in-process; outputs are re-read after ``activate`` and after
+  ``set_value`` so the FMI call sequence is the in-process one.
+
+Failures: the child's death is seen at once (its socket ends); its return code names the
+signal. A step that takes longer than ``step_timeout_s`` (10 s) and a start-up or lifecycle
+call longer than ``startup_timeout_s`` (60 s) kill the child's process group. The child's
+temporary directory (``TMPDIR``, where the FMU layer extracts the FMU) is the parent's, removed
+at :meth:`IsolatedPlant.close` whatever became of the child; the shared block is unlinked as
+soon as the child has mapped it; the child is always reaped.
+
+Diagnostics (boards) are those the plant gave after its last read, one call later than
+in-process. The compiled fast path of :mod:`cosim.fastpath` is not used across the boundary.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cosim.errors import ConfigError, PlantConfigError, PlantError
+from cosim.isolation_child import HEADER, MAGIC, PHASES, ST_OK, H
+from cosim.isolation_transport import READY, TIMEOUT, Doorbell, SharedBlock, unpack_error
+from cosim.plant import PlantBase
+
+__all__ = ["ISOLATION_KEYS", "IsolatedPlant", "isolated_factory", "probe_plant",
+           "split_section"]
+
+#: the ``[plant]`` keys of isolation (the plant in the child never sees them)
+ISOLATION_KEYS = ("isolate", "step_timeout_s")
+_FMU_PHASES = {"write": "set inputs", "advance": "doStep", "read": "get outputs"}
+_REQ, _ACK, _CTRL, _T, _H, _STATUS, _PHASE = (H[k] for k in (
+    "req", "ack", "ctrl", "t", "h", "status", "phase"))
+
+
+def split_section(section: Mapping | None, path: str = "plant") -> tuple[bool, float, dict]:
+    """``isolate``, ``step_timeout_s`` (checked, with key paths) and the rest of ``section``."""
+    from cosim.validation import get_bool, get_number
+
+    s = dict(section or {})
+    isolate = get_bool(s, "isolate", path, False)
+    timeout = get_number(s, "step_timeout_s", path, 10.0, minimum=0.0, exclusive_min=True)
+    return isolate, float(timeout), {k: v for k, v in s.items() if k not in ISOLATION_KEYS}
+
+
+def _signal(rc: int | None) -> signal.Signals | None:
+    try:
+        return signal.Signals(-rc) if rc is not None and rc < 0 else None
+    except ValueError:
+        return None
+
+
+def _describe(sig: signal.Signals) -> str:
+    """``SIGSEGV, segmentation fault``."""
+    desc = (signal.strsignal(sig) or "").lower()
+    return f"{sig.name}, {desc}" if desc else sig.name
+
+
+def _exit_text(rc: int | None) -> str:
+    """How a process with return code ``rc`` ended: ``died with SIGSEGV (segmentation
+    fault)``, ``was killed (SIGKILL)``, ``exited with code 7``."""
+    if rc is None:
+        return "did not end"
+    sig = _signal(rc)
+    if sig == signal.SIGKILL:
+        return "was killed (SIGKILL)"
+    if sig is not None:
+        name, _, desc = _describe(sig).partition(", ")
+        return f"died with {name}" + (f" ({desc})" if desc else "")
+    return f"died with signal {-rc}" if rc < 0 else f"exited with code {rc}"
+
+
+class IsolatedPlant(PlantBase):
+    """A plant of registered ``kind`` (or ``"module:factory"``) served by a child process.
+
+    Parameters
+    ----------
+    kind : str
+        Plant kind (entry point name) or ``"module:attribute"`` of a factory.
+    section, path, rate_hz, seed, out_dir
+        The factory's arguments (``section`` without the isolation keys).
+    step_timeout_s : float
+        Longest wall time of one step (or one event's ``set_value``).
+    startup_timeout_s : float
+        Longest start-up, configure, activate and close.
+    label : str, optional
+        What the messages call the plant (``"FMU"`` for the ``fmu`` kind).
+    config_key : str, optional
+        Key path of a crash while configuring (default ``path``).
+    spin_s : float
+        How long each side spins before it sleeps.
+    """
+
+    def __init__(self, kind: str, section: Mapping | None, *, path: str = "plant",
+                 rate_hz: float = 1000.0, seed: int = 0, out_dir: Path | None = None,
+                 step_timeout_s: float = 10.0, startup_timeout_s: float = 60.0,
+                 label: str | None = None, config_key: str | None = None,
+                 spin_s: float = 1e-3):
+        self.kind, self.path = kind, path
+        self.label = label or ("FMU" if kind == "fmu" else f"{kind} plant")
+        self.config_key = config_key or path
+        self.step_timeout_s = float(step_timeout_s)
+        self.lifecycle_timeout_s = max(float(startup_timeout_s), self.step_timeout_s)
+        self.spin_s = float(spin_s)
+        self.proc: subprocess.Popen | None = None
+        self.block: SharedBlock | None = None
+        self.child_exit: str | None = None  # how the child ended, once it has
+        self._hdr: Any = None
+        self._tmp: Path | None = None
+        self._pending: BaseException | None = None
+        self._info: dict = {"summary": {}, "report": ""}
+        self._closed = self._started = False
+        self._req = self._t = 0.0
+        spec = {"kind": kind, "section": dict(section or {}), "path": path,
+                "rate_hz": float(rate_hz), "seed": int(seed), "spin_s": self.spin_s,
+                "out_dir": None if out_dir is None else str(out_dir)}
+        try:
+            ready = self._start(spec)
+        except BaseException:
+            self.close()
+            raise
+        self.output_names = tuple(ready["output_names"])
+        self.input_names = tuple(ready["input_names"])
+        self.diagnostic_names = tuple(ready["diagnostic_names"])
+        self.realtime = bool(ready["realtime"])
+        self.pid = int(ready["pid"])
+        self._started = True
+
+    # -- the child process ---------------------------------------------------------------------
+
+    def _start(self, spec: dict) -> dict:
+        self._tmp = Path(tempfile.mkdtemp(prefix="cosim-isolated-"))
+        ctrl, ctrl_child = socket.socketpair()
+        bell, bell_child = socket.socketpair()
+        try:
+            env = {**os.environ, "TMPDIR": str(self._tmp)}  # the FMU is extracted in there
+            root = str(Path(__file__).resolve().parents[1])
+            env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+            fds = (ctrl_child.fileno(), bell_child.fileno())
+            self._stderr = open(self._tmp / "stderr.txt", "w+b")  # noqa: SIM115
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", "cosim.isolation_child", *map(str, fds),
+                 str(os.getpid())], pass_fds=fds, stdin=subprocess.DEVNULL,
+                stderr=self._stderr, env=env, start_new_session=True)
+        finally:
+            ctrl_child.close()
+            bell_child.close()
+            self._conn = Connection(ctrl.detach())
+            self._bell_fd = bell.detach()
+        self._conn.send(("start", spec))
+        return self._reply("start-up", self.lifecycle_timeout_s)
+
+    def _alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def _reap(self, grace_s: float) -> int | None:
+        """Wait up to ``grace_s`` for the child, then kill its process group; reap it."""
+        proc = self.proc
+        if proc is None:
+            return None
+        try:
+            return proc.wait(timeout=grace_s)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            proc.kill()
+        return proc.wait()
+
+    def _stderr_tail(self) -> str:
+        try:
+            self._stderr.seek(0)
+            lines = [ln.strip() for ln in self._stderr.read()[-4000:].decode(
+                "utf-8", "replace").splitlines() if ln.strip()]
+        except (OSError, ValueError):
+            return ""
+        return lines[-1][:300] if lines else ""
+
+    def _fail(self, text: str, what: str, t: float | None, signame: str | None = None) -> None:
+        """Raise the error of a child that ended (``text``: "died with SIGSEGV (...) during
+        doStep") while it was doing ``what``."""
+        self.child_exit = text + ("" if t is None else f" at t = {t:.6g} s")
+        tail = self._stderr_tail()
+        tail = f"; its last output: {tail}" if tail else ""
+        if what == "configure" and self.label == "FMU" and signame:
+            raise PlantConfigError(self.config_key, f"the FMU's binary crashed on load "
+                                   f"({signame}); it was loaded and instantiated in an isolated "
+                                   f"process, which {text}{tail}")
+        msg = f"the isolated {self.label} process {text}{tail}"
+        if what in ("start-up", "configure"):
+            raise PlantConfigError(self.config_key, msg)
+        raise PlantError(msg, t)
+
+    def _died(self, what: str, t: float | None = None) -> None:
+        rc = self._reap(5.0)
+        sig = _signal(rc)
+        signame = None if sig is None or sig == signal.SIGKILL else _describe(sig)
+        self._fail(f"{_exit_text(rc)} during {what}", what, t, signame)
+
+    def _hung(self, what: str, timeout_s: float, key: str | None, t: float | None) -> None:
+        self._reap(0.0)
+        limit = f"{timeout_s:g} s" + (f" ({key})" if key else "")
+        self._fail(f"hung: {what} did not finish within {limit}, so it was killed", what, t)
+
+    def _check_usable(self) -> None:
+        if self._closed or self.child_exit is not None:
+            raise PlantError(f"the isolated {self.label} process is gone "
+                             f"({self.child_exit or 'closed'})")
+
+    def _reply(self, what: str, timeout_s: float, t: float | None = None,
+               key: str | None = None) -> Any:
+        conn = self._conn
+        deadline = time.monotonic() + timeout_s
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                self._hung(what, timeout_s, key, t)
+            try:
+                if conn.poll(min(left, 0.25)) or not self._alive() and conn.poll(0):
+                    kind, value = conn.recv()
+                    if kind == "ok":
+                        return value
+                    if kind == "err":
+                        raise unpack_error(value)
+                    continue  # a step's late report, after an interrupted wait
+            except (EOFError, OSError):
+                self._died(what, t)
+            if not self._alive():
+                self._died(what, t)
+
+    def _control(self, op: str, *args: Any, timeout_s: float | None = None,
+                 what: str | None = None, t: float | None = None) -> Any:
+        self._check_usable()
+        try:
+            self._conn.send((op, args))
+        except OSError:
+            self._died(what or op, t)
+        if self._hdr is not None:  # the child waits on the block: announce the message
+            self._hdr[_CTRL] += 1.0
+            self._bell.ring()
+        if timeout_s is None:
+            return self._reply(what or op, self.step_timeout_s, t, f"{self.path}.step_timeout_s")
+        return self._reply(what or op, timeout_s, t)
+
+    # -- Plant ---------------------------------------------------------------------------------
+
+    def start_value(self, name: str) -> float | None:
+        return self._control("start_value", name)
+
+    def check_settable(self, name: str) -> str | None:
+        return self._control("check_settable", name)
+
+    def check_value(self, name: str, value: Any) -> str | None:
+        return self._control("check_value", name, value)
+
+    def configure(self, inputs: Sequence[str], outputs: Sequence[str],
+                  key_paths: Mapping[str, str] | None = None) -> None:
+        """Configure the plant in the child and map the shared block of this configuration."""
+        if self.block is not None:
+            raise PlantError("configure() called twice on an isolated plant")
+        ni, no, nd = len(inputs), len(outputs), len(self.diagnostic_names)
+        block = SharedBlock.create(HEADER + ni + no + nd)
+        try:
+            block.array[0] = MAGIC
+            self._control("configure", list(inputs), list(outputs), dict(key_paths or {}),
+                          str(block.path), block.n, timeout_s=self.lifecycle_timeout_s)
+        except BaseException:
+            block.close()
+            raise
+        finally:
+            block.unlink()  # mapped by the child (or never to be): nothing left in /dev/shm
+        self.block = block
+        b = block.array
+        self._u, self._y = b[HEADER:HEADER + ni], b[HEADER + ni:HEADER + ni + no]
+        self._d = b[HEADER + ni + no:HEADER + ni + no + nd]
+        self._hdr = block.header(HEADER)
+        self._bell = Doorbell(self._bell_fd, self._hdr, H["parent_sleeps"], H["child_sleeps"])
+        self._info = self._control("info")
+
+    def activate(self, start_time: float) -> None:
+        self._t = float(start_time)
+        self._pending = self._unpack(self._control(
+            "activate", float(start_time), timeout_s=self.lifecycle_timeout_s,
+            what="activate (initialization)", t=float(start_time)))
+
+    @staticmethod
+    def _unpack(info: dict | None) -> BaseException | None:
+        return None if info is None else unpack_error(info)
+
+    def read(self, out: np.ndarray) -> None:
+        if self._pending is not None:
+            exc, self._pending = self._pending, None
+            raise exc
+        out[:] = self._y
+
+    def write(self, values: np.ndarray) -> None:
+        self._u[:] = values
+
+    def _acked(self) -> bool:
+        return self._hdr[_ACK] == self._req
+
+    def advance(self, t: float, h: float) -> None:
+        """One step in the child: inputs, advance, outputs (one round trip)."""
+        hdr = self._hdr
+        hdr[_T] = t
+        hdr[_H] = h
+        self._req += 1.0
+        hdr[_REQ] = self._req
+        self._bell.ring()
+        self._t = t + h
+        if hdr[_ACK] != self._req:
+            r = self._bell.wait(self._acked, self.spin_s, self.step_timeout_s, self._alive)
+            if r != READY:
+                self._lost(r, t, h)
+        if hdr[_STATUS] != ST_OK:
+            kind, value = self._conn.recv()  # sent before the acknowledgement
+            exc = unpack_error(value["error"])
+            if not value["read"]:
+                raise exc
+            self._pending = exc  # as in-process: the next read raises
+
+    def _lost(self, why: str, t: float, h: float) -> None:
+        phase = PHASES.get(self._hdr[_PHASE], "advance")
+        what = _FMU_PHASES[phase] if self.label == "FMU" else f"{phase}()"
+        at = t + h if phase == "read" else t
+        if why == TIMEOUT:
+            self._hung(what, self.step_timeout_s, f"{self.path}.step_timeout_s", at)
+        self._died(what, at)
+
+    def set_value(self, name: str, value: Any) -> None:
+        self._pending = self._unpack(self._control("set_value", name, value,
+                                                   what=f"set_value({name!r})", t=self._t))
+
+    def diagnostics(self, out: np.ndarray) -> None:
+        out[:] = self._d
+
+    def deactivate(self) -> None:
+        """Safe outputs in the child; a child that is gone has nothing left to deactivate."""
+        if self._closed or self.child_exit is not None or self.block is None:
+            return
+        try:
+            self._control("deactivate", timeout_s=self.lifecycle_timeout_s)
+        except PlantError:
+            pass  # recorded in child_exit; deactivate must not raise
+
+    def close(self) -> None:
+        """Close the plant in the child, reap it, remove its files. Safe to call again."""
+        if self._closed:
+            return
+        try:
+            if self._started and self.child_exit is None and self._alive():
+                try:
+                    self._info = self._control("close", timeout_s=self.lifecycle_timeout_s) \
+                        or self._info
+                except (PlantError, ConfigError):
+                    pass
+        finally:
+            self._closed = True
+            rc = self._reap(10.0)
+            if self.child_exit is None and rc:
+                self.child_exit = f"{_exit_text(rc)} during close"
+            for close in (getattr(self, "_conn", None), getattr(self, "_stderr", None)):
+                if close is not None:
+                    close.close()
+            if getattr(self, "_bell_fd", None) is not None:
+                os.close(self._bell_fd)
+                self._bell_fd = None
+            if self.block is not None:
+                self._hdr = self._u = self._y = self._d = None
+                self.block.close()
+            if self._tmp is not None:
+                shutil.rmtree(self._tmp, ignore_errors=True)
+
+    def summary(self) -> dict[str, Any]:
+        out = dict(self._info.get("summary") or {})
+        out["isolation"] = {"step_timeout_s": self.step_timeout_s,
+                            "child": self.child_exit or "ended normally"}
+        bell = getattr(self, "_bell", None)
+        if bell is not None:  # how the waits for the other side ended: spinning or asleep
+            out["isolation"]["waits"] = {"parent": {"spun": bell.spun, "slept": bell.slept},
+                                         "child": self._info.get("waits", {})}
+        return out
+
+    def report(self) -> str:
+        rep = self._info.get("report") or f"plant: {self.kind}"
+        return f"{rep} [isolated process]"
+
+
+def isolated_factory(section: dict, *, path: str = "plant", rate_hz: float = 1000.0,
+                     seed: int = 0, out_dir: Path | None = None) -> Any:
+    """The ``fmu`` plant kind with ``isolate = true``: an :class:`IsolatedPlant` serving an
+    FmuPlant built in the child (``isolate = false``: the FmuPlant itself)."""
+    isolate, timeout, rest = split_section(section, path)
+    if not isolate:
+        from cosim.fmu_plant import FmuPlant
+
+        return FmuPlant(rest, path=path, rate_hz=rate_hz, seed=seed, out_dir=out_dir)
+    return IsolatedPlant("fmu", rest, path=path, rate_hz=rate_hz, seed=seed, out_dir=out_dir,
+                         step_timeout_s=timeout, label="FMU", config_key=f"{path}.fmu")
+
+
+def probe_plant(kind: str, section: dict, *, path: str = "plant", rate_hz: float = 1000.0,
+                seed: int = 0, inputs: Sequence[str] = (), outputs: Sequence[str] = (),
+                key_paths: Mapping[str, str] | None = None,
+                timeout_s: float = 60.0) -> ConfigError | None:
+    """Build and configure the plant in a child process; the error it gave, or None.
+
+    A binary that crashes on load is a :class:`PlantConfigError` under ``<path>.fmu`` (the
+    ``fmu`` kind) naming the signal; config errors come back as the plant raised them.
+    """
+    _, _, rest = split_section(section, path)
+    label, key = ("FMU", f"{path}.fmu") if kind == "fmu" else (None, path)
+    plant = None
+    try:
+        plant = IsolatedPlant(kind, rest, path=path, rate_hz=rate_hz, seed=seed,
+                              startup_timeout_s=timeout_s, label=label, config_key=key)
+        plant.configure(list(inputs), list(outputs), key_paths)
+    except ConfigError as exc:
+        return exc
+    except PlantError as exc:
+        return PlantConfigError(key, str(exc))
+    finally:
+        if plant is not None:
+            plant.close()
+    return None
