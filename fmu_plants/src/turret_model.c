@@ -359,7 +359,17 @@ int tm_check_int(TurretModel *m, const char *fn, size_t index, int32_t v) {
 static int axis_stable(TurretModel *m, const TurretState *s, const char *fn, int el,
                        double scale) {
     double h = s->r[R_SUBSTEP];
-    double j = (el ? s->r[R_J_EL] : s->r[R_J_TR]) * scale;
+    double j = el ? s->r[R_J_EL] : s->r[R_J_TR];
+    /* with backlash the stops and the viscous friction act on the load side alone */
+    if ((el ? s->r[R_BACKLASH_EL] : s->r[R_BACKLASH_TR]) > 0.0)
+        j -= el ? s->r[R_MOTOR_J_EL] : s->r[R_MOTOR_J_TR];
+    j *= scale;
+    if (!(j > 0.0)) {
+        logf_(m, 1, "%s: %s must be below %s when %s > 0", fn,
+              el ? "motor_inertia_el_kgm2" : "motor_inertia_tr_kgm2",
+              el ? "j_el_kgm2" : "j_tr_kgm2", el ? "backlash_el_deg" : "backlash_tr_deg");
+        return -1;
+    }
     double b = el ? s->r[R_VISCOUS_EL] : s->r[R_VISCOUS_TR];
     double k = el ? s->r[R_EL_STOP_K] : 0.0, c = el ? s->r[R_EL_STOP_C] : 0.0;
     double q = (h * h * k + 2.0 * h * (b + c)) / j;
@@ -487,6 +497,136 @@ static inline double friction_step(double rate, double tnf, double j, double h, 
     return vfree - sgn * tc * h / j;
 }
 
+/* ------------------------------------------------------------------ friction family */
+
+/* One axis' friction law and drive train, fixed over a doStep. */
+typedef struct {
+    int law;          /* 0 Coulomb with sticking, 1 Stribeck, 2 LuGre */
+    int general;      /* 0: the default Coulomb law (no ripple, asymmetry or backlash) */
+    int backlash;     /* a dead band between motor and load */
+    double tc, ts;    /* Coulomb and breakaway levels in the positive direction, N.m */
+    double asym;      /* factor on both levels in the negative direction */
+    double inv_vs;    /* 1 / Stribeck velocity, s/rad */
+    double s0, s1;    /* LuGre bristle stiffness and damping */
+    double rip, rip_k; /* ripple: amplitude (fraction of the level) and 2 pi / period, 1/rad */
+    double half;      /* half the backlash dead band, rad */
+    double jl, jm;    /* load and motor inertia with backlash (jl is the axis inertia without) */
+} Axis;
+
+static void axis_setup(const TurretState *s, int el, double j, double tc, double ts, Axis *a) {
+#define AXP(name) (el ? P(name##_EL) : P(name##_TR))
+    a->law = el ? IP(FRICTION_LAW_EL) : IP(FRICTION_LAW_TR);
+    a->backlash = AXP(BACKLASH) > 0.0;
+    a->general = a->law != 0 || AXP(RIPPLE) > 0.0 || AXP(ASYM) != 1.0 || a->backlash;
+    if (!a->general) return; /* the default law: friction_step needs none of the rest */
+    a->tc = tc;
+    a->ts = ts;
+    a->asym = AXP(ASYM);
+    a->inv_vs = 1.0 / (AXP(STRIBECK_V) * DEG);
+    a->s0 = AXP(LUGRE_S0);
+    a->s1 = AXP(LUGRE_S1);
+    a->rip = AXP(RIPPLE);
+    a->rip_k = 2.0 * TM_PI / (AXP(RIPPLE_PERIOD) * DEG);
+    a->half = 0.5 * AXP(BACKLASH) * DEG;
+    double scale = el ? P(INERTIA_SCALE_EL) : P(INERTIA_SCALE_TR);
+    a->jm = AXP(MOTOR_J);
+    a->jl = a->backlash ? ((el ? P(J_EL) : P(J_TR)) - a->jm) * scale : j;
+#undef AXP
+}
+
+/* factor on the friction levels: direction (asymmetry) and angle (ripple) */
+static inline double level_scale(const Axis *a, double dir, double angle) {
+    double k = dir < 0.0 ? a->asym : 1.0;
+    if (a->rip > 0.0) k *= 1.0 + a->rip * sin(a->rip_k * angle);
+    return k;
+}
+
+/* Stribeck curve: tc + (ts - tc) exp(-(v/vs)^2) at speed |v| */
+static inline double stribeck(const Axis *a, double tc, double ts, double speed) {
+    double r = speed * a->inv_vs;
+    return tc + (ts - tc) * exp(-r * r);
+}
+
+/* One sub-step of a body of inertia j under the axis' friction law: rate at the start of
+   the sub-step, tnf every other torque. Returns the new rate and stores the friction torque
+   applied (*tf) and the new LuGre bristle state (*zn; z unchanged by the other laws).
+   Coulomb and Stribeck: velocity-level sticking as friction_step, with the level at the
+   current speed (Stribeck: breakaway at ts from rest, the Stribeck curve while sliding).
+   LuGre: dz/dt = v - s0 |v| z / g(v), F = s0 z + s1 dz/dt, backward Euler in (v, z)
+   together with |v| in the relaxation rate taken at the start: unconditionally stable for
+   any bristle stiffness, and at rest z holds the torque as a spring (pre-sliding). */
+static double fric_solve(const Axis *a, double rate, double z, double angle, double tnf,
+                         double j, double h, double *tf, double *zn) {
+    if (a->law == 2) {
+        double dir = rate > 0.0 ? 1.0 : (rate < 0.0 ? -1.0 : (tnf >= 0.0 ? 1.0 : -1.0));
+        double k = level_scale(a, dir, angle);
+        double g = stribeck(a, k * a->tc, k * a->ts, fabs(rate));
+        double den = g + a->s0 * fabs(rate) * h;
+        double al = den > 0.0 ? g / den : 1.0; /* 1 / (1 + h s0 |v| / g) */
+        double v = (j * rate + h * tnf - h * a->s0 * al * z - a->s1 * (al - 1.0) * z) /
+                   (j + h * al * (a->s0 * h + a->s1));
+        double z1 = al * (z + h * v);
+        /* the bristles deflect at most to the static level (|s0 z| <= g(0) in LuGre's
+           continuous form); from rest the frozen |v| = 0 cannot see that, so project */
+        double zmax = level_scale(a, z1 < 0.0 ? -1.0 : 1.0, angle) * a->ts / a->s0;
+        if (fabs(z1) > zmax) {
+            z1 = z1 < 0.0 ? -zmax : zmax;
+            *tf = -(a->s0 * z1 + a->s1 * (z1 - z) / h);
+            *zn = z1;
+            return rate + h * (tnf + *tf) / j;
+        }
+        *tf = -(a->s0 * z1 + a->s1 * (z1 - z) / h);
+        *zn = z1;
+        return v;
+    }
+    *zn = z;
+    double vfree = rate + h * tnf / j;
+    double dir = vfree > 0.0 ? 1.0 : -1.0;
+    double k = level_scale(a, dir, angle);
+    double tc = k * a->tc, ts = k * a->ts;
+    double slip = tc, stick = rate == 0.0 ? ts : tc;
+    if (a->law == 1) slip = stick = rate == 0.0 ? ts : stribeck(a, tc, ts, fabs(rate));
+    if (fabs(vfree) <= stick * h / j) {
+        *tf = -j * vfree / h;
+        return 0.0;
+    }
+    *tf = -dir * slip;
+    return vfree - dir * slip * h / j;
+}
+
+/* One sub-step of an axis with backlash. The motor side (inertia jm, drive torque tmot
+   including its frame term) and the load side (jl, torques tl including its frame term,
+   and the friction) move apart while the gap is open; at a side of the dead band, pushed
+   into it, they move as one body; a gap closing within the sub-step ends in a plastic
+   impact (common velocity, momentum kept; the overshoot of the gap is shared so that the
+   centre of inertia stays where it was). Returns the friction torque and adds the load
+   side's share of the overshoot to *shift (a position correction, rad). */
+static double backlash_step(const Axis *a, double h, double angle, double tl, double tmot,
+                            double *rate, double *z, double *gap, double *wm, double *shift) {
+    double tf, zn, jt = a->jl + a->jm;
+    double wmn = *wm + h * tmot / a->jm;
+    double vl = fric_solve(a, *rate, *z, angle, tl, a->jl, h, &tf, &zn);
+    double closing = wmn - vl;
+    if ((*gap >= a->half && closing > 0.0) || (*gap <= -a->half && closing < 0.0)) {
+        double v0 = (a->jl * *rate + a->jm * *wm) / jt;
+        vl = fric_solve(a, v0, *z, angle, tl + tmot, jt, h, &tf, &zn);
+        wmn = vl;
+    }
+    double g = *gap + h * (wmn - vl);
+    *shift = 0.0;
+    if (g > a->half || g < -a->half) {
+        double edge = g > 0.0 ? a->half : -a->half;
+        *shift = (g - edge) * a->jm / jt;
+        g = edge;
+        vl = wmn = (a->jl * vl + a->jm * wmn) / jt;
+    }
+    *rate = vl;
+    *wm = wmn;
+    *z = zn;
+    *gap = g;
+    return tf;
+}
+
 /* specific force at the trunnions perpendicular to the bore (hull frame, small angles) */
 static inline double trunnion_accel(const TurretState *s, double ca, double sa, double zdd,
                                     double thdd, double phdd, double psid, double psidd,
@@ -534,6 +674,10 @@ static void update_outputs(TurretModel *m) {
     P(UNBALANCE_TORQUE_EL) = s->tunb;
     P(MOTOR_TORQUE_EL) = s->tm_el;
     P(MOTOR_TORQUE_TR) = s->tm_tr;
+    P(MOTOR_ANGLE_EL) = s->el + s->gap_el;
+    P(MOTOR_ANGLE_TR) = s->tr + s->gap_tr;
+    P(MOTOR_RATE_EL) = P(BACKLASH_EL) > 0.0 ? s->wm_el : s->eld;
+    P(MOTOR_RATE_TR) = P(BACKLASH_TR) > 0.0 ? s->wm_tr : s->trd;
     P(HULL_BOUNCE) = s->z - s->z_eq;
     P(HULL_PITCH) = s->th;
     P(HULL_ROLL) = s->ph;
@@ -660,6 +804,7 @@ int tm_initialize(TurretModel *m) {
     s->tr = P(INIT_TRAVERSE) * DEG;
     s->eld = s->trd = 0.0;
     s->tm_el = s->tm_tr = s->tf_el = s->tf_tr = 0.0;
+    s->z_el = s->z_tr = s->gap_el = s->gap_tr = s->wm_el = s->wm_tr = 0.0;
     s->zdd = s->thdd = s->phdd = 0.0;
     s->accel_el = trunnion_accel(s, cos(s->tr), sin(s->tr), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     s->tunb = -P(GUN_MASS) * P(GUN_COG) * s->accel_el;
@@ -701,7 +846,13 @@ int tm_do_step(TurretModel *m, double H) {
     double tsel = tcel * P(STICTION_RATIO_EL), tstr = tctr * P(STICTION_RATIO_TR);
     double tcmd_el = command(P(U_EL), IP(DAC_BITS)) * P(MAX_TORQUE_EL);
     double tcmd_tr = command(P(U_TR), IP(DAC_BITS)) * P(MAX_TORQUE_TR);
-    double lag = P(CURRENT_TAU) > 0.0 ? 1.0 - exp(-h / P(CURRENT_TAU)) : 1.0;
+    double tau_el = P(CURRENT_TAU_EL) > 0.0 ? P(CURRENT_TAU_EL) : P(CURRENT_TAU);
+    double tau_tr = P(CURRENT_TAU_TR) > 0.0 ? P(CURRENT_TAU_TR) : P(CURRENT_TAU);
+    double lag_el = tau_el > 0.0 ? 1.0 - exp(-h / tau_el) : 1.0;
+    double lag_tr = tau_tr > 0.0 ? 1.0 - exp(-h / tau_tr) : 1.0;
+    Axis ael, atr;
+    axis_setup(s, 1, jel, tcel, tsel, &ael);
+    axis_setup(s, 0, jtr, tctr, tstr, &atr);
     double ml = P(GUN_MASS) * P(GUN_COG);
     double elmin = P(EL_MIN) * DEG, elmax = P(EL_MAX) * DEG;
     double wdd[TM_WHEELS], zdd, thdd, phdd, psi_x0, psi_x1, psi_xx;
@@ -727,8 +878,8 @@ int tm_do_step(TurretModel *m, double H) {
            a free axis keeps its inertial rate to rounding */
         double psid = psi_x1 * v, psidd = (psi_x1 - psi_x0) * v / h;
         /* drives */
-        s->tm_el += lag * (tcmd_el - s->tm_el);
-        s->tm_tr += lag * (tcmd_tr - s->tm_tr);
+        s->tm_el += lag_el * (tcmd_el - s->tm_el);
+        s->tm_tr += lag_tr * (tcmd_tr - s->tm_tr);
         /* elevation: J (w_a + eld)' = Tm + Tunb + Tstop - b eld + Tf, one-way coupled */
         double ca = cos(s->tr), sa = sin(s->tr);
         double wa_dot = ((s->thd - thd0) * ca + (s->phd - phd0) * sa) / h +
@@ -743,12 +894,32 @@ int tm_do_step(TurretModel *m, double H) {
             tstop = -P(EL_STOP_K) * (s->el - elmin) - P(EL_STOP_C) * s->eld;
             if (tstop < 0.0) tstop = 0.0;
         }
-        double tnf = s->tm_el + s->tunb + tstop - P(VISCOUS_EL) * s->eld - jel * wa_dot;
-        s->eld = friction_step(s->eld, tnf, jel, h, tcel, tsel, &s->tf_el);
+        if (!ael.backlash) {
+            double tnf = s->tm_el + s->tunb + tstop - P(VISCOUS_EL) * s->eld - jel * wa_dot;
+            s->eld = ael.general ? fric_solve(&ael, s->eld, s->z_el, s->el, tnf, jel, h,
+                                              &s->tf_el, &s->z_el)
+                                 : friction_step(s->eld, tnf, jel, h, tcel, tsel, &s->tf_el);
+        } else {
+            double tl = s->tunb + tstop - P(VISCOUS_EL) * s->eld - ael.jl * wa_dot;
+            double shift;
+            s->tf_el = backlash_step(&ael, h, s->el, tl, s->tm_el - ael.jm * wa_dot, &s->eld,
+                                     &s->z_el, &s->gap_el, &s->wm_el, &shift);
+            s->el += shift;
+        }
         s->el += h * s->eld;
         /* traverse: J (psid + trd)' = Tm - b trd + Tf */
-        tnf = s->tm_tr - P(VISCOUS_TR) * s->trd - jtr * psidd;
-        s->trd = friction_step(s->trd, tnf, jtr, h, tctr, tstr, &s->tf_tr);
+        if (!atr.backlash) {
+            double tnf = s->tm_tr - P(VISCOUS_TR) * s->trd - jtr * psidd;
+            s->trd = atr.general ? fric_solve(&atr, s->trd, s->z_tr, s->tr, tnf, jtr, h,
+                                              &s->tf_tr, &s->z_tr)
+                                 : friction_step(s->trd, tnf, jtr, h, tctr, tstr, &s->tf_tr);
+        } else {
+            double tl = -P(VISCOUS_TR) * s->trd - atr.jl * psidd;
+            double shift;
+            s->tf_tr = backlash_step(&atr, h, s->tr, tl, s->tm_tr - atr.jm * psidd, &s->trd,
+                                     &s->z_tr, &s->gap_tr, &s->wm_tr, &shift);
+            s->tr += shift;
+        }
         s->tr += h * s->trd;
     }
     s->zdd = zdd;

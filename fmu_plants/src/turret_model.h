@@ -34,6 +34,9 @@ typedef struct {
     double el, eld;       /* gun elevation relative to the turret */
     double tr, trd;       /* turret angle relative to the hull */
     double tm_el, tm_tr;  /* drive torques (with the current-loop lag) */
+    double z_el, z_tr;    /* LuGre bristle deflections, rad */
+    double gap_el, gap_tr; /* backlash: motor minus load angle, within +-half the dead band */
+    double wm_el, wm_tr;  /* backlash: motor side rates relative to the frame, rad/s */
     double tf_el, tf_tr;  /* last friction torques */
     double tunb;          /* last unbalance torque */
     double accel_el;      /* last specific force perpendicular to the bore */

@@ -20,10 +20,10 @@
   X(U_EL, "u_el", input, continuous, 0.0, -10, 10, "1", "Elevation torque command, fraction of max_torque_el_nm, clipped to [-1, 1]") \
   X(U_TR, "u_tr", input, continuous, 0.0, -10, 10, "1", "Traverse torque command, fraction of max_torque_tr_nm, clipped to [-1, 1]") \
   X(SPEED_KMH, "speed_kmh", input, continuous, 10.0, -100, 200, "km/h", "Vehicle speed along the course") \
-  X(FRICTION_SCALE_EL, "friction_scale_el", input, continuous, 1.0, 0, 100, "1", "Multiplies the elevation Coulomb and static friction") \
-  X(FRICTION_SCALE_TR, "friction_scale_tr", input, continuous, 1.0, 0, 100, "1", "Multiplies the traverse Coulomb and static friction") \
-  X(INERTIA_SCALE_EL, "inertia_scale_el", input, continuous, 1.0, 0.05, 20, "1", "Multiplies the elevation inertia") \
-  X(INERTIA_SCALE_TR, "inertia_scale_tr", input, continuous, 1.0, 0.05, 20, "1", "Multiplies the traverse inertia") \
+  X(FRICTION_SCALE_EL, "friction_scale_el", input, continuous, 1.0, 0, 100, "1", "Multiplies the elevation friction levels (Coulomb and static)") \
+  X(FRICTION_SCALE_TR, "friction_scale_tr", input, continuous, 1.0, 0, 100, "1", "Multiplies the traverse friction levels (Coulomb and static)") \
+  X(INERTIA_SCALE_EL, "inertia_scale_el", input, continuous, 1.0, 0.05, 20, "1", "Multiplies the elevation inertia (the gun side with backlash)") \
+  X(INERTIA_SCALE_TR, "inertia_scale_tr", input, continuous, 1.0, 0.05, 20, "1", "Multiplies the traverse inertia (the turret side with backlash)") \
   /* elevation axis */ \
   X(J_EL, "j_el_kgm2", parameter, fixed, 3400.0, 100, 1e6, "kg.m2", "Elevating mass inertia about the trunnions") \
   X(GUN_MASS, "gun_mass_kg", parameter, fixed, 2200.0, 0, 1e5, "kg", "Elevating mass") \
@@ -32,6 +32,15 @@
   X(FRICTION_EL, "friction_el_nm", parameter, fixed, 1000.0, 0, 1e7, "N.m", "Elevation Coulomb friction torque") \
   X(STICTION_RATIO_EL, "stiction_ratio_el", parameter, fixed, 1.0, 1, 10, "1", "Elevation breakaway torque / Coulomb torque (>= 1)") \
   X(VISCOUS_EL, "viscous_el_nms", parameter, fixed, 200.0, 0, 1e7, "N.m.s/rad", "Elevation viscous friction") \
+  X(STRIBECK_V_EL, "stribeck_velocity_el_dps", parameter, fixed, 0.5, 1e-3, 100, "deg/s", "Elevation Stribeck velocity (friction_law_el 1 and 2)") \
+  X(LUGRE_S0_EL, "lugre_sigma0_el", parameter, fixed, 1.0e7, 1e3, 1e12, "N.m/rad", "Elevation LuGre bristle stiffness sigma0 (friction_law_el 2)") \
+  X(LUGRE_S1_EL, "lugre_sigma1_el", parameter, fixed, 2.0e5, 0, 1e9, "N.m.s/rad", "Elevation LuGre bristle damping sigma1 (friction_law_el 2)") \
+  X(RIPPLE_EL, "friction_ripple_el", parameter, fixed, 0.0, 0, 1, "1", "Elevation friction ripple: amplitude as a fraction of the friction level (0 = off)") \
+  X(RIPPLE_PERIOD_EL, "friction_ripple_period_el_deg", parameter, fixed, 1.0, 1e-3, 360, "deg", "Elevation friction ripple period in gun angle") \
+  X(ASYM_EL, "friction_asymmetry_el", parameter, fixed, 1.0, 0.1, 10, "1", "Elevation friction in the negative direction / positive direction") \
+  X(CURRENT_TAU_EL, "current_loop_tau_el_s", parameter, fixed, 0.0, 0, 1, "s", "First-order lag of the elevation drive torque (0 = use current_loop_tau_s)") \
+  X(BACKLASH_EL, "backlash_el_deg", parameter, fixed, 0.0, 0, 10, "deg", "Elevation gear backlash: total dead band between motor and gun (0 = off)") \
+  X(MOTOR_J_EL, "motor_inertia_el_kgm2", parameter, fixed, 300.0, 0.1, 1e5, "kg.m2", "Elevation motor and gear inertia seen at the gun, part of j_el_kgm2 (used with backlash)") \
   X(EL_MIN, "elevation_min_deg", parameter, fixed, -9.0, -90, 90, "deg", "Lower elevation stop (depression limit)") \
   X(EL_MAX, "elevation_max_deg", parameter, fixed, 20.0, -90, 90, "deg", "Upper elevation stop") \
   X(EL_STOP_K, "elevation_stop_stiffness", parameter, fixed, 5.0e7, 0, 1e10, "N.m/rad", "Stiffness of the elevation stops") \
@@ -42,6 +51,15 @@
   X(FRICTION_TR, "friction_tr_nm", parameter, fixed, 4000.0, 0, 1e7, "N.m", "Traverse Coulomb friction torque") \
   X(STICTION_RATIO_TR, "stiction_ratio_tr", parameter, fixed, 1.0, 1, 10, "1", "Traverse breakaway torque / Coulomb torque (>= 1)") \
   X(VISCOUS_TR, "viscous_tr_nms", parameter, fixed, 1000.0, 0, 1e7, "N.m.s/rad", "Traverse viscous friction") \
+  X(STRIBECK_V_TR, "stribeck_velocity_tr_dps", parameter, fixed, 0.5, 1e-3, 100, "deg/s", "Traverse Stribeck velocity (friction_law_tr 1 and 2)") \
+  X(LUGRE_S0_TR, "lugre_sigma0_tr", parameter, fixed, 4.0e7, 1e3, 1e12, "N.m/rad", "Traverse LuGre bristle stiffness sigma0 (friction_law_tr 2)") \
+  X(LUGRE_S1_TR, "lugre_sigma1_tr", parameter, fixed, 1.0e6, 0, 1e9, "N.m.s/rad", "Traverse LuGre bristle damping sigma1 (friction_law_tr 2)") \
+  X(RIPPLE_TR, "friction_ripple_tr", parameter, fixed, 0.0, 0, 1, "1", "Traverse friction ripple: amplitude as a fraction of the friction level (0 = off)") \
+  X(RIPPLE_PERIOD_TR, "friction_ripple_period_tr_deg", parameter, fixed, 1.0, 1e-3, 360, "deg", "Traverse friction ripple period in turret angle") \
+  X(ASYM_TR, "friction_asymmetry_tr", parameter, fixed, 1.0, 0.1, 10, "1", "Traverse friction in the negative direction / positive direction") \
+  X(CURRENT_TAU_TR, "current_loop_tau_tr_s", parameter, fixed, 0.0, 0, 1, "s", "First-order lag of the traverse drive torque (0 = use current_loop_tau_s)") \
+  X(BACKLASH_TR, "backlash_tr_deg", parameter, fixed, 0.0, 0, 10, "deg", "Traverse gear backlash: total dead band between motor and turret (0 = off)") \
+  X(MOTOR_J_TR, "motor_inertia_tr_kgm2", parameter, fixed, 2000.0, 0.1, 1e5, "kg.m2", "Traverse motor and gear inertia seen at the turret, part of j_tr_kgm2 (used with backlash)") \
   X(CURRENT_TAU, "current_loop_tau_s", parameter, fixed, 0.0, 0, 1, "s", "First-order lag of both torque drives (0 = ideal)") \
   /* turret geometry */ \
   X(RING_X, "ring_x_m", parameter, fixed, 0.3, -5, 5, "m", "Turret ring centre ahead of the hull COG") \
@@ -94,8 +112,8 @@
   X(HULL_RATE_EL, "hull_rate_el", output, continuous, 0.0, NOLIM, NOLIM, "rad/s", "Hull disturbance gyro about the trunnion axis") \
   X(HULL_RATE_TR, "hull_rate_tr", output, continuous, 0.0, NOLIM, NOLIM, "rad/s", "Hull disturbance gyro about the traverse axis") \
   X(ACCEL_EL, "accel_el", output, continuous, 0.0, NOLIM, NOLIM, "m/s2", "Specific force at the trunnions perpendicular to the bore (+g at rest)") \
-  X(FRICTION_TORQUE_EL, "friction_torque_el", output, continuous, 0.0, NOLIM, NOLIM, "N.m", "Applied elevation friction torque (Coulomb/static + viscous)") \
-  X(FRICTION_TORQUE_TR, "friction_torque_tr", output, continuous, 0.0, NOLIM, NOLIM, "N.m", "Applied traverse friction torque (Coulomb/static + viscous)") \
+  X(FRICTION_TORQUE_EL, "friction_torque_el", output, continuous, 0.0, NOLIM, NOLIM, "N.m", "Applied elevation friction torque (friction law + viscous)") \
+  X(FRICTION_TORQUE_TR, "friction_torque_tr", output, continuous, 0.0, NOLIM, NOLIM, "N.m", "Applied traverse friction torque (friction law + viscous)") \
   X(UNBALANCE_TORQUE_EL, "unbalance_torque_el", output, continuous, 0.0, NOLIM, NOLIM, "N.m", "Unbalance torque, -gun_mass_kg * gun_cog_m * accel_el") \
   X(MOTOR_TORQUE_EL, "motor_torque_el", output, continuous, 0.0, NOLIM, NOLIM, "N.m", "Elevation drive torque") \
   X(MOTOR_TORQUE_TR, "motor_torque_tr", output, continuous, 0.0, NOLIM, NOLIM, "N.m", "Traverse drive torque") \
@@ -111,7 +129,11 @@
   X(HULL_ENERGY, "hull_energy", output, continuous, 0.0, NOLIM, NOLIM, "J", "Mechanical energy of hull and wheels above static equilibrium") \
   X(TERRAIN_LEFT, "terrain_left", output, continuous, 0.0, NOLIM, NOLIM, "m", "Profile height of the left track under the hull COG (unfiltered)") \
   X(TERRAIN_RIGHT, "terrain_right", output, continuous, 0.0, NOLIM, NOLIM, "m", "Profile height of the right track under the hull COG (unfiltered)") \
-  X(WHEELS_IN_CONTACT, "wheels_in_contact", output, continuous, 0.0, NOLIM, NOLIM, "1", "Number of road wheels touching the ground")
+  X(WHEELS_IN_CONTACT, "wheels_in_contact", output, continuous, 0.0, NOLIM, NOLIM, "1", "Number of road wheels touching the ground") \
+  X(MOTOR_ANGLE_EL, "motor_angle_el", output, continuous, 0.0, NOLIM, NOLIM, "rad", "Elevation motor side angle seen at the gun (rel_angle_el + backlash gap)") \
+  X(MOTOR_ANGLE_TR, "motor_angle_tr", output, continuous, 0.0, NOLIM, NOLIM, "rad", "Traverse motor side angle seen at the turret (rel_angle_tr + backlash gap)") \
+  X(MOTOR_RATE_EL, "motor_rate_el", output, continuous, 0.0, NOLIM, NOLIM, "rad/s", "Elevation motor side rate seen at the gun, relative to the turret") \
+  X(MOTOR_RATE_TR, "motor_rate_tr", output, continuous, 0.0, NOLIM, NOLIM, "rad/s", "Traverse motor side rate seen at the turret, relative to the hull")
 
 #define TURRET_INTS(X) \
   X(TERRAIN, "terrain", parameter, fixed, 0, 0, 3, "", "Terrain: 0 flat, 1 APG-style bumps, 2 sinusoidal track, 3 ISO 8608 random") \
@@ -119,7 +141,9 @@
   X(ISO_CLASS, "iso_class", parameter, fixed, 4, 1, 8, "", "ISO 8608 road class 1..8 = A..H (geometric-mean PSD)") \
   X(PATH, "path", parameter, fixed, 0, 0, 1, "", "Path: 0 straight, 1 sinusoidal heading (slalom)") \
   X(DAMPER_MASK, "damper_mask", parameter, fixed, 103, 0, 127, "", "Bit i set = damper on station i+1 (front = 1); 103 = stations 1,2,3,6,7") \
-  X(DAC_BITS, "dac_bits", parameter, fixed, 0, 0, 30, "", "Quantize u_el/u_tr to this many bits over [-1, 1] (0 = off; thesis 6.1: 12)")
+  X(DAC_BITS, "dac_bits", parameter, fixed, 0, 0, 30, "", "Quantize u_el/u_tr to this many bits over [-1, 1] (0 = off; thesis 6.1: 12)") \
+  X(FRICTION_LAW_EL, "friction_law_el", parameter, fixed, 0, 0, 2, "", "Elevation friction law: 0 Coulomb with sticking, 1 Stribeck, 2 LuGre") \
+  X(FRICTION_LAW_TR, "friction_law_tr", parameter, fixed, 0, 0, 2, "", "Traverse friction law: 0 Coulomb with sticking, 1 Stribeck, 2 LuGre")
 
 #define TV_ENUM_R(id, name, caus, var, start, lo, hi, unit, desc) R_##id,
 #define TV_ENUM_I(id, name, caus, var, start, lo, hi, unit, desc) I_##id,
