@@ -282,10 +282,11 @@ class RunDirSource(Source):
         self.run_dir = run_dir
         self.header = read_header(run_dir)
         cp = run_dir / CONFIG_FILE
-        self.cfg = tomllib.loads(cp.read_text()) if cp.exists() else {}
-        plant = self.cfg.get("plant") or {}
-        super().__init__(self.cfg.get("title") or run_dir.name,
+        cfg = tomllib.loads(cp.read_text()) if cp.exists() else {}
+        plant = cfg.get("plant") or {}
+        super().__init__(cfg.get("title") or run_dir.name,
                          bench=plant.get("kind", "fmu") != "fmu")
+        self.cfg = cfg
         rate = float(self.header.get("rate_hz", (self.cfg.get("simulation") or {}).get(
             "rate_hz", 1000.0)))
         self.dt = 1.0 / rate

@@ -1,0 +1,81 @@
+"""Changes made on the live page replay: ``config.replay.toml`` repeats the run bit for bit."""
+
+from __future__ import annotations
+
+import io
+import json
+import threading
+import time
+import tomllib
+import urllib.request
+from pathlib import Path
+
+from cosim import config, scenario
+from cosim.live.monitor import LiveMonitor
+from cosim.live.replay import REPLAY_FILE
+from cosim.recording import read_data
+
+ROOT = Path(__file__).resolve().parents[1]
+QUIET = ["recording.plots=false", "recording.csv=false", "recording.mat=false"]
+
+
+def _call(mon: LiveMonitor, path: str, msg: dict | None = None) -> dict:
+    url = f"http://127.0.0.1:{mon.port}{path}"
+    if msg is None:
+        req = urllib.request.Request(f"{url}?token={mon.token}")
+    else:
+        req = urllib.request.Request(url, data=json.dumps({**msg, "token": mon.token}).encode(),
+                                     headers={"X-Cosim-Token": mon.token}, method="POST")
+    with urllib.request.urlopen(req, timeout=10) as r:
+        return json.loads(r.read())
+
+
+def _wait(pred, what: str, timeout: float = 60.0):
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        v = pred()
+        if v:
+            return v
+        time.sleep(0.02)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def test_live_changes_replay_bit_for_bit(tmp_path):
+    sc = config.load(ROOT / "examples" / "elevation_apg_tuner.toml", QUIET, 2000.0)
+    mon = LiveMonitor(sc, wait_start=True, stream=io.StringIO())
+    out: dict = {}
+    th = threading.Thread(target=lambda: out.setdefault(
+        "o", scenario.run(sc, tmp_path / "live", progress=False, monitor=mon)), daemon=True)
+    th.start()
+    try:
+        _wait(lambda: _call(mon, "/api/state")["loop"] == "waiting for start", "the wait")
+        _call(mon, "/api/change", {"type": "start"})
+        _wait(lambda: _call(mon, "/api/state")["t"] > 2.0, "two simulated seconds")
+        _call(mon, "/api/change", {"type": "set", "target": "elevation.tuner_eta",
+                                   "value": 0.05})
+        _call(mon, "/api/change", {"type": "command", "axis": "elevation", "value": 3.0})
+        _call(mon, "/api/change", {"type": "set", "target": "elevation.friction_enabled",
+                                   "value": True})
+        _wait(lambda: len(_call(mon, "/api/state")["events"]) == 3, "the changes")
+        t_last = _call(mon, "/api/state")["events"][-1]["time_s"]
+        _wait(lambda: _call(mon, "/api/state")["t"] > t_last + 1.0, "a second after them")
+        _call(mon, "/api/change", {"type": "stop"})
+        th.join(60)
+    finally:
+        mon.close(0)
+    live = out["o"]
+    assert live.result.status == "interrupted"
+    fired = [e for e in live.summary["events"] if e["origin"] == "live"]
+    assert [e["target"] for e in fired] == ["elevation.tuner_eta", "elevation",
+                                            "elevation.friction_enabled"]
+    cfg = tomllib.loads((tmp_path / "live" / REPLAY_FILE).read_text())
+    assert [e.get("controller") or e.get("command") for e in cfg["events"]] == [
+        e["target"] for e in fired]
+    replay = config.load(tmp_path / "live" / REPLAY_FILE, QUIET, live.summary["simulated_s"])
+    again = scenario.run(replay, tmp_path / "replay", progress=False)
+    assert again.result.status == "completed" and again.result.steps == live.result.steps
+    a, b = read_data(tmp_path / "live"), read_data(tmp_path / "replay")
+    assert a.shape == b.shape and a.shape[0] > 100
+    assert a.tobytes() == b.tobytes()  # bit for bit, changes and all
+    assert [(e["time_s"], e["target"], e["value"]) for e in again.summary["events"]] == [
+        (e["time_s"], e["target"], e["value"]) for e in fired]
