@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cosim.isolation_transport import SharedBlock
 from hil.boards.base import dequantize, quantize
 from hil.boards.virtual import (
     H_CMD_SEQ,
@@ -49,78 +50,62 @@ from hil.boards.virtual import (
 )
 from hil.rt import sleep_until_ns
 
+__all__ = ["FmuModel", "main", "serve"]
+
 ORPHAN_EXIT_S = 2.0
 MAX_CATCH_UP = 20
 
 
 class FmuModel:
-    """The plant FMU stepped with FMPy (FMI 2 or 3 co-simulation)."""
+    """The plant FMU through the FMU layer (:class:`cosim.fmu_plant.FmuPlant`, FMI 2 or 3).
 
-    def __init__(self, path: str, parameters: dict, inputs: dict):
-        from fmpy import extract, read_model_description
+    ``ao_vars`` are the FMU inputs the amplifier drives, ``ai_vars`` the outputs the sensors
+    read; ``parameters`` and ``inputs`` (the other FMU inputs) are set before initialization.
+    The FMU's own ``seed`` parameter keeps ``fmu_seed`` (its declared start): the board's
+    noise has its own generator.
+    """
 
-        self.md = md = read_model_description(path)
-        self.unzip = extract(path)
-        self.vars = {v.name: v for v in md.modelVariables}
-        ident = md.coSimulation.modelIdentifier
-        if md.fmiVersion.startswith("3"):
-            from fmpy.fmi3 import FMU3Slave
+    def __init__(self, path: str, parameters: dict, inputs: dict, ao_vars: list[str],
+                 ai_vars: list[str], rate_hz: float, fmu_seed: int = 0):
+        from cosim.plant import load_plant
 
-            self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=self.unzip, modelIdentifier=ident,
-                                 instanceName="virtual_board")
-            self.fmu.instantiate()
-            self.fmi3 = True
-        else:
-            from fmpy.fmi2 import FMU2Slave
-
-            self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=self.unzip, modelIdentifier=ident,
-                                 instanceName="virtual_board")
-            self.fmu.instantiate()
-            self.fmu.setupExperiment(startTime=0.0)
-            self.fmi3 = False
-        self.fmu.enterInitializationMode()
-        for name, value in {**parameters, **inputs}.items():
-            self.set(name, value)
-        self.fmu.exitInitializationMode()
-
-    def vr(self, name: str) -> int:
-        return self.vars[name].valueReference
+        self.torque_vars = [n for n in ("motor_torque_el", "motor_torque_tr")]
+        section = {"fmu": path, "instance_name": "virtual_board",
+                   "parameters": {**parameters, **inputs}}
+        self.plant = load_plant("fmu", section, path="hil.virtual", rate_hz=rate_hz,
+                                seed=fmu_seed, out_dir=None)
+        try:
+            have = set(self.plant.output_names)
+            self.torque_vars = [n for n in self.torque_vars if n in have]
+            self.n_ai = len(ai_vars)
+            self.plant.configure(list(ao_vars), list(ai_vars) + self.torque_vars)
+            self.u = np.zeros(len(ao_vars))
+            self.y = np.zeros(self.n_ai + len(self.torque_vars))
+            self.plant.activate(0.0)
+            self.plant.read(self.y)
+        except BaseException:
+            self.plant.close()
+            raise
+        self.fmi_version = f"{self.plant.fmi_version}.0"
 
     def set(self, name: str, value: float) -> None:
-        v = self.vars[name]
-        if v.type in ("Real", "Float64"):
-            if self.fmi3:
-                self.fmu.setFloat64([v.valueReference], [float(value)])
-            else:
-                self.fmu.setReal([v.valueReference], [float(value)])
-        elif v.type == "Boolean":
-            self.fmu.setBoolean([v.valueReference], [bool(value)])
-        elif self.fmi3:
-            self.fmu.setInt32([v.valueReference], [int(value)])
-        else:
-            self.fmu.setInteger([v.valueReference], [int(value)])
+        """An FMU input or tunable parameter, now (the outputs are read again)."""
+        self.plant.set_value(name, value)
+        self.plant.read(self.y)
 
-    def set_reals(self, vrs, values) -> None:
-        if self.fmi3:
-            self.fmu.setFloat64(vrs, values)
-        else:
-            self.fmu.setReal(vrs, values)
+    def step(self, t: float, h: float) -> np.ndarray:
+        """Apply :attr:`u`, advance by ``h``; the sensor outputs (a view of :attr:`y`)."""
+        self.plant.write(self.u)
+        self.plant.advance(t, h)
+        self.plant.read(self.y)
+        return self.y[:self.n_ai]
 
-    def get_reals(self, vrs) -> list[float]:
-        return self.fmu.getFloat64(vrs) if self.fmi3 else self.fmu.getReal(vrs)
-
-    def step(self, t: float, h: float) -> None:
-        if self.fmi3:
-            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        else:
-            self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+    def torques(self) -> list[float]:
+        return [float(x) for x in self.y[self.n_ai:]]
 
     def close(self) -> None:
-        try:
-            self.fmu.terminate()
-            self.fmu.freeInstance()
-        except Exception:  # noqa: BLE001 - best effort at exit
-            pass
+        self.plant.deactivate()
+        self.plant.close()
 
 
 class Events:
@@ -148,23 +133,25 @@ def _stdin_reader(q: queue.SimpleQueue) -> None:
 
 
 def serve(spec: dict) -> int:
-    from multiprocessing import resource_tracker, shared_memory
+    from cosim.errors import ConfigError
 
     events = Events(spec.get("events_file"))
     ai, ao = spec["ai"], spec["ao"]
     lay = layout(len(ai), len(ao))
-    shm = shared_memory.SharedMemory(name=spec["shm"])
-    try:  # the controller process owns (and unlinks) the block
-        resource_tracker.unregister(shm._name, "shared_memory")  # noqa: SLF001
-    except Exception:  # noqa: BLE001
-        pass
-    buf = np.ndarray((lay["size"].stop,), dtype=np.float64, buffer=shm.buf)
+    shm = SharedBlock.attach(spec["shm"], lay["size"].stop)  # the client owns and unlinks it
+    buf = shm.array
     if buf[H_MAGIC] != MAGIC:
         print(json.dumps({"error": "shared memory block has no virtual board header"}),
               flush=True)
         return 2
     try:
-        model = FmuModel(spec["fmu"], spec.get("parameters", {}), spec.get("inputs", {}))
+        model = FmuModel(spec["fmu"], spec.get("parameters", {}), spec.get("inputs", {}),
+                         [s["var"] for s in ao], [s["var"] for s in ai],
+                         float(spec["rate_hz"]), int(spec.get("fmu_seed", 0)))
+    except ConfigError as exc:  # reported to the client under its key
+        print(json.dumps({"error": f"cannot load the plant FMU: {exc.message}",
+                          "path": exc.path}), flush=True)
+        return 2
     except Exception as exc:  # noqa: BLE001 - reported to the client
         print(json.dumps({"error": f"cannot load the plant FMU: {exc}"}), flush=True)
         return 2
@@ -175,8 +162,6 @@ def serve(spec: dict) -> int:
     spin_ns = int(spec.get("spin_us", 100.0) * 1e3)
     rng = np.random.default_rng(spec.get("seed", 0) + 7919)
 
-    ai_vr = [model.vr(s["var"]) for s in ai]
-    ao_vr = [model.vr(s["var"]) for s in ao]
     ai_scale = np.array([s["scale"] for s in ai])
     ai_off = np.array([s["offset"] for s in ai])
     ai_lo, ai_hi = np.array([s["lo"] for s in ai]), np.array([s["hi"] for s in ai])
@@ -194,7 +179,8 @@ def serve(spec: dict) -> int:
     delay = int(round(float(spec["transport_delay_s"]) * rate))
     line = np.tile(safe_volts, (delay + 1, 1))  # ring buffer of DAC volts
     wd = wd_periods(float(spec["watchdog_timeout_s"]), rate)
-    torque_vr = [model.vr(n) for n in ("motor_torque_el", "motor_torque_tr") if n in model.vars]
+    torques = model.torques
+    u = model.u
 
     prio = int(spec.get("sched_fifo_priority", 0))
     if prio > 0:
@@ -220,11 +206,8 @@ def serve(spec: dict) -> int:
     applied = safe_volts.copy()
     logged_zero = False
     print(json.dumps({"ready": True, "delay_periods": delay, "watchdog_periods": wd,
-                      "fmi_version": model.md.fmiVersion}), flush=True)
+                      "fmi_version": model.fmi_version}), flush=True)
     events.log("start", delay_periods=delay, watchdog_periods=wd)
-
-    def torques() -> list[float]:
-        return [float(x) for x in model.get_reals(torque_vr)] if torque_vr else []
 
     t0 = time.monotonic_ns()
     code = 0
@@ -300,12 +283,12 @@ def serve(spec: dict) -> int:
                 applied = zero_volts  # amplifier disabled: no torque
             else:
                 applied = volts
-            model.set_reals(ao_vr, list((applied - ao_off) / ao_scale))
+            np.subtract(applied, ao_off, out=u)
+            u /= ao_scale
 
             # ---- plant and sensors
-            model.step(t, h)
+            y = model.step(t, h)
             t = (k + 1) * h
-            y = np.array(model.get_reals(ai_vr))
             if sigma > 0 and noisy.any():
                 n = np.clip(rng.normal(0.0, sigma, y.size), -bound, bound)
                 y = np.where(noisy, y + n, y)
@@ -337,7 +320,7 @@ def serve(spec: dict) -> int:
         code = 1
     finally:
         try:
-            model.set_reals(ao_vr, [0.0] * len(ao_vr))
+            u[:] = 0.0
             model.step(t, h)
             tq = torques()
         except Exception:  # noqa: BLE001

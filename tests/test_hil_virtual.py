@@ -286,3 +286,29 @@ def test_safety_fault_exit_code_latch_and_explicit_reset(tmp_path):
     assert reset.returncode == 0 and "cleared" in reset.stdout
     third = run("r3", "--stop-time", "1")
     assert third.returncode == 0, third.stderr[-3000:]
+
+
+def test_the_server_checks_parameter_values_through_the_fmu_layer(tmp_path):
+    s = section(parameters={"terrain": 1.5})  # an Integer parameter
+    plant = load_plant("virtual", s, path="hil", rate_hz=1000.0, seed=0, out_dir=tmp_path)
+    try:
+        with pytest.raises(PlantConfigError) as exc:
+            plant.configure(["u_tr"], ["gyro_tr"])
+    finally:
+        plant.close()
+    assert exc.value.path == "hil.virtual.parameters.terrain"
+    assert "expected an integer" in str(exc.value)
+
+
+def test_no_shared_memory_is_left_once_the_server_runs(tmp_path):
+    mine = f"cosim-shm-{os.getpid()}-*"
+    before = set(Path("/dev/shm").glob(mine))
+    plant = load_plant("virtual", section(), path="hil", rate_hz=1000.0, seed=0,
+                       out_dir=tmp_path)
+    try:
+        plant.configure(["u_tr"], ["gyro_tr"])
+        assert not plant.board.shm.path.exists()  # unlinked as soon as the server mapped it
+        assert plant.board.status()["server_periods"] >= 1
+    finally:
+        plant.close()
+    assert set(Path("/dev/shm").glob(mine)) == before

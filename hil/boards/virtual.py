@@ -38,9 +38,15 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError, PlantFault
+from cosim.isolation_transport import SharedBlock
 from hil.board_kernels import dequantize_into, quantize_into
-from hil.boards.base import Board, quantize
+from hil.boards.base import Board, BoardOptions, quantize
 from hil.config import BenchConfig
+
+__all__ = ["AI_NAMES", "AO_NAMES", "DEFAULT_NOISY", "HEADER", "H_CMD_SEQ", "H_ENABLED", "H_K",
+           "H_LAST_CMD_K", "H_MAGIC", "H_OVERRUNS", "H_STATE_SEQ", "H_TIME", "H_TRIPPED", "MAGIC",
+           "N_AI", "N_AO", "REAL_TYPES", "VirtualBoard", "layout", "parse_virtual_options",
+           "wd_periods"]
 
 N_AI, N_AO = 16, 4
 AI_NAMES = tuple(f"ai{i}" for i in range(N_AI))
@@ -54,6 +60,8 @@ HEADER = 16
 MAGIC = 20260501.0
 
 DEFAULT_NOISY = ("gyro_el", "gyro_tr", "hull_rate_el", "hull_rate_tr")
+#: FMU variable types a converter channel can carry (FMI 2.0 / 3.0)
+REAL_TYPES = ("Real", "Float64")
 
 _OPTION_KEYS = (
     "fmu", "fmi_version", "parameters", "inputs", "wiring", "transport_delay_s",
@@ -80,26 +88,24 @@ def layout(n_ai: int, n_ao: int) -> dict[str, Any]:
 
 def parse_virtual_options(opts: dict, cfg: BenchConfig) -> dict[str, Any]:
     """Validate ``[hil.virtual]`` (pure: no FMU access)."""
-    from hil.config import _int, _number, _str, _unknown_keys
-
     p = f"{cfg.path}.virtual"
-    _unknown_keys(opts, _OPTION_KEYS, p)
+    opt = BoardOptions(opts, _OPTION_KEYS, p)
     period = 1.0 / cfg.rate_hz
     out: dict[str, Any] = {
-        "fmu": _str(opts, "fmu", p, default="builtin"),
-        "fmi_version": _int(opts, "fmi_version", p, 2, lo=2, hi=3),
-        "transport_delay_s": _number(opts, "transport_delay_s", p, period, lo=0.0, hi=1.0),
-        "watchdog_timeout_s": _number(opts, "watchdog_timeout_s", p, 0.2, lo=period,
-                                      hi=60.0),
-        "adc_bits": _int(opts, "adc_bits", p, 16, lo=8, hi=24),
-        "dac_bits": _int(opts, "dac_bits", p, 12, lo=8, hi=24),
-        "adc_noise_lsb": _number(opts, "adc_noise_lsb", p, 0.5, lo=0.0),
-        "gyro_noise_sigma_dps": _number(opts, "gyro_noise_sigma_dps", p, 0.14, lo=0.0),
-        "gyro_noise_max_dps": _number(opts, "gyro_noise_max_dps", p, 0.95, lo=0.0),
-        "spin_us": _number(opts, "spin_us", p, min(100.0, 0.2e6 * period), lo=0.0,
-                           hi=period * 1e6),
-        "startup_timeout_s": _number(opts, "startup_timeout_s", p, 120.0, lo=1.0),
-        "sched_fifo_priority": _int(opts, "sched_fifo_priority", p, 0, lo=0, hi=99),
+        "fmu": opt.string("fmu", "builtin"),
+        "fmi_version": opt.integer("fmi_version", 2, minimum=2, maximum=3),
+        "transport_delay_s": opt.number("transport_delay_s", period, minimum=0.0, maximum=1.0),
+        "watchdog_timeout_s": opt.number("watchdog_timeout_s", 0.2, minimum=period,
+                                         maximum=60.0),
+        "adc_bits": opt.integer("adc_bits", 16, minimum=8, maximum=24),
+        "dac_bits": opt.integer("dac_bits", 12, minimum=8, maximum=24),
+        "adc_noise_lsb": opt.number("adc_noise_lsb", 0.5, minimum=0.0),
+        "gyro_noise_sigma_dps": opt.number("gyro_noise_sigma_dps", 0.14, minimum=0.0),
+        "gyro_noise_max_dps": opt.number("gyro_noise_max_dps", 0.95, minimum=0.0),
+        "spin_us": opt.number("spin_us", min(100.0, 0.2e6 * period), minimum=0.0,
+                              maximum=period * 1e6),
+        "startup_timeout_s": opt.number("startup_timeout_s", 120.0, minimum=1.0),
+        "sched_fifo_priority": opt.integer("sched_fifo_priority", 0, minimum=0, maximum=99),
     }
     for key in ("parameters", "inputs", "wiring"):
         t = opts.get(key, {})
@@ -160,9 +166,12 @@ class VirtualBoard(Board):
 
     # ---------------------------------------------------------------- configure
     def _model_variables(self, fmu: str) -> dict[str, dict]:
-        from fmpy import read_model_description
+        from cosim.fmi import FmuArchive, FmuFileError
 
-        md = read_model_description(fmu)
+        try:
+            md = FmuArchive.open(fmu).model_description
+        except FmuFileError as exc:
+            raise ConfigError(f"{self.path}.virtual.fmu", str(exc)) from None
         return {
             v.name: {"causality": v.causality, "variability": v.variability, "type": v.type,
                      "start": v.start}
@@ -185,11 +194,11 @@ class VirtualBoard(Board):
 
         def check_var(name: str, want: tuple[str, ...], where: str) -> None:
             v = variables.get(name)
-            if v is None or v["causality"] not in want or v["type"] != "Real":
+            if v is None or v["causality"] not in want or v["type"] not in REAL_TYPES:
                 from cosim.validation import did_you_mean
 
                 cands = [n for n, x in variables.items() if x["causality"] in want
-                         and x["type"] == "Real"]
+                         and x["type"] in REAL_TYPES]
                 hint = did_you_mean(name, cands)
                 raise PlantConfigError(
                     where, f"the plant FMU has no Real {'/'.join(want)} {name!r}{hint}"
@@ -230,25 +239,23 @@ class VirtualBoard(Board):
         self._start_server(fmu, rate_hz, ai_spec, ao_spec)
 
     def _start_server(self, fmu, rate_hz, ai_spec, ao_spec) -> None:
-        from multiprocessing import shared_memory
-
         self._lay = lay = layout(len(ai_spec), len(ao_spec))
         self._ai_slots = [(sl["ai"].start, sl["ai"].stop) for sl in lay["slots"]]
         self._ao_slice = (lay["ao"].start, lay["ao"].stop)
         self._n_writes = 0
-        nbytes = 8 * lay["size"].stop
-        self.shm = shared_memory.SharedMemory(create=True, size=nbytes)
-        self.buf = np.ndarray((lay["size"].stop,), dtype=np.float64, buffer=self.shm.buf)
-        self.buf[:] = 0.0
+        self.shm = SharedBlock.create(lay["size"].stop)
+        self.buf = self.shm.array
         self.buf[lay["ao"]] = quantize(self.safe_volts, self.opts["dac_bits"], self._ao_lo,
                                        self._ao_hi)
         self.buf[H_MAGIC] = MAGIC
         if self.out_dir is not None:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             self.events_file = self.out_dir / "virtual_board_events.jsonl"
+        seed_var = self._fmu_vars.get("seed", {})
         spec = {
-            "shm": self.shm.name,
+            "shm": str(self.shm.path),
             "fmu": fmu,
+            "fmu_seed": _int_start(seed_var) if seed_var.get("causality") == "parameter" else 0,
             "rate_hz": rate_hz,
             "seed": self.seed,
             "ai": ai_spec,
@@ -289,6 +296,7 @@ class VirtualBoard(Board):
                                            msg["error"])
                 if msg.get("ready"):
                     self.server_info = msg
+                    self.shm.unlink()  # mapped by the server: nothing to leak from now on
                     self._wait_first_frame(deadline)
                     return
             elif self.proc.poll() is not None:
@@ -430,12 +438,16 @@ class VirtualBoard(Board):
                     proc.stdout.close()
         if self.shm is not None:
             self.buf = None
-            try:
-                self.shm.close()
-                self.shm.unlink()
-            except (FileNotFoundError, BufferError):
-                pass
+            self.shm.unlink()
+            self.shm.close()
             self.shm = None
+
+
+def _int_start(var: dict) -> int:
+    try:
+        return int(float(var.get("start") or 0))
+    except (TypeError, ValueError):
+        return 0
 
 
 def wd_periods(timeout_s: float, rate_hz: float) -> int:
