@@ -7,7 +7,11 @@ Three ways in, from the floor up:
   that other load on a shared machine does not inflate it; the wall time is printed too);
 * a raw ctypes loop calling fmi2DoStep directly: adds the ctypes call overhead;
 * FMPy's low-level API (``FMU2Slave.doStep`` plus one ``setReal`` and one ``getReal`` per
-  step, as a master does): adds FMPy's Python wrappers.
+  step, as a master does): adds FMPy's Python wrappers;
+* the fmu plant's protocol path (:class:`cosim.fmu_plant.FmuPlant` ``write`` / ``advance`` /
+  ``read``, one period): for this co-simulation FMU, and next to it for a model-exchange FMU
+  (the bouncing mass of ``tests/fmus/bounce2``, two states, one event indicator) integrated by
+  CVode over each 1 ms period.
 
 Run: ``python benchmarks/plant_step.py [--steps N] [--terrain 0|1|2|3]``. Ends with
 ``RESULT <name>=<value> <unit>`` lines.
@@ -155,6 +159,41 @@ def fmpy_loop(runner: PlantRunner, steps: int, trials: int) -> tuple[float, floa
     return statistics.median(bare), statistics.median(io)
 
 
+def plant_period(section: dict, inputs: list[str], outputs: list[str], steps: int,
+                 trials: int) -> float:
+    """Median µs per period of FmuPlant.write + advance + read (the master's protocol path)."""
+    import numpy as np
+
+    from cosim.fmu_plant import FmuPlant
+
+    per = []
+    for _ in range(trials):
+        plant = FmuPlant(section)
+        try:
+            plant.configure(inputs, outputs)
+            plant.activate(0.0)
+            u, y = np.zeros(len(inputs)), np.zeros(len(outputs))
+            t0 = time.perf_counter()
+            for k in range(steps):
+                plant.write(u)
+                plant.advance(k * 1e-3, 1e-3)
+                plant.read(y)
+            per.append((time.perf_counter() - t0) / steps * 1e6)
+        finally:
+            plant.close()
+    return statistics.median(per)
+
+
+def me_fmu() -> Path:
+    """The bouncing-mass model-exchange test FMU (built from tests/fmus on first use)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    from support_fmu import build_fmu
+
+    return build_fmu("bounce2")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000, help="steps per trial")
@@ -173,6 +212,12 @@ def main() -> None:
             c_bare = c_io = c_cpu = c_min = None
         ct_step, ct_call = ctypes_loop(runner, args.steps, args.trials)
         fp_bare, fp_io = fmpy_loop(runner, args.steps, args.trials)
+    cs_plant = plant_period({"fmu": str(fmu), "parameters": {"terrain": args.terrain, "path": 1}},
+                            ["u_el"], ["gyro_el", "rel_rate_el", "accel_el", "hull_rate_el"],
+                            args.steps, args.trials)
+    me_steps = max(1, args.steps // 10)
+    me_cvode = plant_period({"fmu": str(me_fmu()), "solver": "cvode"}, ["f"], ["h", "v"],
+                            me_steps, args.trials)
     # the cost inside the FMU: CPU time of the C loop (robust to other load on the machine)
     inside = c_cpu if c_cpu is not None else ct_step - ct_call
     print(f"internal sub-step: {substep * 1e3:g} ms ({int(round(1e-3 / substep))} per step)")
@@ -184,6 +229,9 @@ def main() -> None:
           f"(empty ctypes call {ct_call:.3f} us)")
     print(f"FMPy FMU2Slave.doStep:                     {fp_bare:8.3f} us/step")
     print(f"FMPy setReal + doStep + getReal(4):        {fp_io:8.3f} us/step")
+    print(f"FmuPlant period, this CS FMU:              {cs_plant:8.3f} us/step")
+    print(f"FmuPlant period, ME FMU with CVode:        {me_cvode:8.3f} us/step "
+          f"({me_steps} periods)")
     print(f"real-time factor inside the FMU: {1000.0 / inside:.0f}x")
     print(f"RESULT fmu_step_us={inside:.3f} us")
     if c_bare is not None:
@@ -192,6 +240,8 @@ def main() -> None:
     print(f"RESULT fmpy_dostep_us={fp_bare:.3f} us")
     print(f"RESULT fmpy_io_step_us={fp_io:.3f} us")
     print(f"RESULT fmu_realtime_factor={1000.0 / inside:.0f} x")
+    print(f"RESULT plant_cs_period_us={cs_plant:.3f} us")
+    print(f"RESULT plant_me_cvode_period_us={me_cvode:.3f} us")
 
 
 if __name__ == "__main__":

@@ -354,8 +354,10 @@ class FmuPlant(PlantBase):
         """
         from cosim import fastpath as F
 
-        for _ in range(int(warnings)):
-            self._warn("doStep", None)
+        warnings = int(warnings)
+        if warnings:
+            self._warn("doStep", None)  # keeps the first one's message
+            self.warnings += warnings - 1
         if not code:
             return
         if code == 32:
