@@ -24,7 +24,8 @@ import time
 import numpy as np
 
 from controller import AxisParams, TwoAxisController
-from controller import kernels as K
+from controller.layout import G_IREADY
+from controller.step import step_all
 from controller.supervisor import GainSupervisor
 
 
@@ -62,7 +63,7 @@ def _time_kernel(ctrl: TwoAxisController, meas: np.ndarray) -> np.ndarray:
     for k in range(len(meas)):
         m = meas[k]
         t0 = clock()
-        K.step_all(buf, off, par, m, gs, u, sig)
+        step_all(buf, off, par, m, gs, u, sig)
         out[k] = clock() - t0
     return out / 1e3
 
@@ -239,7 +240,7 @@ def main() -> int:
     t_full = _time_steps(full, meas)
     t_kern = _time_kernel(TwoAxisController(elevation=el, traverse=tr), meas)
     sig = full.signals[0]
-    assert sig[K.G_IREADY] == 1.0, "benchmark setup: identifier should be ready"
+    assert sig[G_IREADY] == 1.0, "benchmark setup: identifier should be ready"
 
     # marginal cost per block, adding blocks one after the other to a PID-only controller
     off = dict(unbalance_enabled=False, tuner_enabled=False, ident_enabled=False,

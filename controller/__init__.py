@@ -10,8 +10,8 @@ See ``docs/controller.md`` for the equations, the readings of the thesis and the
 """
 
 from . import metrics
-from .core import INPUT_NAMES, OPTION_NAMES, MultiAxisController, TwoAxisController
-from .kernels import SIGNAL_NAMES
+from .layout import INPUT_NAMES, SIGNAL_NAMES
+from .multi_axis import OPTION_NAMES, MultiAxisController, TwoAxisController
 from .params import AxisParams
 
 __all__ = [

@@ -10,7 +10,7 @@ import pytest
 
 import controller
 from controller import AxisParams, MultiAxisController, TwoAxisController
-from controller import kernels as K
+from controller.layout import FLAG_IDENT, FLAG_MEASUREMENT, FLAG_TUNER, G_FLAGS, G_KP
 
 
 def _meas(naxes, cmd=0.0, fb=0.0, rel=0.0, acc=9.81, hull=0.0):
@@ -212,7 +212,7 @@ def test_nan_measurement_gives_finite_command_and_flag():
     u = c.step(m)
     assert np.all(np.isfinite(u))
     for i in range(2):
-        assert int(c.signals[i][K.G_FLAGS]) & K.FLAG_MEASUREMENT
+        assert int(c.signals[i][G_FLAGS]) & FLAG_MEASUREMENT
         assert np.all(np.isfinite(c.signals[i]))
     _random_run(c, 50)  # keeps running
     assert np.all(np.isfinite(c.signals[0]))
@@ -224,7 +224,7 @@ def test_exploding_tuner_learning_rate_is_frozen_and_flagged():
     for k in range(300):
         us.append(c.step(_meas(1, fb=0.04 * np.sin(k / 7.0), rel=0.04)))
     flags = int(_sig(c, "health_flags"))
-    assert flags & K.FLAG_TUNER
+    assert flags & FLAG_TUNER
     assert np.all(np.isfinite(us))
     st = c.state["elevation"]
     assert all(np.all(np.isfinite(st[n])) and np.abs(st[n]).max() <= 1e6
@@ -239,7 +239,7 @@ def test_exploding_identifier_momentum_is_frozen_and_flagged():
     for _ in range(2000):
         u = c.step(_meas(1, fb=0.02 * rng.standard_normal(), rel=0.05))
         assert np.isfinite(u[0])
-    assert int(_sig(c, "health_flags")) & K.FLAG_IDENT
+    assert int(_sig(c, "health_flags")) & FLAG_IDENT
     assert np.all(np.isfinite(c.state["elevation"]["i_w"]))
 
 
@@ -251,7 +251,7 @@ def test_set_option_validates_names_and_axes():
         c.set_option("azimuth", "tuner_train", False)
     c.set_option("traverse", "tuner_enabled", False)
     c.step(_meas(2))
-    assert c.signals[1][K.G_KP] == AxisParams.traverse().pid_kp
+    assert c.signals[1][G_KP] == AxisParams.traverse().pid_kp
 
 
 def test_gain_scale_multiplies_the_gains():

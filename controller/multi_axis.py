@@ -1,7 +1,8 @@
-"""Multi-axis controller: state layout, Python step wrapper, options, snapshot/restore.
+"""Multi-axis controller: Python step wrapper, options, snapshot/restore, supervisor hook.
 
-All numerics are in :mod:`controller.kernels`; one compiled call steps every axis. The state
-of all axes is one float64 buffer (so :meth:`MultiAxisController.snapshot` is an array copy);
+All numerics are compiled (:mod:`controller.step` and the block modules); one compiled call
+steps every axis. The state of all axes is one float64 buffer laid out by
+:mod:`controller.layout` (so :meth:`MultiAxisController.snapshot` is an array copy);
 :attr:`MultiAxisController.state` gives named views into it for inspection.
 """
 
@@ -13,10 +14,22 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from . import kernels as K
+from .layout import (
+    FIELD_NAMES,
+    G_SUPN,
+    INPUT_NAMES,
+    S_IREADY,
+    S_KD,
+    S_KI,
+    S_KP,
+    field_offsets,
+    param_row,
+    signal_names_for,
+)
 from .params import AxisParams
+from .step import step_all
 
-INPUT_NAMES = ("command", "feedback", "rel_rate", "accel", "hull_rate")
+__all__ = ["INPUT_NAMES", "OPTION_NAMES", "MultiAxisController", "TwoAxisController"]
 
 #: options that :meth:`MultiAxisController.set_option` accepts mid-run
 OPTION_NAMES = (
@@ -25,37 +38,6 @@ OPTION_NAMES = (
     "supervisor_enabled", "pid_kp", "pid_ki", "pid_kd", "tuner_eta", "tuner_alpha",
     "tuner_threshold", "ident_eta", "friction_eta", "friction_gain", "sign_dydu",
 )
-
-
-def _field_sizes(p: AxisParams) -> list[int]:
-    n, h = p.tuner_inputs, p.tuner_hidden
-    r = p.ident_order
-    fn, fh = p.friction_inputs, p.friction_hidden
-    sizes = {
-        "scalars": K.N_SCALARS,
-        "t_x": n, "t_w1": h * n, "t_b1": h, "t_w2": 3 * h, "t_b2": 3,
-        "t_dw1": h * n, "t_db1": h, "t_dw2": 3 * h, "t_db2": 3, "t_h": h, "t_o": 3, "t_d": 3,
-        "i_u": r + 1, "i_y": r, "i_w": 2 * r + 2, "i_dw": 2 * r + 2,
-        "e_u": r + 1, "e_y": r,
-        "f_x": fn, "f_w1": fh * fn, "f_b1": fh, "f_w2": fh, "f_b2": 1,
-        "f_dw1": fh * fn, "f_db1": fh, "f_dw2": fh, "f_db2": 1, "f_h": fh, "f_o": 1,
-        "f_xp": fn, "f_hp": fh, "f_op": 1,
-        "m_last": len(INPUT_NAMES),
-    }
-    return [sizes[name] for name in K.FIELD_NAMES]
-
-
-def param_row(p: AxisParams, dt: float) -> np.ndarray:
-    """The float64 parameter row the kernel reads (order = ``kernels.PARAM_NAMES``)."""
-    values = dataclasses.asdict(p)
-    values["dt"] = dt
-    return np.array([float(values[name]) for name in K.PARAM_NAMES], dtype=np.float64)
-
-
-def signal_names_for(p: AxisParams) -> tuple[str, ...]:
-    r = p.ident_order
-    return (K.SIGNAL_NAMES + tuple(f"arx_a{i}" for i in range(r + 1))
-            + tuple(f"arx_b{i}" for i in range(1, r + 1)))
 
 
 class MultiAxisController:
@@ -86,14 +68,7 @@ class MultiAxisController:
         self.params: dict[str, AxisParams] = dict(axes)
         naxes = len(self.axis_names)
 
-        sizes = [_field_sizes(self.params[a]) for a in self.axis_names]
-        offsets = np.zeros((naxes, K.N_FIELDS + 1), dtype=np.int64)
-        pos = 0
-        for i, sz in enumerate(sizes):
-            for f, n in enumerate(sz):
-                offsets[i, f] = pos
-                pos += n
-            offsets[i, K.N_FIELDS] = pos
+        offsets, pos = field_offsets([self.params[a] for a in self.axis_names])
         self._offsets = offsets
         self._buf = np.zeros(pos, dtype=np.float64)
         self._params = np.stack([param_row(self.params[a], self.dt) for a in self.axis_names])
@@ -107,7 +82,7 @@ class MultiAxisController:
         self._u = np.zeros(naxes, dtype=np.float64)
         self.state: dict[str, dict[str, np.ndarray]] = {
             a: {name: self._buf[offsets[i, f]:offsets[i, f + 1]]
-                for f, name in enumerate(K.FIELD_NAMES)}
+                for f, name in enumerate(FIELD_NAMES)}
             for i, a in enumerate(self.axis_names)}
         self._init_state()
         self._initial = self._buf.copy()
@@ -131,7 +106,7 @@ class MultiAxisController:
             for name in ("f_w1", "f_b1", "f_w2", "f_b2"):
                 st[name][:] = rng.uniform(-fr, fr, st[name].size)
             sc = st["scalars"]
-            sc[K.S_KP], sc[K.S_KI], sc[K.S_KD] = (p.tuner_kp_min, p.tuner_ki_min, p.tuner_kd_min) \
+            sc[S_KP], sc[S_KI], sc[S_KD] = (p.tuner_kp_min, p.tuner_ki_min, p.tuner_kd_min) \
                 if p.tuner_enabled else (p.pid_kp, p.pid_ki, p.pid_kd)
 
     def _configure_supervisors(self) -> None:
@@ -175,7 +150,7 @@ class MultiAxisController:
             Actuator commands in [pid_u_min, pid_u_max] (never NaN). ``self.signals[i]``
             holds the step's internal signals of axis ``i``.
         """
-        K.step_all(self._buf, self._offsets, self._params, meas, self.gain_scale, self._u,
+        step_all(self._buf, self._offsets, self._params, meas, self.gain_scale, self._u,
                    self._sig)
         self._nstep += 1
         if self._sup_any:
@@ -217,8 +192,8 @@ class MultiAxisController:
         sc = self.state[a]["scalars"]
         r = self.params[a].ident_order
         w = self.state[a]["i_w"]
-        return (float(sc[K.S_KP]), float(sc[K.S_KI]), float(sc[K.S_KD]),
-                w[:r + 1].copy(), w[r + 1:2 * r + 1].copy(), bool(sc[K.S_IREADY] > 0.5))
+        return (float(sc[S_KP]), float(sc[S_KI]), float(sc[S_KD]),
+                w[:r + 1].copy(), w[r + 1:2 * r + 1].copy(), bool(sc[S_IREADY] > 0.5))
 
     def _apply_scale(self, i: int, scale) -> None:
         scale = float(scale)
@@ -228,7 +203,7 @@ class MultiAxisController:
         if scale < 1.0:
             self._sup_count[i] += 1
         self.gain_scale[i] = scale
-        self.signals[i][K.G_SUPN] = self._sup_count[i]
+        self.signals[i][G_SUPN] = self._sup_count[i]
 
     def _cancel_supervisor_checks(self, only_disabled: bool = False) -> None:
         for i, a in enumerate(self.axis_names):
@@ -251,7 +226,7 @@ class MultiAxisController:
         self._params[i] = param_row(p, self.dt)
         if name == "tuner_enabled" and not p.tuner_enabled:
             sc = self.state[a]["scalars"]
-            sc[K.S_KP], sc[K.S_KI], sc[K.S_KD] = p.pid_kp, p.pid_ki, p.pid_kd
+            sc[S_KP], sc[S_KI], sc[S_KD] = p.pid_kp, p.pid_ki, p.pid_kd
         if name == "supervisor_enabled":
             if not p.supervisor_enabled:
                 self.gain_scale[i] = 1.0

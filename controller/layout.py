@@ -1,0 +1,201 @@
+"""Layout of one axis' state, parameters and signals: the index tables the compiled step reads.
+
+The per-axis state lives in one flat float64 buffer (so a snapshot is an array copy). Its
+fields (``FIELD_NAMES``, indices ``F_*``) are contiguous slices whose bounds the controller
+passes per axis as an offset row (:func:`field_offsets`); the scalar field holds the slots
+``S_*``. The parameters of an axis are one float64 row (:func:`param_row`, indices ``P_*``);
+the signals of a step are one float64 row (``G_*``, then the ARX weights).
+
+The compiled step addresses the buffer by index: ``buf[off[F_TX] + i]`` is element ``i`` of
+the tuner's delay line, ``buf[off[F_SC] + S_KP]`` the proportional gain. Why: numba counts
+references to arrays atomically, for every view made and for every array passed into a
+function with branches, and its optimiser removes these counts only within simple code. A
+step of per-block functions over views measured a quarter slower than one function doing the
+same. So the blocks make no views, and they are compiled with :data:`BLOCK_JIT`, which turns
+numba's runtime (the reference counting) off for them: they only index arrays their caller
+owns, never allocate or return one (numba refuses to compile a block that would), so there is
+nothing to count. ``_nrt`` is numba's switch for its runtime but not among its documented
+options; should a numba release drop it, remove it from :data:`BLOCK_JIT` (the results stay
+the same, the step gets slower).
+
+Adding a parameter the compiled step reads: append its name to ``PARAM_NAMES`` and its index
+to the ``P_*`` unpacking (same position). Adding a state field: append to ``FIELD_NAMES``,
+``F_*`` and :func:`field_sizes`. Adding a signal: append to ``SIGNAL_NAMES`` and ``G_*``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .params import AxisParams
+
+__all__ = [
+    "BLOCK_JIT", "FIELD_NAMES", "FLAG_EMULATOR", "FLAG_FRICTION", "FLAG_IDENT", "FLAG_MEASUREMENT",
+    "FLAG_OUTPUT", "FLAG_TUNER", "INPUT_NAMES", "N_FIELDS", "N_FIXED_SIGNALS", "N_PARAMS",
+    "N_SCALARS", "PARAM_NAMES", "SCALAR_NAMES", "SIGNAL_NAMES", "field_offsets", "field_sizes",
+    "param_row", "signal_names_for",
+    # parameter row indices
+    "P_TMAX", "P_SIGN", "P_KP", "P_KI", "P_KD", "P_UMIN", "P_UMAX", "P_UNB_ON", "P_UNB_M",
+    "P_UNB_L", "P_T_ON", "P_T_TRAIN", "P_T_N", "P_T_H", "P_T_ETA", "P_T_ALPHA", "P_KP_MIN",
+    "P_KP_MAX", "P_KI_MIN", "P_KI_MAX", "P_KD_MIN", "P_KD_MAX", "P_T_ELIM", "P_T_LAM",
+    "P_T_THR", "P_I_ON", "P_I_TRAIN", "P_I_R", "P_I_ETA", "P_I_ALPHA", "P_I_VACT",
+    "P_I_YSCALE", "P_I_LAM", "P_I_THR", "P_I_MINTRAIN", "P_E_ON", "P_E_YLIM", "P_F_ON",
+    "P_F_TRAIN", "P_F_N", "P_F_H", "P_F_ETA", "P_F_ALPHA", "P_F_GAIN", "P_F_VACT",
+    "P_F_VSCALE", "P_FF_ON", "P_FF_GAIN", "P_WMAX", "P_GUNIT", "P_DT", "P_F_CLIP", "P_I_FTERM",
+    "P_I_LEAK", "P_T_RANGE",
+    # state fields
+    "F_SC", "F_TX", "F_TW1", "F_TB1", "F_TW2", "F_TB2", "F_TDW1", "F_TDB1", "F_TDW2", "F_TDB2",
+    "F_TH", "F_TO", "F_TD", "F_IU", "F_IY", "F_IW", "F_IDW", "F_EU", "F_EY", "F_FX", "F_FW1",
+    "F_FB1", "F_FW2", "F_FB2", "F_FDW1", "F_FDB1", "F_FDW2", "F_FDB2", "F_FH", "F_FO", "F_FXP",
+    "F_FHP", "F_FOP", "F_MLAST",
+    # scalar slots
+    "S_STEP", "S_E1", "S_E2", "S_UPID", "S_KP", "S_KI", "S_KD", "S_TSUM", "S_TFROZEN", "S_ISUM",
+    "S_IFROZEN", "S_ITRAINED", "S_IREADY", "S_ERUN", "S_EU", "S_EE1", "S_EE2", "S_FFROZEN",
+    "S_FPREV", "S_FLAGS", "S_U", "S_TPREV", "S_RELP",
+    # signal slots
+    "G_U", "G_UPID", "G_UUNB", "G_UFRIC", "G_UFF", "G_ERR", "G_KP", "G_KI", "G_KD", "G_GSCALE",
+    "G_TSUM", "G_TTRAIN", "G_IY", "G_IERR", "G_ISUM", "G_ITRAIN", "G_IREADY", "G_EY", "G_EU",
+    "G_EERR", "G_FEST", "G_FTRAIN", "G_FLAGS", "G_SUPN",
+]
+
+#: numba options of the block functions of the step (see the module docstring)
+BLOCK_JIT = {"cache": True, "_nrt": False}
+
+#: columns of the measurement matrix passed to the step (one row per axis)
+INPUT_NAMES = ("command", "feedback", "rel_rate", "accel", "hull_rate")
+
+# ---- parameter row indices (order = PARAM_NAMES) --------------------------------------------
+PARAM_NAMES = (
+    "torque_max_nm", "sign_dydu", "pid_kp", "pid_ki", "pid_kd", "pid_u_min", "pid_u_max",
+    "unbalance_enabled", "unbalance_mass_kg", "unbalance_cog_m",
+    "tuner_enabled", "tuner_train", "tuner_inputs", "tuner_hidden", "tuner_eta", "tuner_alpha",
+    "tuner_kp_min", "tuner_kp_max", "tuner_ki_min", "tuner_ki_max", "tuner_kd_min",
+    "tuner_kd_max", "tuner_error_limit", "tuner_lambda", "tuner_threshold",
+    "ident_enabled", "ident_train", "ident_order", "ident_eta", "ident_alpha",
+    "ident_activation_speed", "ident_y_scale", "ident_lambda", "ident_ready_threshold",
+    "ident_ready_min_train_s",
+    "emulator_enabled", "emulator_y_limit",
+    "friction_enabled", "friction_train", "friction_inputs", "friction_hidden", "friction_eta",
+    "friction_alpha", "friction_gain", "friction_activation_speed", "friction_speed_scale",
+    "ff_enabled", "ff_gain", "health_weight_max", "pid_gain_unit", "dt",
+    "friction_input_clip",
+    "ident_friction_term", "ident_leakage", "tuner_range_gradient",
+)
+(P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
+ P_UNB_ON, P_UNB_M, P_UNB_L,
+ P_T_ON, P_T_TRAIN, P_T_N, P_T_H, P_T_ETA, P_T_ALPHA,
+ P_KP_MIN, P_KP_MAX, P_KI_MIN, P_KI_MAX, P_KD_MIN, P_KD_MAX, P_T_ELIM, P_T_LAM, P_T_THR,
+ P_I_ON, P_I_TRAIN, P_I_R, P_I_ETA, P_I_ALPHA, P_I_VACT, P_I_YSCALE, P_I_LAM, P_I_THR,
+ P_I_MINTRAIN,
+ P_E_ON, P_E_YLIM,
+ P_F_ON, P_F_TRAIN, P_F_N, P_F_H, P_F_ETA, P_F_ALPHA, P_F_GAIN, P_F_VACT, P_F_VSCALE,
+ P_FF_ON, P_FF_GAIN, P_WMAX, P_GUNIT, P_DT,
+ P_F_CLIP, P_I_FTERM, P_I_LEAK,
+ P_T_RANGE) = range(len(PARAM_NAMES))
+N_PARAMS = len(PARAM_NAMES)
+
+# ---- state fields (offset table columns) ------------------------------------------------------
+FIELD_NAMES = (
+    "scalars",
+    # tuner: delay line, weights (flat, row-major W[i, j] = W[i*ncols + j]), momentum, activations
+    "t_x", "t_w1", "t_b1", "t_w2", "t_b2", "t_dw1", "t_db1", "t_dw2", "t_db2", "t_h", "t_o",
+    "t_d",
+    # identifier: input history u(k-1)..u(k-1-r), output history y(k-1)..y(k-r), weights
+    "i_u", "i_y", "i_w", "i_dw",
+    # emulator histories
+    "e_u", "e_y",
+    # friction network: delay line, weights, momentum, activations of k and of k-1
+    "f_x", "f_w1", "f_b1", "f_w2", "f_b2", "f_dw1", "f_db1", "f_dw2", "f_db2", "f_h", "f_o",
+    "f_xp", "f_hp", "f_op",
+    # last finite measurement
+    "m_last",
+)
+(F_SC, F_TX, F_TW1, F_TB1, F_TW2, F_TB2, F_TDW1, F_TDB1, F_TDW2, F_TDB2, F_TH, F_TO, F_TD,
+ F_IU, F_IY, F_IW, F_IDW, F_EU, F_EY,
+ F_FX, F_FW1, F_FB1, F_FW2, F_FB2, F_FDW1, F_FDB1, F_FDW2, F_FDB2, F_FH, F_FO, F_FXP, F_FHP,
+ F_FOP, F_MLAST) = range(len(FIELD_NAMES))
+N_FIELDS = len(FIELD_NAMES)
+
+# ---- scalar slots inside the "scalars" field ---------------------------------------------------
+SCALAR_NAMES = (
+    "step", "e1", "e2", "u_pid", "kp", "ki", "kd", "tuner_sum", "tuner_frozen", "ident_sum",
+    "ident_frozen", "ident_trained_steps", "ident_ready", "emu_running", "emu_u", "emu_e1",
+    "emu_e2", "friction_frozen", "friction_have_prev", "health_flags", "u", "tuner_have_prev",
+    "rel_prev",
+)
+(S_STEP, S_E1, S_E2, S_UPID, S_KP, S_KI, S_KD, S_TSUM, S_TFROZEN, S_ISUM, S_IFROZEN,
+ S_ITRAINED, S_IREADY, S_ERUN, S_EU, S_EE1, S_EE2, S_FFROZEN, S_FPREV, S_FLAGS, S_U,
+ S_TPREV, S_RELP) = range(len(SCALAR_NAMES))
+N_SCALARS = len(SCALAR_NAMES)
+
+# ---- health flag bits (latched until reset) --------------------------------------------------
+FLAG_MEASUREMENT = 1  # a non-finite measurement was replaced by the last finite one
+FLAG_TUNER = 2  # tuner diverged (non-finite or huge weights/gains): frozen at last good state
+FLAG_IDENT = 4  # identifier diverged: frozen at last good weights
+FLAG_EMULATOR = 8  # emulator left its range: re-synchronised to the real loop
+FLAG_FRICTION = 16  # friction network diverged: frozen, compensation kept at last good weights
+FLAG_OUTPUT = 32  # the command was non-finite and replaced by 0
+
+# ---- signal slots (fixed part; the ARX coefficients follow) -----------------------------------
+SIGNAL_NAMES = (
+    "u", "u_pid", "u_unbalance", "u_friction", "u_ff", "error", "kp", "ki", "kd", "gain_scale",
+    "tuner_sum", "tuner_training", "ident_y", "ident_error", "ident_sum", "ident_training",
+    "ident_ready", "emulator_y", "u_emulator", "emulator_error", "friction_estimate",
+    "friction_training", "health_flags", "supervisor_interventions",
+)
+(G_U, G_UPID, G_UUNB, G_UFRIC, G_UFF, G_ERR, G_KP, G_KI, G_KD, G_GSCALE, G_TSUM, G_TTRAIN,
+ G_IY, G_IERR, G_ISUM, G_ITRAIN, G_IREADY, G_EY, G_EU, G_EERR, G_FEST, G_FTRAIN, G_FLAGS,
+ G_SUPN) = range(len(SIGNAL_NAMES))
+N_FIXED_SIGNALS = len(SIGNAL_NAMES)
+
+
+def field_sizes(p: AxisParams) -> list[int]:
+    """Number of float64 slots of each state field of an axis, in ``FIELD_NAMES`` order."""
+    n, h = p.tuner_inputs, p.tuner_hidden
+    r = p.ident_order
+    fn, fh = p.friction_inputs, p.friction_hidden
+    sizes = {
+        "scalars": N_SCALARS,
+        "t_x": n, "t_w1": h * n, "t_b1": h, "t_w2": 3 * h, "t_b2": 3,
+        "t_dw1": h * n, "t_db1": h, "t_dw2": 3 * h, "t_db2": 3, "t_h": h, "t_o": 3, "t_d": 3,
+        # ARX weights a_0..a_r, b_1..b_r and the friction offset weight
+        "i_u": r + 1, "i_y": r, "i_w": 2 * r + 2, "i_dw": 2 * r + 2,
+        "e_u": r + 1, "e_y": r,
+        "f_x": fn, "f_w1": fh * fn, "f_b1": fh, "f_w2": fh, "f_b2": 1,
+        "f_dw1": fh * fn, "f_db1": fh, "f_dw2": fh, "f_db2": 1, "f_h": fh, "f_o": 1,
+        "f_xp": fn, "f_hp": fh, "f_op": 1,
+        "m_last": len(INPUT_NAMES),
+    }
+    return [sizes[name] for name in FIELD_NAMES]
+
+
+def field_offsets(axes: list[AxisParams]) -> tuple[np.ndarray, int]:
+    """Offset rows of the axes' fields in one buffer, and the buffer's length.
+
+    Row ``i`` has ``N_FIELDS + 1`` entries: field ``f`` of axis ``i`` is
+    ``buf[row[f]:row[f + 1]]``; the axes follow each other.
+    """
+    offsets = np.zeros((len(axes), N_FIELDS + 1), dtype=np.int64)
+    pos = 0
+    for i, p in enumerate(axes):
+        for f, n in enumerate(field_sizes(p)):
+            offsets[i, f] = pos
+            pos += n
+        offsets[i, N_FIELDS] = pos
+    return offsets, pos
+
+
+def param_row(p: AxisParams, dt: float) -> np.ndarray:
+    """The float64 parameter row the compiled step reads (order = ``PARAM_NAMES``)."""
+    values = dataclasses.asdict(p)
+    values["dt"] = dt
+    return np.array([float(values[name]) for name in PARAM_NAMES], dtype=np.float64)
+
+
+def signal_names_for(p: AxisParams) -> tuple[str, ...]:
+    """Names of an axis' signal row: ``SIGNAL_NAMES``, then the ARX weights of its order."""
+    r = p.ident_order
+    return (SIGNAL_NAMES + tuple(f"arx_a{i}" for i in range(r + 1))
+            + tuple(f"arx_b{i}" for i in range(1, r + 1)))

@@ -1,0 +1,152 @@
+"""The low-level stabilization controller (thesis section 3.1, Figure 3.3), compiled blocks.
+
+Measurement guard, unbalance compensation, disturbance feed-forward and the incremental PID,
+plus the delay-line and clamp helpers the other blocks share. Each block reads the parameter
+row ``p`` (indices ``P_*`` of :mod:`controller.layout`), updates the axis' part of the state
+buffer ``buf`` in place (addressed by index through the axis' offset row ``off``) and returns
+what the later blocks need, with the latched health flags passed through;
+:mod:`controller.step` calls them in order.
+
+Deviations from the thesis (details: docs/controller.md, readings 13 to 15):
+
+- PID state clamped to the room the other contributions leave (conditional integration: no
+  windup); gains applied as ``K * gain_scale * pid_gain_unit``.
+- Health guards: non-finite measurements replaced by the last finite value; a non-finite PID
+  state or command becomes 0.
+- Feed-forward (thesis 2.2 describes it only qualitatively): ``u_ff = -ff_gain * hull_rate``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .layout import (
+    BLOCK_JIT,
+    F_MLAST,
+    F_SC,
+    FLAG_MEASUREMENT,
+    FLAG_OUTPUT,
+    P_FF_GAIN,
+    P_FF_ON,
+    P_GUNIT,
+    P_TMAX,
+    P_UMAX,
+    P_UMIN,
+    P_UNB_L,
+    P_UNB_M,
+    P_UNB_ON,
+    S_E1,
+    S_E2,
+    S_KD,
+    S_KI,
+    S_KP,
+    S_UPID,
+)
+
+__all__ = [
+    "applied_gains", "clip", "feedforward_command", "guard_measurements", "pid_command",
+    "pid_increment", "shift_in", "unbalance_command",
+]
+
+
+@njit(cache=True)
+def clip(x, lo, hi):
+    """Clamp ``x`` into ``[lo, hi]``."""
+    return lo if x < lo else (hi if x > hi else x)
+
+
+@njit(cache=True)
+def shift_in(buf, hist, n, value):
+    """Push ``value`` into the delay line of ``n`` slots at ``buf[hist:]`` (``buf[hist]`` =
+    newest)."""
+    for i in range(n - 1, 0, -1):
+        buf[hist + i] = buf[hist + i - 1]
+    buf[hist] = value
+
+
+@njit(cache=True)
+def pid_increment(kp, ki, kd, e, e1, e2):
+    """Increment of the incremental PID, eq. 3.1 (also eq. 3.17, eq. 3.35): ``u(k) - u(k-1)``."""
+    return kp * (e - e1) + ki * e + kd * (e - 2.0 * e1 + e2)
+
+
+@njit(**BLOCK_JIT)
+def guard_measurements(buf, off, meas, flags):
+    """The step's inputs ``(cmd, fb, rel, acc, hull, flags)``: a non-finite measurement is
+    replaced by the last finite one (kept in the ``m_last`` field) and flagged."""
+    mlast = off[F_MLAST]
+    cmd = meas[0]
+    fb = meas[1]
+    rel = meas[2]
+    acc = meas[3]
+    hull = meas[4]
+    if not (math.isfinite(cmd) and math.isfinite(fb) and math.isfinite(rel)
+            and math.isfinite(acc) and math.isfinite(hull)):
+        flags |= FLAG_MEASUREMENT
+        cmd = cmd if math.isfinite(cmd) else buf[mlast]
+        fb = fb if math.isfinite(fb) else buf[mlast + 1]
+        rel = rel if math.isfinite(rel) else buf[mlast + 2]
+        acc = acc if math.isfinite(acc) else buf[mlast + 3]
+        hull = hull if math.isfinite(hull) else buf[mlast + 4]
+    buf[mlast] = cmd
+    buf[mlast + 1] = fb
+    buf[mlast + 2] = rel
+    buf[mlast + 3] = acc
+    buf[mlast + 4] = hull
+    return cmd, fb, rel, acc, hull, flags
+
+
+@njit(**BLOCK_JIT)
+def unbalance_command(p, acc):
+    """Unbalance compensation ``T_u = a_m l m`` (eq. 3.2) in command units (0 when off).
+
+    The plant's unbalance torque is ``-m l a``; this cancels it.
+    """
+    if p[P_UNB_ON] > 0.5:
+        return acc * p[P_UNB_L] * p[P_UNB_M] / p[P_TMAX]
+    return 0.0
+
+
+@njit(**BLOCK_JIT)
+def feedforward_command(p, hull):
+    """Disturbance feed-forward ``-ff_gain * hull_rate`` (0 when off)."""
+    if p[P_FF_ON] > 0.5:
+        return -p[P_FF_GAIN] * hull
+    return 0.0
+
+
+@njit(**BLOCK_JIT)
+def applied_gains(buf, off, p, gscale):
+    """The gains the PID applies, ``K * gain_scale * pid_gain_unit`` (Kp, Ki, Kd)."""
+    sc = off[F_SC]
+    gunit = gscale * p[P_GUNIT]
+    return buf[sc + S_KP] * gunit, buf[sc + S_KI] * gunit, buf[sc + S_KD] * gunit
+
+
+@njit(**BLOCK_JIT)
+def pid_command(buf, off, p, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flags):
+    """The PID of eq. 3.1 and the total command; returns ``(u_pid, u, flags)``.
+
+    The PID state is clamped to ``[u_min - u_add, u_max - u_add]``, ``u_add`` the clipped sum
+    of the other contributions, so that the total stays in range and nothing winds up. A
+    non-finite PID state or command becomes 0 (flagged). Shifts the error history.
+    """
+    sc = off[F_SC]
+    umin = p[P_UMIN]
+    umax = p[P_UMAX]
+    u_add = clip(u_unb + u_ff + u_fric, umin, umax)
+    u_pid = clip(buf[sc + S_UPID] + pid_increment(kpa, kia, kda, e, e1, e2), umin - u_add,
+                 umax - u_add)
+    if not math.isfinite(u_pid):
+        u_pid = 0.0
+        flags |= FLAG_OUTPUT
+    u = clip(u_pid + u_add, umin, umax)
+    if not math.isfinite(u):
+        u = 0.0
+        flags |= FLAG_OUTPUT
+    buf[sc + S_UPID] = u_pid
+    buf[sc + S_E2] = e1
+    buf[sc + S_E1] = e
+    return u_pid, u, flags
