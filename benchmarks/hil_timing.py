@@ -13,6 +13,10 @@ quote the figures.
 Before the run a bare pacing loop (same real-time settings, nothing else) runs for
 ``--baseline-s`` seconds: its figures are what the machine itself allows at that moment (a VM
 whose host is busy stalls every process for milliseconds, whatever its priority).
+
+After the run, the live page's cost (docs/live.md): the same scenario for ``--live-s`` seconds
+without the page, then with ``--live`` and a page connected from another process, and both
+jitter figures (``--live-s 0`` skips it).
 """
 
 from __future__ import annotations
@@ -45,6 +49,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--baseline-s", type=float, default=30.0,
                     help="first time a bare pacing loop (same real-time settings, no controller, "
                          "no board) for this long: what the machine itself does (0 = skip)")
+    ap.add_argument("--live-s", type=float, default=60.0,
+                    help="then this long without and with the live page connected (0 = skip)")
     args = ap.parse_args(argv)
 
     from cosim import config as C
@@ -104,9 +110,32 @@ def main(argv: list[str] | None = None) -> int:
     print(f"RESULT compute_max_us={t['compute_max_us']:.1f} us")
     print(f"RESULT worst_overrun_streak={t['worst_overrun_streak']} count")
     print(f"RESULT overruns={t['overruns']} count")
+    if args.live_s > 0:
+        live_page_cost(C.load(CONFIG, sets, args.live_s), run_dir.with_name(run_dir.name + "-live"))
     if tmp is not None:
         tmp.cleanup()
     return 0 if s["status"] == "completed" else 1
+
+
+def live_page_cost(cfg, out: Path) -> None:
+    """The bench run without the live page and with a page connected, one after the other."""
+    from cosim import scenario
+    from cosim.live.probe import run_with_page
+
+    o = scenario.run(cfg, out / "without", progress=False, plots=False)
+    t0 = o.summary["plant"]["hil"]["timing"]
+    o, counts = run_with_page(cfg, out / "with_page")
+    t1 = o.summary["plant"]["hil"]["timing"]
+    d = t1["period_jitter_p99_us"] - t0["period_jitter_p99_us"]
+    print(f"live page, {cfg.simulation.stop_time_s:g} s each: jitter p99 without "
+          f"{t0['period_jitter_p99_us']:.1f} us, with a page connected "
+          f"{t1['period_jitter_p99_us']:.1f} us (the page received "
+          f"{(counts or {}).get('data_rows', 0)} rows)")
+    print(f"RESULT live_jitter_p99_without_us={t0['period_jitter_p99_us']:.1f} us")
+    print(f"RESULT live_jitter_p99_with_page_us={t1['period_jitter_p99_us']:.1f} us")
+    print(f"RESULT live_jitter_p99_delta_us={d:.1f} us")
+    print(f"RESULT live_overruns_without={t0['overruns']} count")
+    print(f"RESULT live_overruns_with_page={t1['overruns']} count")
 
 
 def baseline(args) -> dict:

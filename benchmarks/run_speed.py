@@ -12,6 +12,9 @@ the elevation example) for a fixed simulated time and prints:
    recording's marginal cost (sample copy and flushes) is measured apart;
 3. the FMU alone: the master with a null controller, next to ``fmpy.simulate_fmu`` stepping the
    same FMU with the same step, so the master's overhead is a ratio measured in one run.
+4. the live page's cost (docs/live.md): the same run with ``--live`` and a page connected from
+   another process (:func:`cosim.live.probe.run_with_page`), next to the run without it,
+   interleaved; ``--live-repeat 0`` skips it.
 
 Each measurement is repeated (``--repeat``, default 2) and the fastest kept: the machine is
 shared, and interference only ever adds time. Usage: ``python benchmarks/run_speed.py
@@ -106,6 +109,8 @@ def main() -> None:
                     help="repeat each measurement, keep the fastest (shared machine)")
     ap.add_argument("--fmpy-time", type=float, default=30.0,
                     help="simulated seconds for fmpy.simulate_fmu (slower; per-step figures)")
+    ap.add_argument("--live-repeat", type=int, default=None,
+                    help="pairs of runs with and without the live page (default --repeat)")
     args = ap.parse_args()
 
     from cosim import config as C
@@ -220,6 +225,32 @@ def main() -> None:
     print(f"RESULT master_fmu_only_us={master_fmu_us:.2f} us")
     print(f"RESULT simulate_fmu_us={fmpy_us:.2f} us")
     print(f"RESULT master_over_simulate_fmu={master_fmu_us / fmpy_us:.3f} ratio")
+    live_pairs = args.repeat if args.live_repeat is None else args.live_repeat
+    if live_pairs > 0:
+        live_page_cost(cfg, tmp, live_pairs)
+
+
+def live_page_cost(cfg, tmp: Path, pairs: int) -> None:
+    """The run without the live page and with it and a reading page connected, interleaved
+    (best of ``pairs`` each): the real-time factors and their ratio."""
+    from cosim import scenario
+    from cosim.live.probe import run_with_page
+
+    best: dict[str, float] = {}
+    rows = 0
+    for i in range(pairs):
+        o = scenario.run(cfg, tmp / f"nolive{i}", progress=False)
+        best["none"] = min(best.get("none", 1e9), o.summary["timing"]["wall_s"])
+        o, counts = run_with_page(cfg, tmp / f"live{i}")
+        best["page"] = min(best.get("page", 1e9), o.summary["timing"]["wall_s"])
+        rows = max(rows, (counts or {}).get("data_rows", 0))
+    sim = cfg.simulation.stop_time_s
+    rtf_none, rtf_page = sim / best["none"], sim / best["page"]
+    print(f"live page (best of {pairs}): RTF without {rtf_none:6.1f}, with a page connected "
+          f"{rtf_page:6.1f} (ratio {rtf_page / rtf_none:.3f}; the page received {rows} rows)")
+    print(f"RESULT live_rtf_without={rtf_none:.1f} x")
+    print(f"RESULT live_rtf_with_page={rtf_page:.1f} x")
+    print(f"RESULT live_rtf_ratio={rtf_page / rtf_none:.3f} ratio")
 
 
 if __name__ == "__main__":

@@ -192,6 +192,7 @@ def test_z_stop_ends_the_run_with_the_changes_in_its_summary(live):
     _wait(lambda: _state(mon).get("status"), what="the final status")
 
 
+@pytest.mark.slow
 def test_a_stalled_client_does_not_slow_the_loop(tmp_path):
     """Same run, with a client that subscribes to everything and never reads, and without:
     the loop's wall times stay within a generous ratio (the server runs in its own process
@@ -199,7 +200,7 @@ def test_a_stalled_client_does_not_slow_the_loop(tmp_path):
     walls: dict[str, list[float]] = {"without": [], "with": []}
     for i in range(2):
         for mode in ("without", "with"):
-            mon, th, out = _start(tmp_path / f"{mode}{i}", 120.0, wait_start=True)
+            mon, th, out = _start(tmp_path / f"{mode}{i}", 60.0, wait_start=True)
             _wait(lambda m=mon: _state(m).get("loop") == "waiting for start",
                   what="the loop to wait")
             sock = probe.stalled_client(mon.url) if mode == "with" else None

@@ -19,7 +19,7 @@ import sys
 import time
 from urllib.parse import parse_qs, urlsplit
 
-__all__ = ["connect", "send_text", "read_message", "stalled_client", "main"]
+__all__ = ["connect", "send_text", "read_message", "stalled_client", "run_with_page", "main"]
 
 
 def connect(url: str, origin: str | None = None, token: str | None = None,
@@ -114,6 +114,63 @@ def stalled_client(url: str, timeout: float = 30.0) -> socket.socket:
     s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # fill up soon
     _subscribe_all(s, bytearray(rest), timeout)
     return s
+
+
+def _api(mon, path: str, msg: dict | None = None) -> dict:
+    import urllib.request
+
+    url = f"http://127.0.0.1:{mon.port}{path}"
+    if msg is None:
+        req = urllib.request.Request(f"{url}?token={mon.token}")
+    else:
+        req = urllib.request.Request(url, data=json.dumps({**msg, "token": mon.token}).encode(),
+                                     headers={"X-Cosim-Token": mon.token}, method="POST")
+    with urllib.request.urlopen(req, timeout=30) as r:
+        return json.loads(r.read())
+
+
+def run_with_page(sc, run_dir, *, page: bool = True, stream=None):
+    """Run a scenario with the live page and, if ``page``, a reading client connected from
+    another process before the first period (benchmarks: the same run with and without).
+
+    Returns the :class:`cosim.scenario.RunOutcome` and the client's counts (or None).
+    """
+    import subprocess
+    import threading
+
+    from cosim import scenario
+    from cosim.live.monitor import LiveMonitor
+
+    mon = LiveMonitor(sc, wait_start=True, stream=stream if stream is not None else
+                      open(os.devnull, "w"))  # noqa: SIM115 - closed with the process
+    out: dict = {}
+
+    def run():
+        out["outcome"] = scenario.run(sc, run_dir, progress=False, plots=False, monitor=mon)
+
+    th = threading.Thread(target=run, name="run")
+    th.start()
+    client = None
+    try:
+        while _api(mon, "/api/state").get("loop") != "waiting for start":
+            time.sleep(0.05)
+        if page:
+            client = subprocess.Popen([sys.executable, "-m", "cosim.live.probe", mon.url,
+                                       "--seconds", "1e6"], stdout=subprocess.PIPE, text=True)
+            while _api(mon, "/api/state").get("clients", 0) < 1:
+                time.sleep(0.05)
+        _api(mon, "/api/change", {"type": "start"})
+        th.join()
+    finally:
+        if th.is_alive():
+            _api(mon, "/api/change", {"type": "stop"})
+            th.join()
+        mon.close(0.5)
+    counts = None
+    if client is not None:
+        text, _ = client.communicate(timeout=30)
+        counts = json.loads(text.strip().splitlines()[-1]) if text.strip() else {}
+    return out["outcome"], counts
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import asyncio
 import collections
+import importlib
 import json
 import re
 import socket
@@ -50,7 +51,7 @@ STATE_EVERY = 5  # ticks between two state messages
 BODE_S = 3.0
 MAX_ROWS = 400  # rows per data message (thinned beyond)
 MAX_ROWS_RESET = 2000
-SEND_BUFFER = 256 * 1024  # bytes the kernel may hold for one page
+SEND_BUFFER = 64 * 1024  # bytes the kernel may hold for one page
 LOOPBACK = ("127.0.0.1", "localhost", "[::1]")
 CSP = ("default-src 'none'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
        "img-src 'self' data:; connect-src 'self'; font-src 'self' data:; "
@@ -245,6 +246,7 @@ class LiveServer:
         self._bode_final = False
         self._ticks = 0
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="bode")
+        self._pool.submit(importlib.import_module, "cosim.analysis.linear")  # python-control
         args = {"server": self}
         self.app = tornado.web.Application([
             (r"/", _Index, args), (r"/static/(.*)", _Static, args),
