@@ -1,0 +1,72 @@
+"""The live page on a bench (the virtual board): held start, period statistics, safe stop."""
+
+from __future__ import annotations
+
+import io
+import json
+import threading
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from cosim import config, scenario
+from cosim.live.monitor import LiveMonitor
+
+ROOT = Path(__file__).resolve().parents[1]
+SETS = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
+        "hil.realtime.sched_fifo_priority=0", "hil.virtual.sched_fifo_priority=0"]
+
+
+def _call(mon: LiveMonitor, path: str, msg: dict | None = None) -> dict:
+    url = f"http://127.0.0.1:{mon.port}{path}"
+    data = None if msg is None else json.dumps({**msg, "token": mon.token}).encode()
+    req = urllib.request.Request(url if msg else f"{url}?token={mon.token}", data=data,
+                                 headers={"X-Cosim-Token": mon.token},
+                                 method="POST" if msg else "GET")
+    with urllib.request.urlopen(req, timeout=10) as r:
+        return json.loads(r.read())
+
+
+def _wait(pred, what: str, timeout: float = 120.0):
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        v = pred()
+        if v:
+            return v
+        time.sleep(0.1)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+@pytest.mark.slow
+def test_bench_page_holds_the_start_and_stops_safely(tmp_path):
+    sc = config.load(ROOT / "examples" / "bench_traverse_sinus30.toml", SETS, 120.0)
+    mon = LiveMonitor(sc, wait_start=True, stream=io.StringIO())
+    out: dict = {}
+    th = threading.Thread(target=lambda: out.setdefault(
+        "o", scenario.run(sc, tmp_path / "run", progress=False, monitor=mon)), daemon=True)
+    th.start()
+    try:
+        st = _wait(lambda: (s := _call(mon, "/api/state"))["loop"] == "waiting for start" and s,
+                   "the held start")
+        assert st["safety"] == "outputs safe (loop not started)"
+        assert _call(mon, "/api/meta")["bench"]
+        _call(mon, "/api/change", {"type": "start"})
+        st = _wait(lambda: (s := _call(mon, "/api/state"))["t"] > 2.0 and s, "two seconds")
+        assert st["safety"].startswith("armed")
+        b = st["bench"]
+        assert b["periods"] > 1000 and b["jitter_p99_us"] is not None
+        assert b["periods"] == pytest.approx(st["t"] * 1000, rel=0.2)  # every period counted
+        _call(mon, "/api/change", {"type": "command", "axis": "traverse", "value": 5.0})
+        _wait(lambda: _call(mon, "/api/state")["events"], "the command")
+        _call(mon, "/api/change", {"type": "stop"})
+        th.join(60)
+        st = _wait(lambda: (s := _call(mon, "/api/state")).get("status") and s, "the end")
+        assert st["safety"] == "outputs safe (run ended)"
+    finally:
+        mon.close(0)
+    s = out["o"].summary
+    assert s["status"] == "interrupted" and s["interrupted_by"] == "safe stop from the live page"
+    assert s["simulated_s"] < 120.0
+    assert [e["target"] for e in s["events"] if e["origin"] == "live"] == ["traverse"]
