@@ -11,7 +11,9 @@ Three ways in, from the floor up:
 * the fmu plant's protocol path (:class:`cosim.fmu_plant.FmuPlant` ``write`` / ``advance`` /
   ``read``, one period): for this co-simulation FMU, and next to it for a model-exchange FMU
   (the bouncing mass of ``tests/fmus/bounce2``, two states, one event indicator) integrated by
-  CVode over each 1 ms period.
+  CVode over each 1 ms period;
+* the same co-simulation period with the FMU in a child process (``[plant] isolate = true``,
+  :mod:`cosim.isolation`): one shared-memory round trip per period on top.
 
 Run: ``python benchmarks/plant_step.py [--steps N] [--terrain 0|1|2|3]``. Ends with
 ``RESULT <name>=<value> <unit>`` lines.
@@ -184,6 +186,45 @@ def plant_period(section: dict, inputs: list[str], outputs: list[str], steps: in
     return statistics.median(per)
 
 
+def isolated_period(section: dict, inputs: list[str], outputs: list[str], steps: int,
+                    trials: int) -> tuple[float, float, float, dict]:
+    """The fmu plant's period (write + advance + read) in this process and in a child process
+    (:mod:`cosim.isolation`), trials interleaved so both see the same load: median µs per
+    period in-process and isolated, the isolated periods' median (without the preemptions of
+    a loaded machine), and how the last isolated trial's waits ended (spinning or asleep)."""
+    import numpy as np
+
+    from cosim.fmu_plant import FmuPlant
+    from cosim.isolation import IsolatedPlant
+
+    per: dict[bool, list[float]] = {False: [], True: []}
+    p50, waits = [], {}
+    for _ in range(trials):
+        for isolated in (False, True):
+            plant = IsolatedPlant("fmu", section, label="FMU") if isolated else \
+                FmuPlant(section)
+            try:
+                plant.configure(inputs, outputs)
+                plant.activate(0.0)
+                u, y, d = np.zeros(len(inputs)), np.zeros(len(outputs)), np.zeros(steps)
+                clock = time.perf_counter
+                t0 = clock()
+                for k in range(steps):
+                    a = clock()
+                    plant.write(u)
+                    plant.advance(k * 1e-3, 1e-3)
+                    plant.read(y)
+                    d[k] = clock() - a
+                per[isolated].append((clock() - t0) / steps * 1e6)
+            finally:
+                plant.close()
+            if isolated:
+                p50.append(float(np.median(d)) * 1e6)
+                waits = plant.summary()["isolation"].get("waits", {})
+    return (statistics.median(per[False]), statistics.median(per[True]), statistics.median(p50),
+            waits)
+
+
 def me_fmu() -> Path:
     """The bouncing-mass model-exchange test FMU (built from tests/fmus on first use)."""
     import sys
@@ -215,6 +256,9 @@ def main() -> None:
     cs_plant = plant_period({"fmu": str(fmu), "parameters": {"terrain": args.terrain, "path": 1}},
                             ["u_el"], ["gyro_el", "rel_rate_el", "accel_el", "hull_rate_el"],
                             args.steps, args.trials)
+    iso_in, iso_out, iso_p50, waits = isolated_period(
+        {"fmu": str(fmu), "parameters": {"terrain": args.terrain, "path": 1}}, ["u_el"],
+        ["gyro_el", "rel_rate_el", "accel_el", "hull_rate_el"], args.steps, args.trials)
     me_steps = max(1, args.steps // 10)
     me_cvode = plant_period({"fmu": str(me_fmu()), "solver": "cvode"}, ["f"], ["h", "v"],
                             me_steps, args.trials)
@@ -230,6 +274,10 @@ def main() -> None:
     print(f"FMPy FMU2Slave.doStep:                     {fp_bare:8.3f} us/step")
     print(f"FMPy setReal + doStep + getReal(4):        {fp_io:8.3f} us/step")
     print(f"FmuPlant period, this CS FMU:              {cs_plant:8.3f} us/step")
+    print(f"FmuPlant period, same, isolated process:   {iso_out:8.3f} us/step "
+          f"(median period {iso_p50:.3f}; in-process {iso_in:.3f} in the same trials)")
+    print(f"  isolated waits ended spinning / asleep: parent {waits.get('parent')}, "
+          f"child {waits.get('child')}")
     print(f"FmuPlant period, ME FMU with CVode:        {me_cvode:8.3f} us/step "
           f"({me_steps} periods)")
     print(f"real-time factor inside the FMU: {1000.0 / inside:.0f}x")
@@ -242,6 +290,9 @@ def main() -> None:
     print(f"RESULT fmu_realtime_factor={1000.0 / inside:.0f} x")
     print(f"RESULT plant_cs_period_us={cs_plant:.3f} us")
     print(f"RESULT plant_me_cvode_period_us={me_cvode:.3f} us")
+    print(f"RESULT isolated_step_us={iso_out:.3f} us")
+    print(f"RESULT isolated_step_p50_us={iso_p50:.3f} us")
+    print(f"RESULT isolated_overhead_us={iso_out - iso_in:.3f} us")
 
 
 if __name__ == "__main__":
