@@ -13,7 +13,10 @@ Three ways in, from the floor up:
   (the bouncing mass of ``tests/fmus/bounce2``, two states, one event indicator) integrated by
   CVode over each 1 ms period;
 * the same co-simulation period with the FMU in a child process (``[plant] isolate = true``,
-  :mod:`cosim.isolation`): one shared-memory round trip per period on top.
+  :mod:`cosim.isolation`): one shared-memory round trip per period on top;
+* a system of two FMUs with one connection (:class:`cosim.fmu_system.FmuSystem`: the gain FMU
+  of ``tests/fmus/sysgain2`` feeding this FMU's ``u_el``), the same period: ``system_step_us``
+  next to ``plant_cs_period_us``.
 
 Run: ``python benchmarks/plant_step.py [--steps N] [--terrain 0|1|2|3]``. Ends with
 ``RESULT <name>=<value> <unit>`` lines.
@@ -235,6 +238,39 @@ def me_fmu() -> Path:
     return build_fmu("bounce2")
 
 
+def gain_fmu() -> Path:
+    """The gain test FMU of the system figure (built from tests/fmus on first use)."""
+    me_fmu()  # puts tests/ on the path
+    from support_fmu import build_fmu
+
+    return build_fmu("sysgain2")
+
+
+def system_period(section: dict, inputs: list[str], outputs: list[str], steps: int,
+                  trials: int) -> tuple[float, bool]:
+    """Median µs per period of FmuSystem.write + advance + read, and whether it was compiled."""
+    import numpy as np
+
+    from cosim.fmu_system import FmuSystem
+
+    per = []
+    for _ in range(trials):
+        plant = FmuSystem.from_section(section)
+        try:
+            plant.configure(inputs, outputs)
+            plant.activate(0.0)
+            u, y = np.zeros(len(inputs)), np.zeros(len(outputs))
+            t0 = time.perf_counter()
+            for k in range(steps):
+                plant.write(u)
+                plant.advance(k * 1e-3, 1e-3)
+                plant.read(y)
+            per.append((time.perf_counter() - t0) / steps * 1e6)
+        finally:
+            plant.close()
+    return statistics.median(per), plant.compiled
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000, help="steps per trial")
@@ -262,6 +298,14 @@ def main() -> None:
     me_steps = max(1, args.steps // 10)
     me_cvode = plant_period({"fmu": str(me_fmu()), "solver": "cvode"}, ["f"], ["h", "v"],
                             me_steps, args.trials)
+    # a system: a gain FMU (tests/fmus/sysgain2) feeding this FMU's u_el, one connection
+    system = {"fmus": [{"name": "drive", "fmu": str(gain_fmu())},
+                       {"name": "plant", "fmu": str(fmu),
+                        "parameters": {"terrain": args.terrain, "path": 1}}],
+              "connections": [{"from": "drive.y", "to": "plant.u_el", "convert_units": False}]}
+    sys_step, sys_compiled = system_period(
+        system, ["drive.u"], ["plant." + n for n in ("gyro_el", "rel_rate_el", "accel_el",
+                                                     "hull_rate_el")], args.steps, args.trials)
     # the cost inside the FMU: CPU time of the C loop (robust to other load on the machine)
     inside = c_cpu if c_cpu is not None else ct_step - ct_call
     print(f"internal sub-step: {substep * 1e3:g} ms ({int(round(1e-3 / substep))} per step)")
@@ -280,6 +324,8 @@ def main() -> None:
           f"child {waits.get('child')}")
     print(f"FmuPlant period, ME FMU with CVode:        {me_cvode:8.3f} us/step "
           f"({me_steps} periods)")
+    print(f"FmuSystem period, gain FMU -> this FMU:    {sys_step:8.3f} us/step "
+          f"({'compiled' if sys_compiled else 'plans'})")
     print(f"real-time factor inside the FMU: {1000.0 / inside:.0f}x")
     print(f"RESULT fmu_step_us={inside:.3f} us")
     if c_bare is not None:
@@ -290,6 +336,7 @@ def main() -> None:
     print(f"RESULT fmu_realtime_factor={1000.0 / inside:.0f} x")
     print(f"RESULT plant_cs_period_us={cs_plant:.3f} us")
     print(f"RESULT plant_me_cvode_period_us={me_cvode:.3f} us")
+    print(f"RESULT system_step_us={sys_step:.3f} us")
     print(f"RESULT isolated_step_us={iso_out:.3f} us")
     print(f"RESULT isolated_step_p50_us={iso_p50:.3f} us")
     print(f"RESULT isolated_overhead_us={iso_out - iso_in:.3f} us")
