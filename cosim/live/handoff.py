@@ -230,12 +230,13 @@ class Handoff:
         """Release the views; the owner also removes the block."""
         for name in ("header", "ring", "mail_len", "mail", "acks", "status"):
             setattr(self, name, None)
-        try:
-            self.shm.close()
-        except BufferError:  # a view still exported somewhere: the block goes with the process
-            return
-        if self.owner:
+        if self.owner:  # the name goes now; the memory when the last mapping does
             try:
                 self.shm.unlink()
             except FileNotFoundError:
                 pass
+            self.owner = False
+        try:
+            self.shm.close()
+        except BufferError:  # a view is still held somewhere: unmapped with the process
+            pass

@@ -42,7 +42,7 @@ def write_frame(ring, hdr, n, k, t, wall, ts, k_last, frame, sig, lay):
     for i in range(frame.shape[0]):
         row[frame0 + i] = frame[i]
     for a in range(sig.shape[0]):
-        for j in range(nsig):
+        for j in range(min(nsig, sig.shape[1])):
             row[sig0 + a * nsig + j] = sig[a, j]
     row[0] = n + 1
     row[w - 1] = n + 1

@@ -124,6 +124,7 @@ class LiveMonitor:
         layout = H.Layout(naxes=naxes, nframe=len(master.column_names), nsig=nsig,
                           nbench=nbench)
         self.handoff = h = H.Handoff.create(layout)
+        self._release = weakref.finalize(self, h.close)  # also if close() is never called
         rec = getattr(master, "recorder", None)
         self.run_dir = Path(rec.run_dir) if rec is not None else None
         self._master = master
@@ -254,5 +255,5 @@ class LiveMonitor:
         self._finalizer()
         if self.handoff is not None:
             self._hdr = self._ring = None
-            self.handoff.close()
             self.handoff = None
+            self._release()
