@@ -89,6 +89,7 @@ class FmuSystem(PlantBase):
                                   " each output in it depends directly on the input before it "
                                   f"({', '.join(used)})")
             self.order, self.delayed = step_order(len(nodes), self.links)
+            self._steps = [(r, self.instances[k]) for r, k in enumerate(self.order)]
         except BaseException:
             self.close()
             raise
@@ -254,8 +255,7 @@ class FmuSystem(PlantBase):
                 self.fast_status(code, t, 0)
         else:
             ctx, vals = self.ctx, self.vals
-            for r, k in enumerate(self.order):
-                ins = self.instances[k]
+            for r, ins in self._steps:
                 try:
                     ins.push(ctx, vals, r)
                     ins.step(t, h)

@@ -18,8 +18,8 @@ DEG = math.pi / 180.0
 
 @pytest.fixture(scope="module")
 def fmus():
-    return {n: str(build_fmu(n)) for n in ("sysgain2", "sysint2", "sysgain3", "units2",
-                                           "types2", "arrays3", "status2")}
+    return {n: str(build_fmu(n)) for n in ("sysgain2", "sysint2", "sysgain3", "syscount2",
+                                           "units2", "types2", "arrays3", "status2")}
 
 
 def _section(fmus, instances, connections=(), **extra):
@@ -141,6 +141,17 @@ def test_type_mismatch_is_refused(fmus):
     with pytest.raises(ConfigError, match=r"connections\[0\]\.from: .*causality 'input'"):
         FmuSystem.from_section(_section(fmus, [("a", "sysgain2", {}), ("b", "sysgain2", {})],
                                         [("a.u", "b.u", {})]))
+
+
+def test_integer_and_boolean_connections(fmus):
+    plant = FmuSystem.from_section(_section(fmus, [
+        ("t", "types2", {"parameters": {"n_teeth": 41, "flag": True}}), ("c", "syscount2", {}),
+        ("d", "syscount2", {})], [("t.i_out", "c.n", {}), ("t.b_out", "c.b", {}),
+                                  ("c.m", "d.n", {}), ("c.nb", "d.b", {})]))
+    y = _run(plant, ["t.u"], [0.0, 1.0])
+    assert not plant.compiled
+    assert y["t.i_out"][-1] == 42 and y["c.m"][-1] == 43 and y["d.m"][-1] == 44
+    assert y["c.nb"][-1] == 1.0 - y["t.b_out"][-1] and y["d.nb"][-1] == y["t.b_out"][-1]
 
 
 def test_arrays_connect_whole_or_element_wise(fmus):
