@@ -6,24 +6,27 @@ the other to a PID-only controller). The identifier is made ready from the first
 the emulator and the friction network's training run too; the relative rate alternates
 around the activation speed so that both the identifier and the friction network train.
 
-Gain supervisor: the cost of one check (compiled path against the numpy reference, which is
-the earlier implementation) for passing and intervening gain sets, the cost of one
-``work()`` slice, and the two-axis step with the supervisor on at 50 Hz on both axes, the
-tuner training in a Kp band past the stability limit of a preset identified model (so that
-checks intervene), amortised against the earlier synchronous call on the reference path.
+Gain supervisor: the cost of one check (compiled path against the numpy reference of
+``tests/test_controller_supervisor_reference.py``, the implementation the compiled one
+replaced) for passing and intervening gain sets, the cost of one ``work()`` slice, and the
+two-axis step with the supervisor on at 50 Hz on both axes, the tuner training in a Kp band
+past the stability limit of a preset identified model (so that checks intervene), amortised
+against a synchronous check on the reference path in the step that starts it.
 
-Run: ``python benchmarks/controller_step.py [--steps N] [--no-supervisor]``.
+Run from a checkout: ``python benchmarks/controller_step.py [--steps N] [--no-supervisor]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 from controller import AxisParams, TwoAxisController
+from controller.identifier import random_arx_model
 from controller.layout import G_IREADY
 from controller.step import step_all
 from controller.supervisor import GainSupervisor
@@ -78,34 +81,30 @@ def _axes(**flags) -> tuple[AxisParams, AxisParams]:
 SUP_RATE_HZ = 50.0
 
 
-def _plant_model(rng, order: int, y_scale: float, dt: float = 1e-3):
-    """An order-r ARX model near the elevation rate plant (normalised output), 3.27."""
-    tm_j = rng.uniform(1.0, 6.0)
-    p = math.exp(-rng.uniform(0.0, 2.0) * dt)
-    den = np.real(np.poly(np.r_[p, rng.uniform(0.0, 0.95, size=2)]))
-    num = np.real(np.poly(rng.uniform(-0.5, 0.5, size=2)))
-    num = num * (tm_j * dt / y_scale / (1 - p)) * np.polyval(den, 1.0) / np.polyval(num, 1.0)
-    a = np.zeros(order + 1)
-    b = np.zeros(order)
-    a[: len(num)] = num
-    b[: len(den) - 1] = den[1:]
-    a[len(num):] += rng.normal(0, 1e-4, size=order + 1 - len(num))
-    return a, b
+def _reference_supervisor():
+    """The numpy reference supervisor class, which lives with the tests that check against it."""
+    tests = str(Path(__file__).resolve().parents[1] / "tests")
+    if tests not in sys.path:
+        sys.path.insert(0, tests)
+    from test_controller_supervisor_reference import ReferenceSupervisor
+
+    return ReferenceSupervisor
 
 
 def _time_checks(n: int = 200):
     """Per-check cost (compiled and reference) and per-slice cost on random loops."""
     rng = np.random.default_rng(7)
     p = AxisParams.elevation()
-    ref, new, sl = (GainSupervisor(p, 1e-3) for _ in range(3))  # same sequence each
+    ref = _reference_supervisor()(p, 1e-3)
+    new, sl = GainSupervisor(p, 1e-3), GainSupervisor(p, 1e-3)  # the same sequence each
     clock = time.perf_counter_ns
     t = {"pass_new": [], "pass_ref": [], "int_new": [], "int_ref": [], "slice": [],
          "slices": []}
     for _ in range(n):
-        a, b = _plant_model(rng, p.ident_order, p.ident_y_scale)
+        a, b = random_arx_model(rng, p.ident_order, p.ident_y_scale)
         gains = (rng.uniform(0, 3000), rng.uniform(0, 2), rng.uniform(0, 20))
         t0 = clock()
-        s_ref = ref.check_reference(*gains, a, b, True)
+        s_ref = ref.check(*gains, a, b, True)
         t1 = clock()
         t2 = clock()
         s_new = new.check(*gains, a, b, True)
@@ -128,15 +127,16 @@ def _time_checks(n: int = 200):
     kp, ki, kd = gains
     p0, p1, lnum, lden = sl.loop_polys(kp, ki, kd, a, b)
     sl._p0, sl._p1 = p0, p1
-    out = np.zeros((len(sl._ladder), 5))
-    prep = sl._prepare_reference(kp, ki, kd, a, b)
+    out = np.zeros((len(sl.ladder), 5))
+    prep = ref.prepare(kp, ki, kd, a, b)
+    # the compiled pieces through the check's own (internal) steps
     for key, fn in (
         ("prep_new", lambda: sl._freq_response(lnum, lden)),
-        ("prep_ref", lambda: sl._prepare_reference(kp, ki, kd, a, b)),
-        ("factor_new", lambda: sl._eval_nb(sl._ladder, 0, len(sl._ladder), 0, out)),
-        ("factor_ref", lambda: sl._eval_reference(prep, sl._ladder)),
+        ("prep_ref", lambda: ref.prepare(kp, ki, kd, a, b)),
+        ("factor_new", lambda: sl._eval_nb(sl.ladder, 0, len(sl.ladder), 0, out)),
+        ("factor_ref", lambda: ref.evaluate_prepared(prep, sl.ladder)),
         ("model_new", lambda: sl.model_ok(a, b)),
-        ("model_ref", lambda: sl._model_ok_reference(a, b)),
+        ("model_ref", lambda: ref.model_ok(a, b)),
     ):
         sl._freq_response(lnum, lden)
         ts = []
@@ -144,15 +144,16 @@ def _time_checks(n: int = 200):
             t0 = clock()
             fn()
             ts.append((clock() - t0) / 1e3)
-        t[key] = [x / len(sl._ladder) for x in ts] if key.startswith("factor") else ts
+        t[key] = [x / len(sl.ladder) for x in ts] if key.startswith("factor") else ts
     return {key: np.array(v) for key, v in t.items()}
 
 
 class _SynchronousReference:
-    """The earlier hook: the whole check on the numpy path in the step that starts it."""
+    """A supervisor without start/work: the hook calls its whole check, on the numpy
+    reference path, in the step that starts it."""
 
-    def __init__(self, sup: GainSupervisor):
-        self.check = sup.check_reference
+    def __init__(self, params: AxisParams, dt: float):
+        self.check = _reference_supervisor()(params, dt).check
 
 
 def _supervised(amortised: bool) -> TwoAxisController:
@@ -166,12 +167,12 @@ def _supervised(amortised: bool) -> TwoAxisController:
     ctrl = TwoAxisController(elevation=axes[0], traverse=axes[1])
     for i, name in enumerate(ctrl.axis_names):
         p = ctrl.params[name]
-        a, b = _plant_model(rng, p.ident_order, p.ident_y_scale)
+        a, b = random_arx_model(rng, p.ident_order, p.ident_y_scale)
         w = ctrl.state[name]["i_w"]
         w[: p.ident_order + 1] = a
         w[p.ident_order + 1: 2 * p.ident_order + 1] = b
         if not amortised:
-            ctrl._supervisors[i] = _SynchronousReference(ctrl._supervisors[i])
+            ctrl._supervisors[i] = _SynchronousReference(p, ctrl.dt)
     return ctrl
 
 
@@ -207,7 +208,7 @@ def bench_supervisor(meas: np.ndarray) -> dict[str, float]:
     print(f"two-axis step, supervisor on both axes at {SUP_RATE_HZ:.0f} Hz, tuner Kp band "
           f"past the stability limit, {len(meas)} steps (~{checks} checks per axis):")
     print(f"  amortised, compiled:             {_pct(t_new)}; interventions {n_new.tolist()}")
-    print(f"  synchronous, numpy (earlier):    {_pct(t_ref)}; interventions {n_ref.tolist()}")
+    print(f"  synchronous, numpy reference:    {_pct(t_ref)}; interventions {n_ref.tolist()}")
     return {
         "supervisor_check_us_median_intervention": float(np.median(chk["int_new"])),
         "supervisor_check_ref_us_median_intervention": float(np.median(chk["int_ref"])),

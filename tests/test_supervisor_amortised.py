@@ -1,5 +1,6 @@
-"""GainSupervisor in slices (start/work) and compiled: same decisions as the synchronous check
-and as the numpy reference; the controller hook applies them within a bounded number of steps."""
+"""GainSupervisor in slices (start/work): same decisions as the synchronous check; the controller
+hook applies them within a bounded number of steps. (The compiled path against the numpy
+reference: tests/test_controller_supervisor_reference.py.)"""
 
 from __future__ import annotations
 
@@ -11,12 +12,8 @@ import numpy as np
 import pytest
 
 from controller import AxisParams, MultiAxisController
-from controller.supervisor import (
-    GainSupervisor,
-    _schur_one,
-    bisection_candidates_nb,
-    schur_one_nb,
-)
+from controller.identifier import random_arx_model
+from controller.supervisor import GainSupervisor
 
 DT = 1e-3
 Y_SCALE = 0.05
@@ -29,21 +26,6 @@ def params(**kw):
     return SimpleNamespace(**base)
 
 
-def random_model(rng, order=10):
-    """An order-r ARX model near the elevation rate plant (normalised output), 3.27."""
-    tm_j = rng.uniform(1.0, 6.0)
-    p = math.exp(-rng.uniform(0.0, 2.0) * DT)
-    den = np.real(np.poly(np.r_[p, rng.uniform(0.0, 0.95, size=2)]))
-    num = np.real(np.poly(rng.uniform(-0.5, 0.5, size=2)))
-    num = num * (tm_j * DT / Y_SCALE / (1 - p)) * np.polyval(den, 1.0) / np.polyval(num, 1.0)
-    a = np.zeros(order + 1)
-    b = np.zeros(order)
-    a[: len(num)] = num
-    b[: len(den) - 1] = den[1:]
-    a[len(num):] += rng.normal(0, 1e-4, size=order + 1 - len(num))
-    return a, b
-
-
 def loop_sequence(seed, n=150):
     """Random loops, many unstable, with the cases that take the other branches mixed in:
     repeated inputs (cached answer), no model, zero gains, wrong-sign and unstable models, and
@@ -51,7 +33,7 @@ def loop_sequence(seed, n=150):
     rng = np.random.default_rng(seed)
     seq = []
     for k in range(n):
-        a, b = random_model(rng)
+        a, b = random_arx_model(rng)
         kp = rng.uniform(0, 5) * rng.choice([1, 20, 200, 2000])
         ki = rng.uniform(0, 1) * rng.choice([0.0, 0.1, 1, 10])
         kd = rng.uniform(0, 1) * rng.choice([0, 1, 50])
@@ -87,7 +69,7 @@ def run_amortised(sup, args):
 def test_slices_give_the_same_factors_as_check(k):
     ref = GainSupervisor(params(), DT)
     sliced = GainSupervisor(params(), DT, factors_per_slice=k)
-    bound = 3 + math.ceil(len(ref._ladder) / k) + 2 * math.ceil(8 / k)
+    bound = 3 + math.ceil(len(ref.ladder) / k) + 2 * math.ceil(8 / k)
     kinds = {"intervened": 0, "infeasible": 0, "invalid": 0, "bisected": 0}
     for args in loop_sequence(21):
         s_ref = ref.check(*args)
@@ -101,91 +83,16 @@ def test_slices_give_the_same_factors_as_check(k):
         kinds["intervened"] += s < 1
         kinds["infeasible"] += not ref.feasible and ref.model_valid
         kinds["invalid"] += not ref.model_valid
-        kinds["bisected"] += s not in ref._ladder.tolist()
+        kinds["bisected"] += s not in ref.ladder.tolist()
     assert kinds["intervened"] >= 30 and kinds["bisected"] >= 15
     assert kinds["invalid"] >= 20 and kinds["infeasible"] >= 1
-
-
-def test_compiled_check_decides_as_the_numpy_reference():
-    new = GainSupervisor(params(), DT)
-    old = GainSupervisor(params(), DT)
-    intervened = 0
-    for seed in (1, 2, 3):
-        for args in loop_sequence(seed):
-            s_new = new.check(*args)
-            s_old = old.check_reference(*args)
-            assert s_new == s_old, args[:3]
-            assert (new.feasible, new.model_valid) == (old.feasible, old.model_valid)
-            assert new.last.keys() == old.last.keys()
-            # figures: the frequency response is summed in another order (rounding, amplified
-            # by the cancellation of (1 - q) B(q) near z = 1); the decisions are identical
-            for key, v in old.last.items():
-                assert new.last[key] == pytest.approx(v, rel=1e-6, abs=1e-12), key
-            intervened += s_new < 1
-    assert new.interventions == old.interventions == intervened
-    assert intervened >= 60
-
-
-def test_compiled_evaluation_matches_the_reference_figures():
-    rng = np.random.default_rng(4)
-    sup = GainSupervisor(params(), DT)
-    scales = np.r_[1.0, np.geomspace(0.5, 1e-3, 12)]
-    unstable = 0
-    for _ in range(40):
-        a, b = random_model(rng)
-        gains = (rng.uniform(0, 5000), rng.uniform(0, 10), rng.uniform(0, 50))
-        got = sup.evaluate(*gains, a, b, scales)
-        exp = sup.evaluate(*gains, a, b, scales, reference=True)
-        for g, e in zip(got, exp, strict=True):
-            assert (g["stable"], g["ok"], g["scale"]) == (e["stable"], e["ok"], e["scale"])
-            for key in ("gm_db", "pm_deg", "ms"):
-                assert g[key] == pytest.approx(e[key], rel=1e-6), key
-            unstable += not e["stable"]
-    assert unstable >= 20
-
-
-def test_compiled_schur_cohn_matches_the_python_recursion():
-    rng = np.random.default_rng(9)
-    work = np.zeros((2, 16))
-    results = []
-    for _ in range(500):
-        n = int(rng.integers(1, 15))
-        p = rng.normal(size=n + 1) * rng.choice([0.1, 1.0, 10.0], size=n + 1)
-        p[0] = 1.0 if rng.random() < 0.9 else 0.0
-        work[0, : n + 1] = p
-        got = schur_one_nb(work[0], n + 1, work[1])
-        assert got == _schur_one(p.tolist())
-        results.append(got)
-    assert 20 < sum(results) < 480
-
-
-def test_compiled_model_test_and_candidates_match_the_reference():
-    rng = np.random.default_rng(12)
-    sup = GainSupervisor(params(), DT)
-    verdicts = []
-    for k in range(300):
-        a, b = random_model(rng)
-        if k % 3 == 0:
-            a = -a
-        if k % 4 == 0:
-            b = b + rng.normal(0, 0.3, size=b.size)
-        if k % 25 == 0:
-            a = np.zeros_like(a) if k % 50 == 0 else a * np.inf
-        got = sup.model_ok(a, b)
-        assert got == sup._model_ok_reference(a, b)
-        verdicts.append(got)
-    assert 30 < sum(verdicts) < 270
-    out = np.zeros(8)
-    for lo, hi in [(0.5, 1.0), (1e-3, 2e-3), (0.1234, 0.1234), (0.25, 0.2500000001)]:
-        bisection_candidates_nb(lo, hi, out)
-        assert out.tolist() == np.linspace(lo, hi, 10)[1:-1].tolist()
 
 
 def test_work_needs_a_started_check_and_cancel_drops_it():
     sup = GainSupervisor(params(), DT, factors_per_slice=2)
     with pytest.raises(RuntimeError, match="no check in progress"):
         sup.work()
-    a, b = random_model(np.random.default_rng(0))
+    a, b = random_arx_model(np.random.default_rng(0))
     sup.start(50000.0, 2.0, 40.0, a, b, True)
     assert sup.work() is None and sup.in_progress
     with pytest.raises(RuntimeError, match="in progress"):
@@ -212,7 +119,7 @@ def hooked_controller(kp=50000.0, rate_hz=RATE_HZ):
         pid_ki=2.0, pid_kd=40.0, ident_train=False, ident_ready_threshold=1e9,
         ident_ready_min_train_s=0.0, friction_enabled=False)
     c = MultiAxisController({"elevation": p}, dt=DT)
-    a, b = random_model(np.random.default_rng(8), order=p.ident_order)
+    a, b = random_arx_model(np.random.default_rng(8), order=p.ident_order)
     w = c.state["elevation"]["i_w"]
     r = p.ident_order
     w[: r + 1] = a

@@ -1,4 +1,4 @@
-"""GainSupervisor: its numpy stability test and margins against python-control."""
+"""GainSupervisor: its stability verdicts and margins against python-control."""
 
 from __future__ import annotations
 
@@ -9,7 +9,8 @@ import control
 import numpy as np
 import pytest
 
-from controller.supervisor import GainSupervisor, schur_stable
+from controller.identifier import random_arx_model
+from controller.supervisor import GainSupervisor
 from cosim.analysis.linear import analyze_loop, arx_tf, pid_tf
 
 DT = 1e-3
@@ -26,26 +27,6 @@ def params(**kw):
     return SimpleNamespace(**base)
 
 
-def random_model(rng, order=10):
-    """An order-r ARX model near the elevation rate plant (normalised output), 3.27."""
-    tm_j = rng.uniform(1.0, 6.0)  # Tmax/J, rad/s^2 per unit command
-    p = math.exp(-rng.uniform(0.0, 2.0) * DT)
-    extra = rng.uniform(0.0, 0.95, size=2)  # two fast stable poles (actuator-like lag)
-    poles = np.r_[p, extra]
-    den = np.real(np.poly(poles))
-    zeros = rng.uniform(-0.5, 0.5, size=2)
-    num = np.real(np.poly(zeros))
-    # DC gain of the rate plant tm_j / (s + c) sampled, in units of Y_SCALE
-    num = num * (tm_j * DT / Y_SCALE / (1 - p)) * np.polyval(den, 1.0) / np.polyval(num, 1.0)
-    a = np.zeros(order + 1)
-    b = np.zeros(order)
-    a[: len(num)] = num
-    b[: len(den) - 1] = den[1:]
-    # small LMS-like noise on the remaining weights
-    a[len(num):] += rng.normal(0, 1e-4, size=order + 1 - len(num))
-    return a, b
-
-
 def pc_stable(a, b, kp, ki, kd, scale):
     G = arx_tf(a, b, DT, delay=1, gain=Y_SCALE)
     C = pid_tf(kp, ki, kd, DT, scale=scale)
@@ -53,36 +34,12 @@ def pc_stable(a, b, kp, ki, kd, scale):
     return float(np.max(np.abs(poles)))
 
 
-def test_schur_cohn_matches_roots_on_random_stable_and_unstable_polynomials():
-    rng = np.random.default_rng(3)
-    polys, expected = [], []
-    for _ in range(400):
-        n = int(rng.integers(1, 14))
-        r = rng.uniform(0.2, 1.3, size=n)
-        th = rng.uniform(0, np.pi, size=n)
-        roots = r * np.exp(1j * th)
-        roots[n // 2:] = r[n // 2:]  # mix real and complex pairs
-        p = np.real(np.poly(np.r_[roots[: n // 2], np.conj(roots[: n // 2]), roots[n // 2:]]))
-        rho = np.max(np.abs(np.roots(p)))
-        if abs(rho - 1) < 1e-6:
-            continue
-        polys.append(p)
-        expected.append(rho < 1)
-    got = [bool(schur_stable(p[None, :])[0]) for p in polys]
-    assert got == expected
-    assert 50 < sum(expected) < len(expected) - 50  # both kinds present
-    # batched form gives the same answers
-    width = max(len(p) for p in polys)
-    padded = np.array([np.r_[p, np.zeros(width - len(p))] for p in polys])
-    assert schur_stable(padded).tolist() == expected
-
-
 def test_supervisor_never_passes_a_gain_set_python_control_finds_unstable():
     rng = np.random.default_rng(11)
     unstable_in, intervened, infeasible = 0, 0, 0
     for _ in range(100):
         sup = GainSupervisor(params(), DT)  # fresh: no memory of other models
-        a, b = random_model(rng)
+        a, b = random_arx_model(rng)
         kp = rng.uniform(0, 5) * rng.choice([1, 20, 200])
         ki = rng.uniform(0, 1) * rng.choice([0.1, 1, 10])
         kd = rng.uniform(0, 1) * rng.choice([0, 1, 50])
@@ -97,7 +54,7 @@ def test_supervisor_never_passes_a_gain_set_python_control_finds_unstable():
         else:
             # only when python-control agrees that no factor of the ladder stabilises the loop
             infeasible += 1
-            assert all(pc_stable(a, b, kp, ki, kd, f) >= 1 for f in sup._ladder[::3])
+            assert all(pc_stable(a, b, kp, ki, kd, f) >= 1 for f in sup.ladder[::3])
     assert unstable_in >= 15 and intervened >= 15
     assert infeasible < 10
 
@@ -107,7 +64,7 @@ def test_supervisor_margins_match_python_control():
     sup = GainSupervisor(params(), DT, n_freq=400)
     checked = 0
     for _ in range(40):
-        a, b = random_model(rng)
+        a, b = random_arx_model(rng)
         kp, ki, kd = rng.uniform(0, 200), rng.uniform(0.01, 3), rng.uniform(0, 20)
         r = sup.evaluate(kp, ki, kd, a, b, [1.0])[0]
         la = analyze_loop(a, b, kp, ki, kd, DT, y_scale=Y_SCALE)
@@ -131,7 +88,7 @@ def test_supervisor_margins_match_python_control():
 def test_scaled_gains_meet_the_configured_margins():
     rng = np.random.default_rng(2)
     sup = GainSupervisor(params(supervisor_phase_margin_deg=40.0), DT)
-    a, b = random_model(rng)
+    a, b = random_arx_model(rng)
     kp, ki, kd = 2000.0, 2.0, 40.0
     while pc_stable(a, b, kp, ki, kd, 1.0) < 1:  # raise until the loop is unstable
         kp, ki, kd = 2 * kp, 2 * ki, 2 * kd
@@ -150,7 +107,7 @@ def test_scaled_gains_meet_the_configured_margins():
 
 def test_no_model_or_no_gains_means_no_intervention():
     sup = GainSupervisor(params(), DT)
-    a, b = random_model(np.random.default_rng(0))
+    a, b = random_arx_model(np.random.default_rng(0))
     assert sup.check(1e6, 1e3, 1e3, a, b, False) == 1.0
     assert sup.check(0.0, 0.0, 0.0, a, b, True) == 1.0
     assert sup.interventions == 0
@@ -162,7 +119,7 @@ def test_no_model_or_no_gains_means_no_intervention():
 def test_unusable_model_keeps_the_last_factor():
     rng = np.random.default_rng(8)
     sup = GainSupervisor(params(), DT)
-    a, b = random_model(rng)
+    a, b = random_arx_model(rng)
     kp, ki, kd = 5000.0, 2.0, 50.0
     s = sup.check(kp, ki, kd, a, b, True)
     assert s < 1 and sup.model_valid
