@@ -69,7 +69,18 @@
       .map((g) => ({ key: g.key, title: g.title, unit: g.unit, series: g.series }));
     if (live.custom.length) live.panels.push({ key: "custom", title: "signals", unit: "",
                                                 series: live.custom.map((n) => "raw:" + n) });
-    for (const p of live.panels) box.append(el("div", { class: "plot", id: "plot-" + p.key }));
+    for (const p of live.panels) {
+      // title and legend in HTML, drawn once: Plotly's own legend would be redrawn each time
+      const head = el("div", { class: "plot-head" });
+      head.append(el("b", {}, p.title + (p.unit ? " [" + p.unit + "]" : "")));
+      p.series.forEach((k, i) => {
+        const s = live.meta.series[k];
+        const item = el("span", { class: "key" }, " " + (s ? s.label : k.slice(4)));
+        item.prepend(el("i", { style: "background:" + COLORS[i % 6] }));
+        head.append(item);
+      });
+      box.append(head, el("div", { class: "plot", id: "plot-" + p.key }));
+    }
     dirty = true;
   }
 
@@ -89,10 +100,8 @@
     const range = [Math.max(live.t[0], tEnd - windowS()), tEnd];
     for (const p of live.panels) {
       Plotly.react($("plot-" + p.key), traces(p.series), {
-        margin: { l: 55, r: 10, t: 24, b: 28 }, showlegend: true, uirevision: "keep",
-        legend: { orientation: "h", x: 0, y: 1.18, font: { size: 10 } },
-        title: { text: p.title, font: { size: 12 }, x: 0.01, y: 0.98 },
-        xaxis: { range: range }, yaxis: { title: { text: p.unit } } },
+        margin: { l: 55, r: 10, t: 6, b: 24 }, showlegend: false, uirevision: "keep",
+        xaxis: { range: range }, yaxis: { title: { text: p.unit, font: { size: 10 } } } },
         { displaylogo: false, responsive: true });
     }
     live.draws++; drawsThisSecond++;
