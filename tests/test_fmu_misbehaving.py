@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tempfile
 import zipfile
 from pathlib import Path
@@ -16,11 +17,12 @@ from cosim.fmu_plant import FmuPlant
 
 @pytest.fixture(autouse=True)
 def no_leftovers():
-    """Every test here leaves no extracted FMU in the temporary directory."""
+    """Every test here leaves no extracted FMU (of this process) in the temporary directory."""
     tmp = Path(tempfile.gettempdir())
-    before = set(tmp.glob("cosim-fmu-*"))
+    mine = f"cosim-fmu-{os.getpid()}-*"
+    before = set(tmp.glob(mine))
     yield
-    assert set(tmp.glob("cosim-fmu-*")) - before == set()
+    assert set(tmp.glob(mine)) - before == set()
 
 
 def _refused(path: Path) -> str:

@@ -155,7 +155,7 @@ class FmuArchive:
         """Unpack into a new temporary directory (entries were checked in :meth:`open`)."""
         if self.unzip_dir is not None:
             return self.unzip_dir
-        tmp = Path(tempfile.mkdtemp(prefix="cosim-fmu-"))
+        tmp = Path(tempfile.mkdtemp(prefix=f"cosim-fmu-{os.getpid()}-"))  # whose it is
         root = tmp.resolve()
         try:
             with zipfile.ZipFile(self.path) as zf:
