@@ -36,16 +36,9 @@ in-process. The compiled fast path of :mod:`cosim.fastpath` is not used across t
 
 from __future__ import annotations
 
-import os
-import shutil
 import signal
-import socket
-import subprocess
-import sys
-import tempfile
 import time
 from collections.abc import Mapping, Sequence
-from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
@@ -53,7 +46,17 @@ import numpy as np
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.isolation_child import HEADER, MAGIC, PHASES, ST_OK, H
-from cosim.isolation_transport import READY, TIMEOUT, Doorbell, SharedBlock, unpack_error
+from cosim.isolation_transport import (
+    READY,
+    TIMEOUT,
+    ChildProcess,
+    Doorbell,
+    SharedBlock,
+    describe_signal,
+    exit_signal,
+    exit_text,
+    unpack_error,
+)
 from cosim.plant import PlantBase
 
 __all__ = ["ISOLATION_KEYS", "IsolatedPlant", "isolated_factory", "probe_plant",
@@ -74,33 +77,6 @@ def split_section(section: Mapping | None, path: str = "plant") -> tuple[bool, f
     isolate = get_bool(s, "isolate", path, False)
     timeout = get_number(s, "step_timeout_s", path, 10.0, minimum=0.0, exclusive_min=True)
     return isolate, float(timeout), {k: v for k, v in s.items() if k not in ISOLATION_KEYS}
-
-
-def _signal(rc: int | None) -> signal.Signals | None:
-    try:
-        return signal.Signals(-rc) if rc is not None and rc < 0 else None
-    except ValueError:
-        return None
-
-
-def _describe(sig: signal.Signals) -> str:
-    """``SIGSEGV, segmentation fault``."""
-    desc = (signal.strsignal(sig) or "").lower()
-    return f"{sig.name}, {desc}" if desc else sig.name
-
-
-def _exit_text(rc: int | None) -> str:
-    """How a process with return code ``rc`` ended: ``died with SIGSEGV (segmentation
-    fault)``, ``was killed (SIGKILL)``, ``exited with code 7``."""
-    if rc is None:
-        return "did not end"
-    sig = _signal(rc)
-    if sig == signal.SIGKILL:
-        return "was killed (SIGKILL)"
-    if sig is not None:
-        name, _, desc = _describe(sig).partition(", ")
-        return f"died with {name}" + (f" ({desc})" if desc else "")
-    return f"died with signal {-rc}" if rc < 0 else f"exited with code {rc}"
 
 
 class IsolatedPlant(PlantBase):
@@ -135,11 +111,10 @@ class IsolatedPlant(PlantBase):
         self.step_timeout_s = float(step_timeout_s)
         self.lifecycle_timeout_s = max(float(startup_timeout_s), self.step_timeout_s)
         self.spin_s = float(spin_s)
-        self.proc: subprocess.Popen | None = None
+        self.child: ChildProcess | None = None
         self.block: SharedBlock | None = None
         self.child_exit: str | None = None  # how the child ended, once it has
         self._hdr: Any = None
-        self._tmp: Path | None = None
         self._pending: BaseException | None = None
         self._info: dict = {"summary": {}, "report": ""}
         self._closed = self._started = False
@@ -162,59 +137,19 @@ class IsolatedPlant(PlantBase):
     # -- the child process ---------------------------------------------------------------------
 
     def _start(self, spec: dict) -> dict:
-        self._tmp = Path(tempfile.mkdtemp(prefix="cosim-isolated-"))
-        ctrl, ctrl_child = socket.socketpair()
-        bell, bell_child = socket.socketpair()
-        try:
-            env = {**os.environ, "TMPDIR": str(self._tmp)}  # the FMU is extracted in there
-            root = str(Path(__file__).resolve().parents[1])
-            env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-            fds = (ctrl_child.fileno(), bell_child.fileno())
-            self._stderr = open(self._tmp / "stderr.txt", "w+b")  # noqa: SIM115
-            self.proc = subprocess.Popen(
-                [sys.executable, "-m", "cosim.isolation_child", *map(str, fds),
-                 str(os.getpid())], pass_fds=fds, stdin=subprocess.DEVNULL,
-                stderr=self._stderr, env=env, start_new_session=True)
-        finally:
-            ctrl_child.close()
-            bell_child.close()
-            self._conn = Connection(ctrl.detach())
-            self._bell_fd = bell.detach()
+        self.child = ChildProcess("cosim.isolation_child")
+        self.proc, self._conn = self.child.proc, self.child.conn
         self._conn.send(("start", spec))
         return self._reply("start-up", self.lifecycle_timeout_s)
 
     def _alive(self) -> bool:
-        return self.proc is not None and self.proc.poll() is None
-
-    def _reap(self, grace_s: float) -> int | None:
-        """Wait up to ``grace_s`` for the child, then kill its process group; reap it."""
-        proc = self.proc
-        if proc is None:
-            return None
-        try:
-            return proc.wait(timeout=grace_s)
-        except subprocess.TimeoutExpired:
-            pass
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            proc.kill()
-        return proc.wait()
-
-    def _stderr_tail(self) -> str:
-        try:
-            self._stderr.seek(0)
-            lines = [ln.strip() for ln in self._stderr.read()[-4000:].decode(
-                "utf-8", "replace").splitlines() if ln.strip()]
-        except (OSError, ValueError):
-            return ""
-        return lines[-1][:300] if lines else ""
+        return self.child is not None and self.child.alive()
 
     def _fail(self, text: str, what: str, t: float | None, signame: str | None = None) -> None:
         """Raise the error of a child that ended (``text``: "died with SIGSEGV (...) during
         doStep") while it was doing ``what``."""
         self.child_exit = text + ("" if t is None else f" at t = {t:.6g} s")
-        tail = self._stderr_tail()
+        tail = self.child.stderr_tail()
         tail = f"; its last output: {tail}" if tail else ""
         if what == "configure" and self.label == "FMU" and signame:
             raise PlantConfigError(self.config_key, f"the FMU's binary crashed on load "
@@ -226,13 +161,13 @@ class IsolatedPlant(PlantBase):
         raise PlantError(msg, t)
 
     def _died(self, what: str, t: float | None = None) -> None:
-        rc = self._reap(5.0)
-        sig = _signal(rc)
-        signame = None if sig is None or sig == signal.SIGKILL else _describe(sig)
-        self._fail(f"{_exit_text(rc)} during {what}", what, t, signame)
+        rc = self.child.reap(5.0)
+        sig = exit_signal(rc)
+        signame = None if sig is None or sig == signal.SIGKILL else describe_signal(sig)
+        self._fail(f"{exit_text(rc)} during {what}", what, t, signame)
 
     def _hung(self, what: str, timeout_s: float, key: str | None, t: float | None) -> None:
-        self._reap(0.0)
+        self.child.reap(0.0)
         limit = f"{timeout_s:g} s" + (f" ({key})" if key else "")
         self._fail(f"hung: {what} did not finish within {limit}, so it was killed", what, t)
 
@@ -308,7 +243,7 @@ class IsolatedPlant(PlantBase):
         self._u, self._y = b[HEADER:HEADER + ni], b[HEADER + ni:HEADER + ni + no]
         self._d = b[HEADER + ni + no:HEADER + ni + no + nd]
         self._hdr = block.header(HEADER)
-        self._bell = Doorbell(self._bell_fd, self._hdr, H["parent_sleeps"], H["child_sleeps"])
+        self._bell = Doorbell(self.child.bell_fd, self._hdr, H["parent_sleeps"], H["child_sleeps"])
         self._info = self._control("info")
 
     def activate(self, start_time: float) -> None:
@@ -390,20 +325,15 @@ class IsolatedPlant(PlantBase):
                     pass
         finally:
             self._closed = True
-            rc = self._reap(10.0)
-            if self.child_exit is None and rc:
-                self.child_exit = f"{_exit_text(rc)} during close"
-            for close in (getattr(self, "_conn", None), getattr(self, "_stderr", None)):
-                if close is not None:
-                    close.close()
-            if getattr(self, "_bell_fd", None) is not None:
-                os.close(self._bell_fd)
-                self._bell_fd = None
+            if self.child is not None:
+                rc = self.child.reap(10.0)
+                if self.child_exit is None and rc:
+                    self.child_exit = f"{exit_text(rc)} during close"
             if self.block is not None:
                 self._hdr = self._u = self._y = self._d = None
                 self.block.close()
-            if self._tmp is not None:
-                shutil.rmtree(self._tmp, ignore_errors=True)
+            if self.child is not None:
+                self.child.close()  # its files and its temporary directory
 
     def summary(self) -> dict[str, Any]:
         out = dict(self._info.get("summary") or {})

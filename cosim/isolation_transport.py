@@ -3,6 +3,8 @@
 Used by :mod:`cosim.isolation` (an isolated plant) and by the virtual board
 (:mod:`hil.boards.virtual`), so both move per-period data the same way:
 
+* :class:`ChildProcess` -- the child, its sockets and its temporary directory;
+
 * :class:`SharedBlock` -- ``n`` float64 values in a file-backed shared mapping, on tmpfs
   (``/dev/shm``) where it exists. The creating process unlinks the file as soon as the peer
   has mapped it, so a process that is killed later leaves no segment behind; no
@@ -32,18 +34,25 @@ import mmap
 import os
 import secrets
 import select
+import shutil
+import signal
+import socket
+import subprocess
+import sys
 import tempfile
 import threading
 import time
 import traceback
 from collections.abc import Callable
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["GONE", "READY", "SLICE_S", "TIMEOUT", "Doorbell", "SharedBlock", "fence",
-           "pack_error", "shm_dir", "unpack_error"]
+__all__ = ["GONE", "READY", "SLICE_S", "TIMEOUT", "ChildProcess", "Doorbell", "SharedBlock",
+           "describe_signal", "exit_signal", "exit_text", "fence", "pack_error", "shm_dir",
+           "unpack_error"]
 
 #: name prefix of every shared block file (``/dev/shm/cosim-shm-<pid>-<hex>``)
 PREFIX = "cosim-shm-"
@@ -225,6 +234,109 @@ class Doorbell:
                     return GONE
             elif alive is not None and not alive():
                 return GONE
+
+
+class ChildProcess:
+    """``python -m <module> CTRL_FD BELL_FD PPID`` in a session and a temporary directory of its
+    own.
+
+    ``CTRL_FD`` and ``BELL_FD`` are the child's ends of two socket pairs; :attr:`conn`
+    (pickled messages) and :attr:`bell_fd` (a :class:`Doorbell`) are this side's. The child's
+    ``TMPDIR`` is :attr:`tmp`, which this process owns: :meth:`close` removes it whatever
+    became of the child, so a killed child leaves no extracted FMU. Its stderr goes to a file
+    there (:meth:`stderr_tail` quotes the last line in a death message). Its own session keeps
+    the terminal's Ctrl-C away from it: the parent stops the run and closes it.
+    """
+
+    def __init__(self, module: str, prefix: str = "cosim-isolated-"):
+        self.tmp = Path(tempfile.mkdtemp(prefix=prefix))
+        ctrl, ctrl_child = socket.socketpair()
+        bell, bell_child = socket.socketpair()
+        try:
+            env = {**os.environ, "TMPDIR": str(self.tmp)}
+            root = str(Path(__file__).resolve().parents[1])
+            env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+            fds = (ctrl_child.fileno(), bell_child.fileno())
+            self._stderr = open(self.tmp / "stderr.txt", "w+b")  # noqa: SIM115
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", module, *map(str, fds), str(os.getpid())],
+                pass_fds=fds, stdin=subprocess.DEVNULL, stderr=self._stderr, env=env,
+                start_new_session=True)
+        except BaseException:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            raise
+        finally:
+            ctrl_child.close()
+            bell_child.close()
+            self.conn = Connection(ctrl.detach())
+            self.bell_fd: int | None = bell.detach()
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def reap(self, grace_s: float) -> int:
+        """Wait up to ``grace_s`` for the child to end, then kill its process group; reap it."""
+        try:
+            return self.proc.wait(timeout=grace_s)
+        except subprocess.TimeoutExpired:
+            pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            self.proc.kill()
+        return self.proc.wait()
+
+    def stderr_tail(self) -> str:
+        """The last line the child wrote to stderr (at most 300 characters)."""
+        try:
+            self._stderr.seek(0, os.SEEK_END)
+            self._stderr.seek(max(0, self._stderr.tell() - 4000))
+            text = self._stderr.read().decode("utf-8", "replace")
+        except (OSError, ValueError):
+            return ""
+        lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+        return lines[-1][:300] if lines else ""
+
+    def close(self) -> None:
+        """Reap the child (killing it if need be), close the sockets, remove :attr:`tmp`."""
+        self.reap(0.0 if not self.alive() else 10.0)
+        self.conn.close()
+        self._stderr.close()
+        if self.bell_fd is not None:
+            os.close(self.bell_fd)
+            self.bell_fd = None
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+
+# -- how a process ended ---------------------------------------------------------------------
+
+
+def exit_signal(rc: int | None) -> signal.Signals | None:
+    """The signal that ended a process with return code ``rc``, or None."""
+    try:
+        return signal.Signals(-rc) if rc is not None and rc < 0 else None
+    except ValueError:
+        return None
+
+
+def describe_signal(sig: signal.Signals) -> str:
+    """``SIGSEGV, segmentation fault``."""
+    desc = (signal.strsignal(sig) or "").lower()
+    return f"{sig.name}, {desc}" if desc else sig.name
+
+
+def exit_text(rc: int | None) -> str:
+    """How a process with return code ``rc`` ended: ``died with SIGSEGV (segmentation
+    fault)``, ``was killed (SIGKILL)``, ``exited with code 7``."""
+    if rc is None:
+        return "did not end"
+    sig = exit_signal(rc)
+    if sig == signal.SIGKILL:
+        return "was killed (SIGKILL)"
+    if sig is not None:
+        name, _, desc = describe_signal(sig).partition(", ")
+        return f"died with {name}" + (f" ({desc})" if desc else "")
+    return f"died with signal {-rc}" if rc < 0 else f"exited with code {rc}"
 
 
 # -- errors across the process boundary ------------------------------------------------------

@@ -119,7 +119,7 @@ def isolated(monkeypatch, wired):
         with pytest.raises(ChildProcessError):  # reaped: no zombie
             os.waitpid(plant.proc.pid, os.WNOHANG)
         assert not Path(f"/proc/{plant.proc.pid}").exists()
-        assert plant._tmp is not None and not plant._tmp.exists()  # FMU extraction included
+        assert not plant.child.tmp.exists()  # the FMU's extraction included
         assert plant.block is None or not plant.block.path.exists()
     assert set(Path("/dev/shm").glob(f"cosim-shm-{os.getpid()}-*")) == shm_before
     assert not [p for p in _children() if "cosim.isolation_child" in p[1]]
@@ -322,7 +322,7 @@ PARENT = textwrap.dedent("""
                               "parameters": {"crash_at_s": 0.0, "crash_mode": 3}})
     plant.configure(["u"], ["y"])
     plant.activate(0.0)
-    print(plant.pid, plant._tmp, flush=True)
+    print(plant.pid, plant.child.tmp, flush=True)
     plant.advance(0.0, 1e-3)  # hangs
 """)
 

@@ -114,19 +114,16 @@ def parse_virtual_options(opts: dict, cfg: BenchConfig) -> dict[str, Any]:
         for k, v in t.items():
             if key == "wiring":
                 if k not in AI_NAMES + AO_NAMES:
-                    raise ConfigError(f"{p}.wiring.{k}", f"no such channel on the virtual "
-                                                         f"board; it has ai0..ai{N_AI - 1}, "
-                                                         f"ao0..ao{N_AO - 1}")
+                    raise ConfigError(f"{p}.wiring.{k}", "no such channel on the virtual board; "
+                                      f"it has ai0..ai{N_AI - 1}, ao0..ao{N_AO - 1}")
                 if not isinstance(v, str):
-                    raise ConfigError(f"{p}.wiring.{k}", f"expected an FMU variable name, "
-                                                         f"got {v!r}")
+                    raise ConfigError(f"{p}.wiring.{k}", f"expected an FMU variable, got {v!r}")
             elif isinstance(v, bool) or not isinstance(v, int | float):
                 raise ConfigError(f"{p}.{key}.{k}", f"expected a number, got {v!r}")
         out[key] = dict(t)
     noisy = opts.get("noisy_signals", list(DEFAULT_NOISY))
     if not isinstance(noisy, list) or not all(isinstance(x, str) for x in noisy):
-        raise ConfigError(f"{p}.noisy_signals", f"expected a list of FMU output names, got "
-                                                f"{noisy!r}")
+        raise ConfigError(f"{p}.noisy_signals", f"expected a list of FMU outputs, got {noisy!r}")
     out["noisy_signals"] = list(noisy)
     if out["fmu"] != "builtin" and not Path(out["fmu"]).is_file():
         raise ConfigError(f"{p}.fmu", f"no FMU file {out['fmu']!r}")
@@ -172,20 +169,15 @@ class VirtualBoard(Board):
             md = FmuArchive.open(fmu).model_description
         except FmuFileError as exc:
             raise ConfigError(f"{self.path}.virtual.fmu", str(exc)) from None
-        return {
-            v.name: {"causality": v.causality, "variability": v.variability, "type": v.type,
-                     "start": v.start}
-            for v in md.modelVariables
-        }
+        return {v.name: {"causality": v.causality, "type": v.type, "start": v.start}
+                for v in md.modelVariables}
 
     def configure(self, inputs, outputs, rate_hz, safe_volts) -> None:
         super().configure(inputs, outputs, rate_hz, safe_volts)
-        for ch in self.inputs:
-            if ch.physical not in AI_NAMES:
-                raise self.unknown_channel(ch, AI_NAMES)
-        for ch in self.outputs:
-            if ch.physical not in AO_NAMES:
-                raise self.unknown_channel(ch, AO_NAMES)
+        for channels, names in ((self.inputs, AI_NAMES), (self.outputs, AO_NAMES)):
+            for ch in channels:
+                if ch.physical not in names:
+                    raise self.unknown_channel(ch, names)
         fmu = _fmu_path(self.opts)
         self._fmu_vars = variables = self._model_variables(fmu)
         p = f"{self.path}.virtual"
@@ -204,22 +196,18 @@ class VirtualBoard(Board):
                     where, f"the plant FMU has no Real {'/'.join(want)} {name!r}{hint}"
                 )
 
-        ai_spec, ao_spec = [], []
-        for ch in self.inputs:
-            c = by_name[ch.name]
-            var = wiring.get(ch.physical, c.signal)
-            check_var(var, ("output",), f"{p}.wiring.{ch.physical}" if ch.physical in wiring
-                      else f"{c.path}.signal")
-            ai_spec.append({"var": var, "scale": c.scale, "offset": c.offset,
-                            "lo": c.volt_range[0], "hi": c.volt_range[1],
-                            "noisy": var in self.opts["noisy_signals"]})
-        for ch in self.outputs:
-            c = by_name[ch.name]
-            var = wiring.get(ch.physical, c.signal)
-            check_var(var, ("input",), f"{p}.wiring.{ch.physical}" if ch.physical in wiring
-                      else f"{c.path}.signal")
-            ao_spec.append({"var": var, "scale": c.scale, "offset": c.offset,
-                            "lo": c.volt_range[0], "hi": c.volt_range[1]})
+        ai_spec, ao_spec = [], []  # a sensor reads an FMU output, an amplifier drives an input
+        for channels, role, spec in ((self.inputs, "output", ai_spec),
+                                     (self.outputs, "input", ao_spec)):
+            for ch in channels:
+                c = by_name[ch.name]
+                var = wiring.get(ch.physical, c.signal)
+                check_var(var, (role,), f"{p}.wiring.{ch.physical}" if ch.physical in wiring
+                          else f"{c.path}.signal")
+                spec.append({"var": var, "scale": c.scale, "offset": c.offset,
+                             "lo": c.volt_range[0], "hi": c.volt_range[1]})
+                if role == "output":
+                    spec[-1]["noisy"] = var in self.opts["noisy_signals"]
         for key in ("parameters", "inputs"):
             for name in self.opts[key]:
                 v = variables.get(name)
@@ -227,10 +215,8 @@ class VirtualBoard(Board):
                 if v is None or v["causality"] not in want:
                     raise PlantConfigError(f"{p}.{key}.{name}",
                                            f"the plant FMU has no {want[0]} {name!r}")
-        self._ai_lo = np.array([s["lo"] for s in ai_spec])
-        self._ai_hi = np.array([s["hi"] for s in ai_spec])
-        self._ao_lo = np.array([s["lo"] for s in ao_spec])
-        self._ao_hi = np.array([s["hi"] for s in ao_spec])
+        self._ai_lo, self._ai_hi = (np.array([s[k] for s in ai_spec]) for k in ("lo", "hi"))
+        self._ao_lo, self._ao_hi = (np.array([s[k] for s in ao_spec]) for k in ("lo", "hi"))
         self._ai_step = (self._ai_hi - self._ai_lo) / (1 << self.opts["adc_bits"])
         self._ao_nmax = float((1 << self.opts["dac_bits"]) - 1)
         self._ao_inv = (1 << self.opts["dac_bits"]) / (self._ao_hi - self._ao_lo)
@@ -251,11 +237,12 @@ class VirtualBoard(Board):
         if self.out_dir is not None:
             self.out_dir.mkdir(parents=True, exist_ok=True)
             self.events_file = self.out_dir / "virtual_board_events.jsonl"
-        seed_var = self._fmu_vars.get("seed", {})
+        seed = self._fmu_vars.get("seed", {})  # the FMU's own seed keeps its start value
         spec = {
             "shm": str(self.shm.path),
             "fmu": fmu,
-            "fmu_seed": _int_start(seed_var) if seed_var.get("causality") == "parameter" else 0,
+            "fmu_seed": int(float(seed["start"] or 0)) if seed.get("causality") == "parameter"
+            else 0,
             "rate_hz": rate_hz,
             "seed": self.seed,
             "ai": ai_spec,
@@ -274,42 +261,35 @@ class VirtualBoard(Board):
             bufsize=1,
         )
         self._send(spec)
-        deadline = time.monotonic() + self.opts["startup_timeout_s"]
+        try:
+            self._wait_ready(self.opts["startup_timeout_s"])
+        except BaseException:
+            self.close()
+            raise
+
+    def _wait_ready(self, limit: float) -> None:
+        """Until the server is ready and has published its first frame of converter codes."""
+        deadline = time.monotonic() + limit
         while True:
             left = deadline - time.monotonic()
             if left <= 0:
-                self.close()
-                raise PlantError(f"virtual board server did not start within "
-                                 f"{self.opts['startup_timeout_s']:g} s")
-            r, _, _ = select.select([self.proc.stdout], [], [], min(left, 0.5))
-            if r:
+                raise PlantError(f"virtual board server did not start within {limit:g} s")
+            line = None
+            if select.select([self.proc.stdout], [], [], min(left, 0.5))[0]:
                 line = self.proc.stdout.readline()
-                if not line:
-                    code = self.proc.wait(timeout=5)
-                    self.close()
-                    raise PlantError(f"virtual board server exited during start-up "
-                                     f"(exit code {code})")
-                msg = json.loads(line)
+                msg = json.loads(line) if line else {}
                 if msg.get("error"):
-                    self.close()
                     raise PlantConfigError(msg.get("path", f"{self.path}.virtual"),
                                            msg["error"])
                 if msg.get("ready"):
                     self.server_info = msg
                     self.shm.unlink()  # mapped by the server: nothing to leak from now on
-                    self._wait_first_frame(deadline)
-                    return
-            elif self.proc.poll() is not None:
-                code = self.proc.returncode
-                self.close()
-                raise PlantError(f"virtual board server exited during start-up "
-                                 f"(exit code {code})")
-
-    def _wait_first_frame(self, deadline: float) -> None:
-        """Return once the server has published its first frame of converter codes."""
+                    break
+            if line == "" or self.proc.poll() is not None:
+                raise PlantError(f"virtual board server exited during start-up (exit code "
+                                 f"{self.proc.wait(timeout=5)})")
         while self.buf[H_STATE_SEQ] < 1:
             if time.monotonic() > deadline or self.proc.poll() is not None:
-                self.close()
                 raise PlantError("virtual board server published no data")
             time.sleep(0.001)
 
@@ -406,48 +386,32 @@ class VirtualBoard(Board):
         return True
 
     def summary(self) -> dict:
-        return {"virtual_board": {**self.status(), "transport_delay_s":
-                                  self.opts["transport_delay_s"],
-                                  "watchdog_timeout_s": self.opts["watchdog_timeout_s"],
-                                  "adc_bits": self.opts["adc_bits"],
-                                  "dac_bits": self.opts["dac_bits"],
-                                  "gyro_noise_sigma_dps": self.opts["gyro_noise_sigma_dps"],
-                                  "gyro_noise_max_dps": self.opts["gyro_noise_max_dps"]}}
+        keys = ("transport_delay_s", "watchdog_timeout_s", "adc_bits", "dac_bits",
+                "gyro_noise_sigma_dps", "gyro_noise_max_dps")
+        return {"virtual_board": {**self.status(), **{k: self.opts[k] for k in keys}}}
 
     def close(self) -> None:
-        proc, self.proc = self.proc, None
+        proc = self.proc
         if proc is not None:
+            if proc.poll() is None:
+                self._send({"cmd": "exit"})
+            self.proc = None
             try:
-                if proc.poll() is None:
-                    try:
-                        proc.stdin.write(json.dumps({"cmd": "exit"}) + "\n")
-                        proc.stdin.flush()
-                    except (BrokenPipeError, OSError, ValueError):
-                        pass
-                try:
-                    proc.stdin.close()
-                except (BrokenPipeError, OSError):
-                    pass
-                try:
-                    proc.wait(timeout=5)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait(timeout=5)
+                proc.stdin.close()
+            except OSError:
+                pass
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=5)
             finally:
-                if proc.stdout is not None:
-                    proc.stdout.close()
+                proc.stdout.close()
         if self.shm is not None:
             self.buf = None
             self.shm.unlink()
             self.shm.close()
             self.shm = None
-
-
-def _int_start(var: dict) -> int:
-    try:
-        return int(float(var.get("start") or 0))
-    except (TypeError, ValueError):
-        return 0
 
 
 def wd_periods(timeout_s: float, rate_hz: float) -> int:
