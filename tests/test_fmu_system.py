@@ -10,7 +10,7 @@ import pytest
 from support_fmu import build_fmu
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError
-from cosim.fmu_system import FmuSystem
+from cosim.system.plant import FmuSystem
 
 H = 1e-3
 DEG = math.pi / 180.0
@@ -384,7 +384,7 @@ def _master_run(fmus, tmp_path, compiled: bool):
     from cosim.frame import Wiring
     from cosim.master import Master
     from cosim.recording import Recorder, read_data
-    from cosim.system_fastpath import SystemFastStepper
+    from cosim.system.fastpath import SystemFastStepper
 
     class SystemMaster(Master):  # until the master picks the system's stepper itself
         def _stepper(self):

@@ -1,13 +1,13 @@
 """One FMU instance of a system, and the layout of the system's values and context.
 
-:class:`SystemInstance` is an instance as :class:`cosim.fmu_system.FmuSystem` drives it:
+:class:`SystemInstance` is an instance as :class:`cosim.system.plant.FmuSystem` drives it:
 opened and checked like a single FMU (:func:`cosim.fmu_section.read_section`), instantiated with
 its parameters, and per period *pushed* (its inputs from their sources, one set), *stepped* (one
 ``doStep``, or the model-exchange integrator over the period) and *pulled* (one get of its
 outputs). Statuses follow the single FMU's rules; messages start with the instance's name.
 
 :func:`build_context` lays out the values (system inputs, then per instance its outputs, Float
-inputs and other inputs) and fills the context of :mod:`cosim.system_fastpath`.
+inputs and other inputs) and fills the context of :mod:`cosim.system.fastpath`.
 """
 
 from __future__ import annotations
@@ -18,15 +18,15 @@ from ctypes import c_void_p
 
 import numpy as np
 
-from cosim import system_fastpath as S
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.fmi import FmuCallError, FmuFileError, FmuInstance, MeIntegrator, ReadPlan, WritePlan
 from cosim.fmi.model_exchange import fixed_step
 from cosim.fmi.variables import FLOAT_TYPES, Element, start_as_float
 from cosim.fmu_section import FmuSection, read_section
-from cosim.system_graph import Link
-from cosim.system_spec import InstanceSpec
-from cosim.system_typed import TypedWriter
+from cosim.system import fastpath
+from cosim.system.graph import Link
+from cosim.system.spec import InstanceSpec
+from cosim.system.typed import TypedWriter
 
 __all__ = ["SystemInstance", "build_context"]
 
@@ -111,7 +111,7 @@ class SystemInstance:
 
     def push(self, ctx: np.ndarray, vals: np.ndarray, row: int) -> None:
         """Inputs from their sources (row ``row`` of the context), and one set of them."""
-        S.apply_links(ctx, row)
+        fastpath.apply_links(ctx, row)
         if self.fins and self.writer.write(self.in_view):
             self.warn("set inputs")
         if self.typed is not None and self.typed.write(vals):
@@ -235,14 +235,14 @@ def build_context(instances: Sequence[SystemInstance], links: Sequence[Link],
     for j, (k, el) in enumerate(conf_in):
         feeds[k].append((j, slot[(k, el.name)], 1.0, 0.0))
     n_links = sum(len(f) for f in feeds)
-    ctx = S.new_context(len(instances), n_links, pos, len(conf_in), len(conf_out))
-    vals = S.values_of(ctx)
-    li = int(ctx[S.H_LINKS])
-    coef = ctx[ctx[S.H_COEF]:ctx[S.H_COEF] + 2 * n_links].view(np.float64)
+    ctx = fastpath.new_context(len(instances), n_links, pos, len(conf_in), len(conf_out))
+    vals = fastpath.values_of(ctx)
+    li = int(ctx[fastpath.H_LINKS])
+    coef = ctx[ctx[fastpath.H_COEF]:ctx[fastpath.H_COEF] + 2 * n_links].view(np.float64)
     j, compiled = 0, True
     for r, k in enumerate(order):
         ins = instances[k]
-        row = dict.fromkeys(S.ROW_FIELDS, 0)
+        row = dict.fromkeys(fastpath.ROW_FIELDS, 0)
         row.update(link_lo=j, index=k, version=ins.cfg.archive.fmi_version)
         for src, dst, a, b in feeds[k]:
             ctx[li + 2 * j], ctx[li + 2 * j + 1] = src, dst
@@ -253,9 +253,9 @@ def build_context(instances: Sequence[SystemInstance], links: Sequence[Link],
         fast = ins.plans(vals, first[0], first[1], [slot[(k, e.name)] for e in ins.others])
         compiled &= bool(fast)
         row.update(fast)
-        base = int(ctx[S.H_ROWS]) + r * S.NCOL
-        ctx[base:base + S.NCOL] = [row[f] for f in S.ROW_FIELDS]
-    oi = int(ctx[S.H_OUTIDX])
+        base = int(ctx[fastpath.H_ROWS]) + r * fastpath.NCOL
+        ctx[base:base + fastpath.NCOL] = [row[f] for f in fastpath.ROW_FIELDS]
+    oi = int(ctx[fastpath.H_OUTIDX])
     for j, (k, el) in enumerate(conf_out):
         ctx[oi + j] = slot[(k, el.name)]
     for k, ins in enumerate(instances):  # outputs start at their start values

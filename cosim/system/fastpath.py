@@ -1,4 +1,4 @@
-"""Compiled per-period path of a system of co-simulation FMUs (:mod:`cosim.fmu_system`).
+"""Compiled per-period path of a system of co-simulation FMUs (:mod:`cosim.system.plant`).
 
 One int64 *context* array holds everything a period needs, so a single numba call steps the
 whole system: a header, one row per instance in stepping order (FMI version, the instance, the

@@ -31,8 +31,8 @@ from typing import Any
 
 from cosim.errors import ConfigError
 from cosim.fmi import FmuArchive, FmuFileError, VariableProblem, VariableTable
-from cosim.system_graph import declared_unit, unit_affine
-from cosim.system_spec import (
+from cosim.system.graph import declared_unit, unit_affine
+from cosim.system.spec import (
     ConnectionSpec,
     EndUnit,
     InstanceSpec,

@@ -6,7 +6,7 @@ Two ways in, one structure out (:class:`SystemSpec`):
   ``fmu``, ``fmi_version``, ``parameters``, ``interface`` and the model-exchange keys) and
   ``[[plant.connections]]`` (``from = "a.y"``, ``to = "b.u"``, ``gain``, ``offset``,
   ``convert_units``): :func:`parse_system_section`;
-* ``[plant] ssp = "system.ssp"``: :func:`cosim.ssp.read_ssp`.
+* ``[plant] ssp = "system.ssp"``: :func:`cosim.system.ssp.read_ssp`.
 
 Either form takes ``[plant.parameters]`` overrides addressed ``instance.variable`` (a quoted
 ``"drive.k" = 2.0`` or a table ``[plant.parameters.drive]``); they win over the instance's own
@@ -15,7 +15,7 @@ parameters and the SSP's bindings.
 Relative paths (``fmus[i].fmu``, ``ssp``) are resolved against ``section["base_dir"]`` (the
 config file's directory, set by the scenario) or, without it, the working directory.
 
-Nothing here opens an FMU; :mod:`cosim.fmu_system` checks variables, types and units.
+Nothing here opens an FMU; :mod:`cosim.system.plant` checks variables, types and units.
 """
 
 from __future__ import annotations
@@ -161,7 +161,7 @@ def parse_system_section(section: dict, path: str = "plant") -> SystemSpec:
     base = section.get("base_dir")
     if "ssp" in section:
         check_keys(section, SSP_KEYS, path)
-        from cosim.ssp import read_ssp
+        from cosim.system.ssp import read_ssp
 
         ssp = resolve_path(_string(section, "ssp", path), base)
         me = {k: section[k] for k in ("solver", "rel_tol", "abs_tol", "max_step_s")

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from cosim.errors import ConfigError
 from cosim.fmi import Element, VariableProblem, VariableTable
 from cosim.fmi.variables import FLOAT_TYPES, INT_RANGES
-from cosim.system_spec import ConnectionSpec, EndUnit, split_name
+from cosim.system.spec import ConnectionSpec, EndUnit, split_name
 from cosim.units import Unit
 from cosim.validation import did_you_mean, join_path
 

@@ -1,24 +1,24 @@
 """A plant made of several FMU instances with connections (the ``fmu`` kind's systems).
 
-Built from a :class:`cosim.system_spec.SystemSpec` (``[[plant.fmus]]`` / ``[[plant.connections]]``
+Built from a :class:`cosim.system.spec.SystemSpec` (``[[plant.fmus]]`` / ``[[plant.connections]]``
 or an SSP file); each instance is checked like a single FMU, the connections by
-:mod:`cosim.system_graph` (ends, types, sizes, units, one feed per input, algebraic loops), all
+:mod:`cosim.system.graph` (ends, types, sizes, units, one feed per input, algebraic loops), all
 before anything is instantiated.
 
 Names are ``instance.variable``: the numeric outputs of every instance are the plant's outputs
 (recorded as ``plant.instance.variable``); the inputs no connection feeds are its inputs.
 
 One period (``advance(t, h)``): every instance in the stepping order of
-:func:`cosim.system_graph.step_order` (Gauss-Seidel along the connections) gets its inputs
+:func:`cosim.system.graph.step_order` (Gauss-Seidel along the connections) gets its inputs
 (``a * source + b`` from the values the sources hold now: this period's if the source stepped
 earlier, else last period's; system inputs as written), one set of its inputs, one ``doStep``
 (a model-exchange instance is integrated over the period by :class:`cosim.fmi.MeIntegrator`),
 one get of its outputs. ``write`` only stores the system inputs and ``read`` copies outputs, so
 a period makes one get and one set per instance (per type group present) and no Python
 allocation. When every instance is co-simulation and every element it sets or gets is a scalar
-Float64, the whole period is one compiled call (:func:`cosim.system_fastpath.step_all`), on the
+Float64, the whole period is one compiled call (:func:`cosim.system.fastpath.step_all`), on the
 protocol path too; the master runs its compiled stepper through
-:meth:`FmuSystem.system_fast_context` and :class:`cosim.system_fastpath.SystemFastStepper`.
+:meth:`FmuSystem.system_fast_context` and :class:`cosim.system.fastpath.SystemFastStepper`.
 
 Activation initialises the instances in stepping order, each with its inputs taken from the
 outputs of the instances initialised before it (start values otherwise; zero for the system
@@ -33,15 +33,15 @@ from typing import Any
 
 import numpy as np
 
-from cosim import system_fastpath as S
 from cosim.errors import ConfigError, PlantError
 from cosim.fmi import FmuCallError, VariableProblem
 from cosim.fmi.variables import FLOAT_TYPES, Element, start_as_float
 from cosim.fmu_section import raise_all
 from cosim.plant import PlantBase
-from cosim.system_graph import Node, algebraic_loop, declared_unit, resolve_links, step_order
-from cosim.system_instance import SystemInstance, build_context
-from cosim.system_spec import SystemSpec, cleanup_temp, parse_system_section, split_name
+from cosim.system import fastpath
+from cosim.system.graph import Node, algebraic_loop, declared_unit, resolve_links, step_order
+from cosim.system.instance import SystemInstance, build_context
+from cosim.system.spec import SystemSpec, cleanup_temp, parse_system_section, split_name
 from cosim.units import Unit
 from cosim.validation import did_you_mean
 
@@ -54,7 +54,7 @@ class FmuSystem(PlantBase):
     Parameters
     ----------
     spec : SystemSpec
-        The parsed system (:func:`cosim.system_spec.parse_system_section`).
+        The parsed system (:func:`cosim.system.spec.parse_system_section`).
     rate_hz : float
         Controller rate (model-exchange instances with fixed-step solvers use it).
     seed : int
@@ -220,8 +220,8 @@ class FmuSystem(PlantBase):
                     for names in (self.inputs, self.outputs)]
             self.ctx, self.compiled = build_context(self.instances, self.links, self.order,
                                                     conf[0], conf[1])
-            self.vals = S.values_of(self.ctx)
-            S.warm_up()  # the first period must not wait for the kernels to load
+            self.vals = fastpath.values_of(self.ctx)
+            fastpath.warm_up()  # the first period must not wait for the kernels to load
         except BaseException:
             self.close()
             raise
@@ -238,7 +238,7 @@ class FmuSystem(PlantBase):
 
     def read(self, out: np.ndarray) -> None:
         """The configured outputs as the last step (or the initialisation) left them."""
-        bad = S.read_outputs(self.ctx, out)
+        bad = fastpath.read_outputs(self.ctx, out)
         if bad >= 0:
             raise PlantError(f"non-finite plant output 'plant.{self.outputs[bad]}' "
                              f"({out[bad]}) after the system's step", self._t)
@@ -250,7 +250,7 @@ class FmuSystem(PlantBase):
     def advance(self, t: float, h: float) -> None:
         """One period of every instance in stepping order."""
         if self.compiled:
-            code = S.step_all(self.ctx, t, h)
+            code = fastpath.step_all(self.ctx, t, h)
             if code:
                 self.fast_status(code, t, 0)
         else:
@@ -318,7 +318,7 @@ class FmuSystem(PlantBase):
 
     def system_fast_context(self, frame: np.ndarray, out_slot: int, in_slot: int
                             ) -> np.ndarray | None:
-        """The context of :func:`cosim.system_fastpath.post_system` (which takes the system
+        """The context of :func:`cosim.system.fastpath.post_system` (which takes the system
         inputs from ``frame[ix[3]:]`` and puts the outputs at ``frame[ix[5]:]``, the slots
         the master passes here), or None when the compiled path cannot be used (model
         exchange, array or non-Float64 elements)."""
@@ -339,7 +339,7 @@ class FmuSystem(PlantBase):
         if self.ctx is None:
             return
         for r, k in enumerate(self.order):
-            at = int(self.ctx[S.H_ROWS]) + r * S.NCOL + S.R_WARN
+            at = int(self.ctx[fastpath.H_ROWS]) + r * fastpath.NCOL + fastpath.R_WARN
             n, self.ctx[at] = int(self.ctx[at]), 0
             ins = self.instances[k]
             if n and ins.fmu is not None:
