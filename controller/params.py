@@ -16,6 +16,8 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+__all__ = ["DEG", "AxisParams"]
+
 DEG = math.pi / 180.0
 
 
@@ -32,9 +34,11 @@ class AxisParams:
 
     # --- plant scaling and sign -------------------------------------------------------------
     torque_max_nm: float = _f(10000.0, "N·m", "torque that u = 1 commands (actuator range)")
-    sign_dydu: float = _f(1.0, "-", "sign(dy(k+1)/du(k)) of eqs 3.15/3.40; +1 if wired right")
+    sign_dydu: float = _f(
+        1.0, "-", "sign(dy(k+1)/du(k)) of eq. 3.15 and eq. 3.40; +1 if wired right"
+    )
 
-    # --- discrete PID (3.1) -----------------------------------------------------------------
+    # --- discrete PID (eq. 3.1) -------------------------------------------------------------
     pid_kp: float = _f(2.0, "1/(rad/s)", "fixed proportional gain used when the tuner is off")
     pid_ki: float = _f(0.1, "1/(rad/s)", "fixed integral gain (per sample) when the tuner is off")
     pid_kd: float = _f(0.0, "1/(rad/s)", "fixed derivative gain (per sample) when tuner is off")
@@ -45,18 +49,18 @@ class AxisParams:
     pid_u_min: float = _f(-1.0, "-", "lower actuator limit of the command u")
     pid_u_max: float = _f(1.0, "-", "upper actuator limit of the command u")
 
-    # --- unbalance compensation (3.2) -------------------------------------------------------
-    unbalance_enabled: bool = _f(True, "-", "add u_unb = m*l*a_m/torque_max (eq 3.2)")
-    unbalance_mass_kg: float = _f(2200.0, "kg", "gun mass m of eq 3.2")
-    unbalance_cog_m: float = _f(0.12, "m", "COR-COG distance l along the line of sight, eq 3.2")
+    # --- unbalance compensation (eq. 3.2) ---------------------------------------------------
+    unbalance_enabled: bool = _f(True, "-", "add u_unb = m*l*a_m/torque_max (eq. 3.2)")
+    unbalance_mass_kg: float = _f(2200.0, "kg", "gun mass m of eq. 3.2")
+    unbalance_cog_m: float = _f(0.12, "m", "COR-COG distance l along the line of sight, eq. 3.2")
 
-    # --- neural PID tuner (3.3-3.25, Table 7) -----------------------------------------------
+    # --- neural PID tuner (section 3.2, Table 7) --------------------------------------------
     tuner_enabled: bool = _f(True, "-", "gains from the neural tuner (else pid_kp/ki/kd)")
     tuner_train: bool = _f(True, "-", "back-propagation on; False freezes the weights")
     tuner_inputs: int = _f(10, "-", "input neurons = taps of the error delay line (Table 7)")
     tuner_hidden: int = _f(20, "-", "tanh neurons of the single hidden layer (Table 7)")
-    tuner_eta: float = _f(0.025, "-", "learning rate eta of eqs 3.16/3.23 (Table 7)")
-    tuner_alpha: float = _f(0.4, "-", "momentum alpha of eqs 3.16/3.23 (Table 7)")
+    tuner_eta: float = _f(0.025, "-", "learning rate eta of eq. 3.16 and eq. 3.23 (Table 7)")
+    tuner_alpha: float = _f(0.4, "-", "momentum alpha of eq. 3.16 and eq. 3.23 (Table 7)")
     tuner_kp_min: float = _f(0.0, "1/(rad/s)", "proportional gain lower limit (Table 7)")
     tuner_kp_max: float = _f(5.0, "1/(rad/s)", "proportional gain upper limit (Table 7)")
     tuner_ki_min: float = _f(0.0, "1/(rad/s)", "integral gain lower limit (Table 7)")
@@ -71,28 +75,28 @@ class AxisParams:
         True, "-", "keep the gain ranges in du/dout (chain rule through K = K_min + range*out), "
         "relative to the range of Ki"
     )
-    tuner_lambda: float = _f(0.95, "-", "forgetting term of the error sum, eq 3.25")
+    tuner_lambda: float = _f(0.95, "-", "forgetting term of the error sum, eq. 3.25")
     tuner_threshold: float = _f(
         0.015, "rad/s", "train while |forgetting sum of errors| exceeds this (5.1.1)"
     )
 
-    # --- neural linear system identifier (3.27-3.31, Table 8) -------------------------------
+    # --- neural linear system identifier (section 3.3.1, Table 8) ---------------------------
     ident_enabled: bool = _f(True, "-", "run the ARX identifier")
     ident_train: bool = _f(True, "-", "LMS training on (only above the activation speed)")
-    ident_order: int = _f(10, "-", "ARX order r of eq 3.27 (Table 8)")
-    ident_eta: float = _f(0.03, "-", "LMS learning rate eta of eq 3.31 (Table 8)")
+    ident_order: int = _f(10, "-", "ARX order r of eq. 3.27 (Table 8)")
+    ident_eta: float = _f(0.03, "-", "LMS learning rate eta of eq. 3.31 (Table 8)")
     ident_alpha: float = _f(0.4, "-", "momentum term of the LMS update (Table 8)")
     ident_activation_speed: float = _f(
         1.0 * DEG, "rad/s", "train only for |relative rate| above this (Table 8: 1 deg/s)"
     )
     ident_y_scale: float = _f(0.05, "rad/s", "rate that the model's output y is divided by")
     ident_friction_term: bool = _f(
-        True, "-", "add an offset regressor sign(relative rate) to 3.27 (the constant Coulomb "
+        True, "-", "add an offset regressor sign(relative rate) to eq. 3.27 (the constant Coulomb "
         "torque while sliding); the emulator runs without it"
     )
     ident_leakage: float = _f(
         0.1, "-", "ridge weight on the taps beyond first order (a_1..a_r, b_2..b_r) in the "
-        "LMS (0 = plain 3.31)"
+        "LMS (0 = plain eq. 3.31)"
     )
     ident_lambda: float = _f(0.99, "-", "forgetting term of the |identification error| sum")
     ident_ready_threshold: float = _f(
@@ -102,19 +106,19 @@ class AxisParams:
         5.0, "s", "and when it has trained at least this long (the sum starts at zero)"
     )
 
-    # --- virtual linear emulator (3.3.1) ----------------------------------------------------
+    # --- virtual linear emulator (section 3.3.1) --------------------------------------------
     emulator_enabled: bool = _f(True, "-", "run the emulator once the identifier is ready")
     emulator_y_limit: float = _f(
         2.0, "rad/s", "an emulator output beyond this re-synchronises the emulator (guard)"
     )
 
-    # --- neural friction compensator (3.32-3.48, Table 9) -----------------------------------
+    # --- neural friction compensator (section 3.3.2, Table 9) -------------------------------
     friction_enabled: bool = _f(True, "-", "apply the compensation (and allow its training)")
     friction_train: bool = _f(True, "-", "back-propagation on (only below the activation speed)")
     friction_inputs: int = _f(15, "-", "taps of the relative-rate delay line (Table 9)")
     friction_hidden: int = _f(3, "-", "tanh neurons of the hidden layer (Table 9)")
-    friction_eta: float = _f(0.003, "-", "learning rate eta of eq 3.48 (Table 9)")
-    friction_alpha: float = _f(0.4, "-", "momentum alpha of eq 3.48 (Table 9)")
+    friction_eta: float = _f(0.003, "-", "learning rate eta of eq. 3.48 (Table 9)")
+    friction_alpha: float = _f(0.4, "-", "momentum alpha of eq. 3.48 (Table 9)")
     friction_gain: float = _f(0.4, "-", "output gain: estimate = gain*tanh(.) (Table 9)")
     friction_init_range: float = _f(1e-4, "-", "initial weights uniform in +-this (Table 9)")
     friction_activation_speed: float = _f(
@@ -128,15 +132,27 @@ class AxisParams:
         "the training region: the network is not evaluated outside what it learns)"
     )
 
-    # --- disturbance feed-forward (thesis 2.2, second generation) ---------------------------
+    # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
     ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
     ff_gain: float = _f(1.0, "1/(rad/s)", "u_ff = -ff_gain * hull_rate")
 
     # --- gain supervisor hook ----------------------------------------------------------------
     supervisor_enabled: bool = _f(False, "-", "call controller.supervisor.GainSupervisor")
     supervisor_rate_hz: float = _f(10.0, "Hz", "how often the supervisor checks the gains")
-    supervisor_gain_margin_db: float = _f(6.0, "dB", "required gain margin")
+    supervisor_gain_margin_db: float = _f(6.0, "dB", "required (upward) gain margin")
     supervisor_phase_margin_deg: float = _f(45.0, "deg", "required phase margin")
+    supervisor_max_ms: float = _f(
+        math.inf, "-", "largest allowed sensitivity peak max|1/(1 + L)| on the frequency grid "
+        "(inf: no limit)"
+    )
+    supervisor_min_scale: float = _f(
+        1e-3, "-", "smallest factor the supervisor applies to the gains (the end of its ladder "
+        "1, 1/2, 1/4, ...)"
+    )
+    supervisor_model_pole_tol: float = _f(
+        1e-3, "-", "an identified model with an open-loop pole beyond radius 1 + this is not "
+        "used (an integrating axis identifies a pole at about 1)"
+    )
 
     # --- health guards ------------------------------------------------------------------------
     health_weight_max: float = _f(
@@ -157,6 +173,15 @@ class AxisParams:
                      "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
+        if not 0.0 < self.supervisor_min_scale < 1.0:
+            raise ValueError("AxisParams.supervisor_min_scale: expected in (0, 1), got "
+                             f"{self.supervisor_min_scale!r}")
+        if not self.supervisor_max_ms >= 1.0:
+            raise ValueError("AxisParams.supervisor_max_ms: expected >= 1 (a sensitivity peak "
+                             f"is at least 1) or inf, got {self.supervisor_max_ms!r}")
+        if not self.supervisor_model_pole_tol >= 0.0:
+            raise ValueError("AxisParams.supervisor_model_pole_tol: expected >= 0, got "
+                             f"{self.supervisor_model_pole_tol!r}")
         if self.sign_dydu not in (1.0, -1.0):
             raise ValueError(f"AxisParams.sign_dydu: expected +1 or -1, got {self.sign_dydu!r}")
 
@@ -180,4 +205,5 @@ class AxisParams:
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
+        """Names of all fields, in declaration order."""
         return tuple(f.name for f in dataclasses.fields(cls))

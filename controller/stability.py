@@ -31,8 +31,8 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "bisection_candidates_nb", "eval_scales_nb", "frequency_response_nb", "loop_polynomials",
-    "model_poles_ok_nb", "pid_polys_q", "schur_one_nb", "warm_up",
+    "bisection_candidates_nb", "eval_scales_nb", "factor_figures", "frequency_response_nb",
+    "loop_polynomials", "model_poles_ok_nb", "pid_polys_q", "schur_one_nb", "warm_up",
 ]
 
 
@@ -226,6 +226,20 @@ def eval_scales_nb(scales, i0, count, stop_on, p0, p1, rpow, l_re, l_im, mag1, p
         if (stop_on == 1 and ok) or (stop_on == 2 and not ok):
             break
     return done
+
+
+def factor_figures(s: float, row: np.ndarray) -> dict[str, float]:
+    """One row of :func:`eval_scales_nb` as a dict: ``scale``, ``stable``, ``gm_db``,
+    ``pm_deg``, ``ms`` and ``ok`` (every requirement met)."""
+    st, gm, pm, ms, ok = row.tolist()
+    return {
+        "scale": float(s),
+        "stable": bool(st),
+        "gm_db": 20.0 * math.log10(gm) if math.isfinite(gm) else math.inf,
+        "pm_deg": math.degrees(pm) if math.isfinite(pm) else math.inf,
+        "ms": ms,
+        "ok": bool(ok),
+    }
 
 
 @njit(cache=True, error_model="numpy")

@@ -5,31 +5,28 @@ the loop (5.1.1) and that high learning rates make learning unstable (section 3.
 3.12 and 3.13). :class:`GainSupervisor` checks the tuner's gains ``(Kp, Ki, Kd)`` against the
 identifier's current ARX model (eq. 3.27) at a low rate and returns a factor ``s`` in
 ``(0, 1]`` that the controller applies to all three gains (``gain_scale``), so that the
-discrete closed loop of the incremental PID (eq. 3.1) and the identified plant
+discrete closed loop of the incremental PID (eq. 3.1) and the identified plant is stable
+(every closed-loop root inside ``1 - STABILITY_EPS``: an exact Schur-Cohn test with a small
+safety margin) and has at least the configured gain and phase margins and at most the
+configured sensitivity peak, on a fixed logarithmic frequency grid up to Nyquist. The loop
+model, the margins and the compiled kernels are in :mod:`controller.stability`.
 
-* is stable: every root of the characteristic polynomial lies inside the circle of radius
-  ``1 - stability_eps`` (a Schur-Cohn test, exact up to rounding, with a small safety margin),
-* has at least the configured gain margin (dB) and phase margin (deg), estimated on a fixed
-  logarithmic frequency grid up to Nyquist, and at most the configured sensitivity peak.
-
-The loop model, the margins and the compiled kernels are in :mod:`controller.stability`; the
-loop's frequency response is evaluated once per check and every candidate ``s`` only costs a
-Schur-Cohn recursion and a crossover search. When the tuner's gains pass, a check returns 1
-after one evaluation; otherwise it evaluates a geometric ladder of factors (:attr:`ladder`)
-down to the first passing one and refines it in two rounds of eight candidates.
-
-Amortised form: :meth:`GainSupervisor.start` begins a check and each call of
-:meth:`GainSupervisor.work` does one bounded slice of it (the model test, the loop
-polynomials, the frequency response, or at most ``factors_per_slice`` candidate factors),
-returning ``None`` until the factor is known. :meth:`GainSupervisor.check` is the
-synchronous form (start, then work until done) and returns the same factor. The tests hold
-the compiled path to the numpy implementation it replaced (in the tests) and to
-python-control.
+A check evaluates the loop's frequency response once; every candidate ``s`` then costs a
+Schur-Cohn recursion and a crossover search. Gains that pass cost one evaluation; otherwise
+the check walks the ladder of factors (:attr:`~GainSupervisor.ladder`) down to the first
+passing one and refines it in two rounds of eight candidates. :meth:`~GainSupervisor.start`
+begins a check and each :meth:`~GainSupervisor.work` does one bounded slice of it (the model
+test, the loop polynomials, the frequency response, or at most ``factors_per_slice``
+candidates), returning ``None`` until the factor is known; :meth:`~GainSupervisor.check` is
+the synchronous form. The tests hold the compiled path to the numpy implementation it
+replaced and to python-control.
 
 Conventions and deviations:
 
-* ``y_scale`` is the identifier's output normalisation (``ident_y_scale``) and ``delay = 1``:
-  the identifier predicts ``y(k)`` from the commands written at ``k-1 .. k-1-r``.
+* ``y_scale`` is the identifier's output normalisation (``ident_y_scale``) and the loop has
+  one sample of transport delay (:data:`LOOP_DELAY`): the identifier predicts ``y(k)`` from
+  the commands written at ``k-1 .. k-1-r``. The gains act on the rate error in rad/s times
+  ``pid_gain_unit``.
 * Policy: stability is a hard requirement, margins a soft one. The largest factor meeting
   all requirements is returned. When none does, a stable loop at the tuner's gains is left
   alone (scaling down does not always add margin: with an integrating plant a PI loop loses
@@ -37,35 +34,42 @@ Conventions and deviations:
   sensitivity peak; when no factor down to ``min_scale`` stabilises the model's loop (scaling
   cannot help, e.g. an integral-dominated loop whose phase lag does not fall with the gain),
   the gains are held at the last accepted high-frequency gain (see below; 1 before any
-  decision) and :attr:`feasible` is False -- cutting the gains to nothing would leave the
-  axis uncontrolled without making the model's loop stable.
+  decision) and ``feasible`` is False -- cutting the gains to nothing would leave the axis
+  uncontrolled without making the model's loop stable.
 * Without a ready model (``ready`` False) or with all gains zero there is nothing to check and
   the factor is 1. An identified model that is itself unusable -- an open-loop pole outside
   ``1 + model_pole_tol`` or a DC gain of the wrong sign (``sign_dydu``), which the LMS
   identifier does produce on closed-loop data with little excitation, and on the data of a loop
   that is going unstable -- is not analysed: the gains are then capped so that the PID's
   high-frequency gain ``2 Kp + Ki + 4 Kd`` (``2 |C(-1)|``) does not exceed the last value
-  accepted on a usable model (no cap before the first such decision), and
-  :attr:`model_valid` is False.
+  accepted on a usable model (no cap before the first such decision), and ``model_valid`` is
+  False.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 
+from .params import AxisParams
 from .stability import (
     bisection_candidates_nb,
     eval_scales_nb,
+    factor_figures,
     frequency_response_nb,
     loop_polynomials,
     model_poles_ok_nb,
     warm_up,
 )
 
-__all__ = ["GainSupervisor"]
+__all__ = ["LOOP_DELAY", "STABILITY_EPS", "GainSupervisor"]
+
+#: samples of transport delay in the loop model: the identifier pairs ``a_0`` with the command
+#: written one step before its output (:mod:`controller.identifier`), a fixed structure
+LOOP_DELAY = 1
+#: safety margin of the stability test: the closed-loop roots must lie within ``1 - this``
+STABILITY_EPS = 1e-6
 
 # stages of a check in progress
 _IDLE, _MODEL, _POLYS, _FREQ, _LADDER, _BISECT, _DONE = range(7)
@@ -77,12 +81,10 @@ class GainSupervisor:
     Parameters
     ----------
     params : controller.AxisParams
-        Reads ``supervisor_gain_margin_db`` (default 6 dB), ``supervisor_phase_margin_deg``
-        (default 30 deg) and, when present, ``supervisor_min_scale`` (default 1e-3),
-        ``supervisor_max_ms`` (sensitivity peak limit, default none), ``ident_delay``
-        (samples between the command written and the identifier's ``u(k)``, default 1) and
-        ``pid_error_scale`` (factor between the loop's rate error and the PID's error input,
-        default 1).
+        The axis' parameters: the requirements ``supervisor_gain_margin_db``,
+        ``supervisor_phase_margin_deg`` and ``supervisor_max_ms``, the bottom of the ladder
+        of factors ``supervisor_min_scale``, the model test's ``supervisor_model_pole_tol``
+        and ``sign_dydu``, and the loop's scaling ``pid_gain_unit`` and ``ident_y_scale``.
     dt : float
         Controller period (s).
     n_freq : int, optional
@@ -91,20 +93,20 @@ class GainSupervisor:
         Candidate factors evaluated by one :meth:`work` slice (default 4).
     """
 
-    def __init__(self, params: Any, dt: float, *, n_freq: int = 240, factors_per_slice: int = 4):
+    def __init__(self, params: AxisParams, dt: float, *, n_freq: int = 240,
+                 factors_per_slice: int = 4):
         self.dt = float(dt)
-        self.gm_min_db = float(_get(params, "supervisor_gain_margin_db", 6.0))
-        self.pm_min_deg = float(_get(params, "supervisor_phase_margin_deg", 30.0))
-        self.min_scale = float(_get(params, "supervisor_min_scale", 1e-3))
-        ms = _get(params, "supervisor_max_ms", None)
-        self.max_ms = float(ms) if ms not in (None, 0, 0.0) else math.inf
-        self.delay = int(_get(params, "ident_delay", 1))
-        self.error_scale = (float(_get(params, "pid_error_scale", 1.0))
-                            * float(_get(params, "pid_gain_unit", 1.0))
-                            * float(_get(params, "ident_y_scale", 1.0)))
-        self.stability_eps = 1e-6
-        self.model_pole_tol = float(_get(params, "supervisor_model_pole_tol", 1e-3))
-        self.sign = 1.0 if float(_get(params, "sign_dydu", 1.0)) >= 0 else -1.0
+        self.gm_min_db = float(params.supervisor_gain_margin_db)
+        self.pm_min_deg = float(params.supervisor_phase_margin_deg)
+        self.min_scale = float(params.supervisor_min_scale)
+        self.max_ms = float(params.supervisor_max_ms)
+        self.delay = LOOP_DELAY
+        # the loop gain of the PID: gains act on the rate error in rad/s times pid_gain_unit,
+        # the model's output is normalised by ident_y_scale
+        self.error_scale = float(params.pid_gain_unit) * float(params.ident_y_scale)
+        self.stability_eps = STABILITY_EPS
+        self.model_pole_tol = float(params.supervisor_model_pole_tol)
+        self.sign = 1.0 if float(params.sign_dydu) >= 0 else -1.0
         if int(factors_per_slice) < 1:
             raise ValueError(f"GainSupervisor: factors_per_slice must be >= 1, "
                              f"got {factors_per_slice!r}")
@@ -188,18 +190,6 @@ class GainSupervisor:
                               self._l_re, self._l_im, self._mag1, self._pc_mag,
                               self._npc, self.gm_min, self.pm_min, self.max_ms, self._work, out)
 
-    @staticmethod
-    def _row_dict(s: float, row: np.ndarray) -> dict[str, float]:
-        st, gm, pm, ms, ok = row.tolist()
-        return {
-            "scale": float(s),
-            "stable": bool(st),
-            "gm_db": 20.0 * math.log10(gm) if math.isfinite(gm) else math.inf,
-            "pm_deg": math.degrees(pm) if math.isfinite(pm) else math.inf,
-            "ms": ms,
-            "ok": bool(ok),
-        }
-
     def evaluate(self, kp, ki, kd, arx_a, arx_b, scales) -> list[dict[str, float]]:
         """Stability and grid margins of the loop for each factor in ``scales``.
 
@@ -215,7 +205,7 @@ class GainSupervisor:
         self._freq_response(lnum, lden)
         out = np.zeros((len(scales), 5))
         self._eval_nb(scales, 0, len(scales), 0, out)
-        return [self._row_dict(s, out[i]) for i, s in enumerate(scales.tolist())]
+        return [factor_figures(s, out[i]) for i, s in enumerate(scales.tolist())]
 
     # ------------------------------------------------------------------ API
     def model_ok(self, arx_a, arx_b) -> bool:
@@ -368,7 +358,7 @@ class GainSupervisor:
         idx = self._li - 1
         if out[idx, 4]:  # first factor meeting every requirement
             if idx == 0:
-                return self._finish(1.0, {**self._row_dict(1.0, out[0]), "checked": 1.0},
+                return self._finish(1.0, {**factor_figures(1.0, out[0]), "checked": 1.0},
                                     accept_hf=self._hf)
             self._lo = float(lad[idx])
             self._lo_row[:] = out[idx]
@@ -381,10 +371,10 @@ class GainSupervisor:
         if self._li < len(lad):
             return None
         # no factor meets the margins: never trade a stable loop for a worse one
-        first = self._row_dict(lad[0], out[0])
+        first = factor_figures(lad[0], out[0])
         if first["stable"]:
             return self._finish(1.0, {**first, "checked": 1.0}, accept_hf=self._hf)
-        ladder = [self._row_dict(s, out[i]) for i, s in enumerate(lad.tolist()) if i > 0]
+        ladder = [factor_figures(s, out[i]) for i, s in enumerate(lad.tolist()) if i > 0]
         stable = [r for r in ladder if r["stable"]]
         if not stable:
             # no factor stabilises the model's loop: scaling cannot help, and cutting the
@@ -411,13 +401,9 @@ class GainSupervisor:
             self._round += 1
             if self._round == 2:  # two rounds of 8 candidates: 1/81 of the bracket
                 lo = self._lo
-                return self._finish(lo, {**self._row_dict(lo, self._lo_row), "checked": 1.0},
+                return self._finish(lo, {**factor_figures(lo, self._lo_row), "checked": 1.0},
                                     accept_hf=lo * self._hf)
             bisection_candidates_nb(self._lo, self._hi, self._cand)
             self._ci = 0
         return None
 
-
-def _get(params: Any, name: str, default):
-    v = getattr(params, name, default)
-    return default if v is None else v

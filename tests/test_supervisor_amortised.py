@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 import pickle
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -20,10 +19,8 @@ Y_SCALE = 0.05
 
 
 def params(**kw):
-    base = dict(supervisor_gain_margin_db=6.0, supervisor_phase_margin_deg=45.0,
-                ident_y_scale=Y_SCALE)
-    base.update(kw)
-    return SimpleNamespace(**base)
+    """Elevation parameters: gain margin 6 dB, phase margin 45 deg, y scale 0.05 rad/s."""
+    return AxisParams.elevation(**kw)
 
 
 def loop_sequence(seed, n=150):

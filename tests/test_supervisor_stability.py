@@ -9,6 +9,7 @@ import control
 import numpy as np
 import pytest
 
+from controller import AxisParams
 from controller.identifier import random_arx_model
 from controller.supervisor import GainSupervisor
 from cosim.analysis.linear import analyze_loop, arx_tf, pid_tf
@@ -18,13 +19,8 @@ Y_SCALE = 0.05
 
 
 def params(**kw):
-    base = dict(
-        supervisor_gain_margin_db=6.0,
-        supervisor_phase_margin_deg=45.0,
-        ident_y_scale=Y_SCALE,
-    )
-    base.update(kw)
-    return SimpleNamespace(**base)
+    """Elevation parameters: gain margin 6 dB, phase margin 45 deg, y scale 0.05 rad/s."""
+    return AxisParams.elevation(**kw)
 
 
 def pc_stable(a, b, kp, ki, kd, scale):
@@ -138,3 +134,54 @@ def test_unusable_model_keeps_the_last_factor():
     assert sup.check(0.5 * s * kp, 0.5 * s * ki, 0.5 * s * kd, a, b_bad, True) == 1.0
     # a usable model again: decided afresh
     assert sup.check(1.0, 0.01, 0.0, a, b, True) == 1.0 and sup.model_valid
+
+
+# ------------------------------------------------------------------------- settings
+def test_settings_are_read_from_axis_params_without_defaults_of_their_own():
+    p = AxisParams.elevation()
+    sup = GainSupervisor(p, DT)
+    assert (sup.gm_min_db, sup.pm_min_deg) == (p.supervisor_gain_margin_db,
+                                              p.supervisor_phase_margin_deg) == (6.0, 45.0)
+    assert (sup.max_ms, sup.min_scale, sup.model_pole_tol) == (math.inf, 1e-3, 1e-3)
+    # an object without the fields is an error, not a second set of defaults
+    with pytest.raises(AttributeError):
+        GainSupervisor(SimpleNamespace(supervisor_gain_margin_db=6.0), DT)
+    for name, bad in (("supervisor_min_scale", 0.0), ("supervisor_min_scale", 1.0),
+                      ("supervisor_max_ms", 0.5), ("supervisor_model_pole_tol", -1e-3)):
+        with pytest.raises(ValueError, match=name):
+            AxisParams.elevation(**{name: bad})
+
+
+def test_sensitivity_peak_limit_scales_back_a_loop_that_meets_the_margins():
+    rng = np.random.default_rng(6)
+    free = GainSupervisor(params(), DT)
+    for _ in range(200):
+        a, b = random_arx_model(rng)
+        gains = (rng.uniform(0, 3000), rng.uniform(0, 2), rng.uniform(0, 20))
+        r = free.evaluate(*gains, a, b, [1.0])[0]
+        if r["ok"] and r["ms"] > 1.5:
+            break
+    else:
+        pytest.fail("no loop that meets the margins with a sensitivity peak above 1.5")
+    assert free.check(*gains, a, b, True) == 1.0
+    limit = 0.9 * r["ms"]
+    sup = GainSupervisor(params(supervisor_max_ms=limit), DT)
+    s = sup.check(*gains, a, b, True)
+    assert s < 1.0 and sup.feasible
+    got = sup.evaluate(*gains, a, b, [s])[0]
+    assert got["ok"] and got["ms"] <= limit
+
+
+def test_min_scale_ends_the_ladder_and_is_the_answer_to_non_finite_gains():
+    sup = GainSupervisor(params(supervisor_min_scale=0.01), DT)
+    assert sup.ladder.tolist() == [1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125, 0.015625, 0.01]
+    a, b = random_arx_model(np.random.default_rng(1))
+    assert sup.check(math.inf, 0.1, 0.0, a, b, True) == 0.01 and not sup.feasible
+
+
+def test_model_pole_tolerance_decides_whether_a_slightly_unstable_model_is_used():
+    a, b = random_arx_model(np.random.default_rng(2))
+    b = np.zeros_like(b)
+    b[0] = -1.0005  # open-loop pole at 1.0005; negative a keeps the DC gain's sign right
+    assert GainSupervisor(params(), DT).model_ok(-a, b)
+    assert not GainSupervisor(params(supervisor_model_pole_tol=1e-4), DT).model_ok(-a, b)
