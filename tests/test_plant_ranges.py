@@ -42,103 +42,112 @@ RUNTIME_RELATIONS = {"inertia_scale_el", "inertia_scale_tr"}
 def _child(fmu: str) -> None:  # pragma: no cover - runs in the child process
     import tempfile
 
-    import numpy as np
     from fmpy import extract, read_model_description
+
+    md = read_model_description(fmu)
+    unzip = extract(fmu, unzipdir=tempfile.mkdtemp(prefix="ranges-"))
+    for k, case in enumerate(json.load(sys.stdin)):
+        print(json.dumps({"start": k}), flush=True)
+        print(json.dumps(_one_case(md, unzip, k, case)), flush=True)
+
+
+def _status_of(call, *args) -> int:  # noqa: ANN001
+    """0 if the FMI call succeeded, else the status it returned."""
     from fmpy.fmi1 import FMICallException
+
+    try:
+        call(*args)
+    except FMICallException as exc:
+        return exc.status
+    return 0
+
+
+def _one_case(md, unzip: str, k: int, case: dict) -> dict:  # noqa: ANN001
+    """One fresh instance: the case's scenario and value, initialization, a short run."""
+    import numpy as np
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
 
-    md = read_model_description(fmu)
     v3 = md.fmiVersion.startswith("3")
     by_name = {v.name: v for v in md.modelVariables}
     outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-    unzip = extract(fmu, unzipdir=tempfile.mkdtemp(prefix="ranges-"))
-    cases = json.load(sys.stdin)
-    for k, case in enumerate(cases):
-        print(json.dumps({"start": k}), flush=True)
-        messages: list[str] = []
-        if v3:
-            slave = FMU3Slave(guid=md.instantiationToken, unzipDirectory=unzip,
-                              modelIdentifier=md.coSimulation.modelIdentifier,
-                              instanceName="ranges")
+    messages: list[str] = []
+    if v3:
+        slave = FMU3Slave(guid=md.instantiationToken, unzipDirectory=unzip,
+                          modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName="ranges")
 
-            def log3(env, status, category, message):  # noqa: ANN001 - ctypes callback
-                messages.append(message.decode("utf-8", "replace"))
+        def log3(env, status, category, message):  # noqa: ANN001 - ctypes callback
+            messages.append(message.decode("utf-8", "replace"))
 
-            slave.instantiate(logMessage=log3)
-        else:
-            from ctypes import byref
+        slave.instantiate(logMessage=log3)
+    else:
+        from ctypes import byref
 
-            from fmpy.fmi2 import (
-                calloc,
-                fmi2CallbackAllocateMemoryTYPE,
-                fmi2CallbackFreeMemoryTYPE,
-                fmi2CallbackFunctions,
-                fmi2CallbackLoggerTYPE,
-                free,
-            )
-            from fmpy.logging import addLoggerProxy
+        from fmpy.fmi2 import (
+            calloc,
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+            free,
+        )
+        from fmpy.logging import addLoggerProxy
 
-            def log2(env, name, status, category, message):  # noqa: ANN001 - ctypes callback
-                messages.append(message.decode("utf-8", "replace"))
+        def log2(env, name, status, category, message):  # noqa: ANN001 - ctypes callback
+            messages.append(message.decode("utf-8", "replace"))
 
-            slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
-                              modelIdentifier=md.coSimulation.modelIdentifier,
-                              instanceName="ranges")
-            cb = fmi2CallbackFunctions()
-            cb.logger = fmi2CallbackLoggerTYPE(log2)
-            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            addLoggerProxy(byref(cb))
-            slave.instantiate(callbacks=cb)
-            slave.setupExperiment(startTime=0.0)
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
+                          modelIdentifier=md.coSimulation.modelIdentifier,
+                          instanceName="ranges")
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(log2)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(cb))
+        slave.instantiate(callbacks=cb)
+        slave.setupExperiment(startTime=0.0)
 
-        def set_value(name: str, value: float | int) -> None:
-            var = by_name[name]
-            if var.type in ("Integer", "Int32"):
-                (slave.setInt32 if v3 else slave.setInteger)([var.valueReference], [int(value)])
-            else:
-                (slave.setFloat64 if v3 else slave.setReal)([var.valueReference], [float(value)])
+    def set_value(name: str, value: float | int) -> int:
+        var = by_name[name]
+        if var.type in ("Integer", "Int32"):
+            setter = slave.setInt32 if v3 else slave.setInteger
+            return _status_of(setter, [var.valueReference], [int(value)])
+        setter = slave.setFloat64 if v3 else slave.setReal
+        return _status_of(setter, [var.valueReference], [float(value)])
 
-        def status_of(call) -> int:  # noqa: ANN001
-            try:
-                call()
-            except FMICallException as exc:
-                return exc.status
-            return 0
-
-        result: dict = {"case": k}
-        slave.enterInitializationMode()
-        for name, value in case.get("params", {}).items():  # the scenario: must be taken
-            if status_of(lambda: set_value(name, value)):  # noqa: B023
-                raise RuntimeError(f"scenario value {name} = {value} refused: {messages}")
-        when = case.get("when", "init")
-        if when == "init":
-            result["set"] = status_of(lambda: set_value(case["name"], case["value"]))
-        result["set_messages"] = list(messages)
-        result["init"] = status_of(slave.exitInitializationMode)
-        result["init_messages"] = list(messages[len(result["set_messages"]):])
-        if result["init"] == 0:
-            get = slave.getFloat64 if v3 else slave.getReal
-            finite, step_status, t = True, 0, 0.0
-            h = case.get("step", STEP)
-            n = int(round(case.get("time", RUN_TIME) / STEP))
-            for i in range(n):
-                if when == "run" and i == n // 2:
-                    result["set"] = status_of(lambda: set_value(case["name"], case["value"]))
-                    result["set_messages"] = list(messages)
-                step_status = status_of(lambda: slave.doStep(t, h))
-                t += STEP
-                if step_status or i % 10 == 9:
-                    finite &= bool(np.all(np.isfinite(get(outputs))))
-                if step_status:
-                    break
-            result["step"] = step_status
-            result["finite"] = finite
-            result["step_messages"] = list(messages)
-        slave.terminate()
-        slave.freeInstance()
-        print(json.dumps(result), flush=True)
+    result: dict = {"case": k}
+    slave.enterInitializationMode()
+    for name, value in case.get("params", {}).items():  # the scenario: must be taken
+        if set_value(name, value):
+            raise RuntimeError(f"scenario value {name} = {value} refused: {messages}")
+    when = case.get("when", "init")
+    if when == "init":
+        result["set"] = set_value(case["name"], case["value"])
+    result["set_messages"] = list(messages)
+    result["init"] = _status_of(slave.exitInitializationMode)
+    result["init_messages"] = list(messages[len(result["set_messages"]):])
+    if result["init"] == 0:
+        get = slave.getFloat64 if v3 else slave.getReal
+        finite, step_status, t = True, 0, 0.0
+        h = case.get("step", STEP)
+        n = int(round(case.get("time", RUN_TIME) / STEP))
+        for i in range(n):
+            if when == "run" and i == n // 2:
+                result["set"] = set_value(case["name"], case["value"])
+                result["set_messages"] = list(messages)
+            step_status = _status_of(slave.doStep, t, h)
+            t += STEP
+            if step_status or i % 10 == 9:
+                finite &= bool(np.all(np.isfinite(get(outputs))))
+            if step_status:
+                break
+        result["step"] = step_status
+        result["finite"] = finite
+        result["step_messages"] = list(messages)
+    slave.terminate()
+    slave.freeInstance()
+    return result
 
 
 # ------------------------------------------------------------------ the parent
@@ -194,7 +203,7 @@ def _fmt(x: float | int) -> str:
     """A number as the FMU's messages print it (C's %g, %d for integers)."""
     if isinstance(x, int):
         return str(x)
-    return "nan" if x != x else ("%g" % x)
+    return "nan" if x != x else f"{x:g}"
 
 
 def _check(case: dict, r: dict, var) -> None:  # noqa: ANN001
@@ -347,6 +356,31 @@ def test_exhaustive_sweep_never_crashes(request, version):
         results = _run_child(fmu, [dict(c, params=scenario) for c in cases], timeout=3000)
         for case, r in zip(cases, results, strict=True):
             _check(case, r, vars_[case["name"]])
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_restored_state_with_an_absurd_parameter_is_refused(version):
+    """State bytes pass the set calls' checks before they are taken: a serialized state
+    whose j_el_kgm2 was overwritten with NaN is refused, and the instance keeps running."""
+    import struct
+
+    from fmu_plants.runner import PlantRunner
+
+    with PlantRunner(version, {}) as p:
+        get_state = p.slave.getFMUState if version == 3 else p.slave.getFMUstate
+        serialize = p.slave.serializeFMUState if version == 3 else p.slave.serializeFMUstate
+        deserialize = p.slave.deserializeFMUState if version == 3 else p.slave.deSerializeFMUstate
+        set_state = p.slave.setFMUState if version == 3 else p.slave.setFMUstate
+        blob = bytearray(serialize(get_state()))
+        j_el = p.get(["j_el_kgm2"])[0]
+        offset = 8 + 8 * (p.vr("j_el_kgm2") - 1)  # magic, size, then the Real values
+        assert struct.unpack_from("<d", blob, offset)[0] == j_el
+        struct.pack_into("<d", blob, offset, math.nan)
+        with pytest.raises(Exception, match="status 3"):
+            set_state(deserialize(bytes(blob)))
+        assert any("j_el_kgm2 = nan is not a finite number" in m for m in p.messages)
+        p.step(1e-3)
+        assert math.isfinite(p.get(["gyro_el"])[0]) and p.get(["j_el_kgm2"])[0] == j_el
 
 
 if __name__ == "__main__":
