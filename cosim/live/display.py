@@ -56,14 +56,38 @@ def tap(entry: Any) -> tuple[str | None, float, float]:
     return None, 1.0, 0.0
 
 
-def run_axis_params(cfg: dict, axis: str):
-    """The controller parameters of ``axis`` as the run used them (``AxisParams``)."""
+def run_axis_params(cfg: dict, axis: str, given: dict | None = None):
+    """The controller parameters of ``axis`` as the run used them (``AxisParams``).
+
+    ``given`` (field -> value, from the running controller) wins; else the resolved config is
+    read with the config's own parser, and, should that refuse it (a config written by another
+    version), field by field, keeping the defaults of what does not fit.
+    """
+    from cosim.errors import ConfigError
     from cosim.live.changes import axis_api
 
     api = axis_api()
-    table = (cfg.get("controller") or {}).get(axis) or {}
-    overrides = api.parse_axis_params(table, axis, f"controller.{axis}")
-    return dataclasses.replace(api.base_axis_params(axis), **overrides)
+    base = api.base_axis_params(axis)
+    names = {f.name for f in dataclasses.fields(base)}
+    if given is None:
+        table = (cfg.get("controller") or {}).get(axis) or {}
+        try:
+            return dataclasses.replace(base, **api.parse_axis_params(
+                table, axis, f"controller.{axis}"))
+        except (ConfigError, ValueError, TypeError):
+            given = {k: v for k, v in table.items() if k in names}
+            for block, sub in table.items():
+                if isinstance(sub, dict):
+                    given.update({f"{block}_{k}": v for k, v in sub.items()
+                                  if f"{block}_{k}" in names})
+    p = base
+    for k, v in given.items():
+        if k in names:
+            try:
+                p = dataclasses.replace(p, **{k: tuple(v) if isinstance(v, list) else v})
+            except (ValueError, TypeError):
+                pass
+    return p
 
 
 class DisplayModel:
@@ -75,9 +99,11 @@ class DisplayModel:
         The run's resolved config (``config.resolved.toml``).
     names : list of str
         The raw columns the source provides.
+    params : dict, optional
+        Axis -> the running controller's parameters (field -> value).
     """
 
-    def __init__(self, cfg: dict, names: list[str]):
+    def __init__(self, cfg: dict, names: list[str], params: dict | None = None):
         self.cfg = cfg
         self.names = list(names)
         have = set(names)
@@ -85,7 +111,7 @@ class DisplayModel:
                                               if f"{a}.command" in have])
         self.series: dict[str, Series] = {}
         mapping = (cfg.get("plant") or {}).get("mapping") or {}
-        self.params = {a: run_axis_params(cfg, a) for a in self.axes}
+        self.params = {a: run_axis_params(cfg, a, (params or {}).get(a)) for a in self.axes}
         for a in self.axes:
             m = mapping.get(a) or {}
             tmax = float(getattr(self.params[a], "torque_max_nm", 0.0) or 0.0)

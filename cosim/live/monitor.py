@@ -46,6 +46,18 @@ def _stop_child(proc: subprocess.Popen, timeout: float = 3.0) -> None:
         proc.wait()
 
 
+def _params_of(ctrl) -> dict:
+    """The running controller's parameters per axis, for the page's checks and display."""
+    import dataclasses
+
+    out = {}
+    for a, p in (getattr(ctrl, "params", None) or {}).items():
+        if dataclasses.is_dataclass(p):
+            out[a] = {k: (list(v) if isinstance(v, tuple) else v)
+                      for k, v in dataclasses.asdict(p).items()}
+    return out
+
+
 class LiveMonitor:
     """Serve the live page of one run; pass it to :func:`cosim.scenario.run` as ``monitor``.
 
@@ -150,7 +162,8 @@ class LiveMonitor:
                        "axes": list(master.axes), "rate_hz": master.rate_hz,
                        "start_time_s": master.t0, "n_steps": master.n_steps,
                        "every": self.every, "run_dir": str(self.run_dir or ""),
-                       "events": events, "rate_limits": list(master.rate_limits)},
+                       "events": events, "rate_limits": list(master.rate_limits),
+                       "params": _params_of(master.controller)},
                       "attached")
         if self.wait_start:
             self._hdr[H.H_STATE] = H.STATE_WAITING

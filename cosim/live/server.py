@@ -8,19 +8,14 @@ by name from the package's ``static`` directory (and the plotting library from i
 writes carry the token in the message or header and are checked (:mod:`cosim.live.changes`)
 before they reach the loop.
 
-A client that reads slowly never holds anything up: each page has one sender that waits for
-its previous message to be written before it builds the next from the newest data, so what a
-slow page misses is skipped, not queued.
+The handlers are in :mod:`cosim.live.web`; this module binds, ticks at 25 Hz (new frames
+from the source, the state, the Bode plot every few seconds) and builds each page's data.
 """
 
 from __future__ import annotations
 
 import asyncio
-import collections
 import importlib
-import json
-import re
-import socket
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -28,34 +23,27 @@ from urllib.parse import urlsplit
 
 import numpy as np
 import tornado.httpserver
-import tornado.locks
 import tornado.netutil
 import tornado.web
-import tornado.websocket
-from tornado.ioloop import IOLoop, PeriodicCallback
+from tornado.ioloop import PeriodicCallback
 
 from cosim.live.changes import (
     MAX_MESSAGE_BYTES,
     Request,
     RequestError,
     check_change,
-    parse_message,
     token_matches,
 )
+from cosim.live.web import STATIC_DIR, Api, IndexPage, PageSocket, StaticFile
 
 __all__ = ["LiveServer", "STATIC_DIR", "static_files", "TICK_S"]
 
-STATIC_DIR = Path(__file__).resolve().parent / "static"
 TICK_S = 0.04  # 25 Hz page updates
 STATE_EVERY = 5  # ticks between two state messages
 BODE_S = 3.0
 MAX_ROWS = 400  # rows per data message (thinned beyond)
 MAX_ROWS_RESET = 2000
-SEND_BUFFER = 64 * 1024  # bytes the kernel may hold for one page
 LOOPBACK = ("127.0.0.1", "localhost", "[::1]")
-CSP = ("default-src 'none'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
-       "img-src 'self' data:; connect-src 'self'; font-src 'self' data:; "
-       "frame-ancestors 'none'; base-uri 'none'; form-action 'none'")
 
 
 def static_files() -> dict[str, Path]:
@@ -71,151 +59,6 @@ def _jsonable(x: np.ndarray) -> list:
     if np.isfinite(x).all():
         return x.tolist()
     return np.where(np.isfinite(x), x, None).tolist()
-
-
-class _Base(tornado.web.RequestHandler):
-    server: LiveServer
-
-    def initialize(self, server: LiveServer) -> None:
-        self.server = server
-
-    def set_default_headers(self) -> None:
-        self.set_header("Content-Security-Policy", CSP)
-        self.set_header("X-Content-Type-Options", "nosniff")
-        self.set_header("X-Frame-Options", "DENY")
-        self.set_header("Referrer-Policy", "no-referrer")
-        self.set_header("Cache-Control", "no-store")
-
-    def write_error(self, status_code: int, **kwargs) -> None:
-        self.set_header("Content-Type", "application/json")
-        self.finish(json.dumps({"error": self._reason}))
-
-    def prepare(self) -> None:
-        self.server.check_request(self, cookie_ok=True)
-
-
-class _Index(_Base):
-    def get(self) -> None:
-        self.set_cookie(self.server.cookie, self.server.token, httponly=True,
-                        samesite="Strict", path="/")
-        self.set_header("Content-Type", "text/html; charset=utf-8")
-        self.write((STATIC_DIR / "index.html").read_bytes())
-
-
-class _Static(_Base):
-    def get(self, name: str) -> None:
-        if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]*", name) or ".." in name:
-            raise tornado.web.HTTPError(403, reason="not a file of the page")
-        path = self.server.files.get(name)
-        if path is None:
-            raise tornado.web.HTTPError(404, reason="no such file")
-        kind = {".js": "text/javascript", ".css": "text/css", ".html": "text/html",
-                ".svg": "image/svg+xml", ".png": "image/png"}.get(path.suffix,
-                                                                   "application/octet-stream")
-        self.set_header("Content-Type", kind + ("; charset=utf-8" if kind.startswith("text")
-                                                else ""))
-        self.set_header("Cache-Control", "private, max-age=3600")
-        self.write(path.read_bytes())
-
-
-class _Api(_Base):
-    def get(self, what: str) -> None:
-        self.set_header("Content-Type", "application/json")
-        if what == "meta":
-            self.write(json.dumps(self.server.meta()))
-        elif what == "state":
-            self.write(json.dumps(self.server.state()))
-        else:
-            raise tornado.web.HTTPError(404, reason="no such resource")
-
-    def post(self, what: str) -> None:
-        self.set_header("Content-Type", "application/json")
-        if what != "change":
-            raise tornado.web.HTTPError(404, reason="no such resource")
-        given = self.request.headers.get("X-Cosim-Token", "")
-        if not token_matches(given, self.server.token):
-            raise tornado.web.HTTPError(403, reason="a write needs the X-Cosim-Token header")
-        body = self.request.body
-        try:
-            msg = parse_message(body, self.server.token)
-            reply = self.server.handle(msg)
-        except (RequestError, PermissionError, RuntimeError) as exc:
-            self.set_status(400)
-            self.write(json.dumps(self.server.error_of(exc)))
-            return
-        self.write(json.dumps(reply))
-
-
-class _Socket(tornado.websocket.WebSocketHandler):
-    server: LiveServer
-
-    def initialize(self, server: LiveServer) -> None:
-        self.server = server
-        self.columns: list[str] = []
-        self.window_s = 10.0
-        self.cursor = 0
-        self.reset = True
-        self.outbox: collections.deque = collections.deque(maxlen=200)
-        self.pending: dict[str, dict] = {}  # newest state / bode / meta only
-        self.wake = tornado.locks.Event()
-        self.closed = False
-        self.busy = False  # a message is still being written: the page is behind
-        self.skipped = 0  # wake-ups that found the page behind
-
-    def prepare(self) -> None:
-        self.server.check_request(self, cookie_ok=True)
-
-    def check_origin(self, origin: str) -> bool:
-        return self.server.origin_ok(origin, self.request.headers.get("Host", ""))
-
-    def open(self) -> None:
-        try:  # little kernel buffering: a page that falls behind is skipped, not queued for
-            sock = self.ws_connection.stream.socket
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, SEND_BUFFER)
-        except (AttributeError, OSError):
-            pass
-        self.server.clients.add(self)
-        self.pending["meta"] = {"type": "meta", **self.server.meta()}
-        self.pending["state"] = {"type": "state", **self.server.state()}
-        if self.server.bode is not None:
-            self.pending["bode"] = self.server.bode
-        IOLoop.current().spawn_callback(self._sender)
-        self.wake.set()
-
-    def on_message(self, message) -> None:
-        try:
-            msg = parse_message(message, self.server.token)
-            reply = self.server.handle(msg, self)
-        except (RequestError, PermissionError, RuntimeError) as exc:
-            reply = self.server.error_of(exc)
-        if reply is not None:
-            self.outbox.append(reply)
-            self.wake.set()
-
-    def on_close(self) -> None:
-        self.closed = True
-        self.server.clients.discard(self)
-        self.wake.set()
-
-    async def _sender(self) -> None:
-        while not self.closed:
-            await self.wake.wait()
-            self.wake.clear()
-
-            msgs = list(self.outbox)
-            self.outbox.clear()
-            msgs += [self.pending.pop(k) for k in ("meta", "state", "bode") if k in self.pending]
-            data = self.server.data_for(self)
-            if data is not None:
-                msgs.append(data)
-            self.busy = True
-            try:
-                for m in msgs:
-                    await self.write_message(json.dumps(m))  # waits while the page is slow
-            except tornado.websocket.WebSocketClosedError:
-                return
-            finally:
-                self.busy = False
 
 
 class LiveServer:
@@ -239,7 +82,7 @@ class LiveServer:
         self.host = host
         self.public = public
         self.files = static_files()
-        self.clients: set[_Socket] = set()
+        self.clients: set[PageSocket] = set()
         self.bode: dict | None = None
         self._bode_busy = False
         self._bode_at = 0.0
@@ -249,8 +92,8 @@ class LiveServer:
         self._pool.submit(importlib.import_module, "cosim.analysis.linear")  # python-control
         args = {"server": self}
         self.app = tornado.web.Application([
-            (r"/", _Index, args), (r"/static/(.*)", _Static, args),
-            (r"/api/([a-z]+)", _Api, args), (r"/ws", _Socket, args)],
+            (r"/", IndexPage, args), (r"/static/(.*)", StaticFile, args),
+            (r"/api/([a-z]+)", Api, args), (r"/ws", PageSocket, args)],
             websocket_ping_interval=10, websocket_ping_timeout=10,
             websocket_max_message_size=MAX_MESSAGE_BYTES)
         bind = host.strip("[]")
@@ -317,7 +160,7 @@ class LiveServer:
         st["skipped_updates"] = sum(c.skipped for c in self.clients)
         return st
 
-    def handle(self, msg: dict, client: _Socket | None = None) -> dict | None:
+    def handle(self, msg: dict, client: PageSocket | None = None) -> dict | None:
         src = self.source
         if src.model is None:
             raise RuntimeError("the run is still being prepared; try again in a moment")
@@ -346,7 +189,7 @@ class LiveServer:
         return {"type": "ack", "id": req.id, "request": req.type, "seq": seq,
                 "change": req.change}
 
-    def data_for(self, client: _Socket) -> dict | None:
+    def data_for(self, client: PageSocket) -> dict | None:
         hist, model = self.source.history, self.source.model
         if hist is None or model is None or not client.columns:
             return None

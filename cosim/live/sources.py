@@ -187,7 +187,7 @@ class LiveSource(Source):
         self.cfg = tomllib.loads(cfg_path.read_text()) if cfg_path and cfg_path.exists() \
             else {"axes": axes}
         self.history = History(names)
-        self.model = DisplayModel(self.cfg, names)
+        self.model = DisplayModel(self.cfg, names, info.get("params"))
         if self.bench:
             self.stats = PeriodStats(1e6 * self.dt)
 
