@@ -4,7 +4,8 @@
 - :class:`MultiAxisController`, :class:`TwoAxisController` — Figure 3.1 per axis, stepped by one
   compiled call for all axes;
 - :data:`INPUT_NAMES` — columns of the measurement matrix passed to ``step``;
-- :mod:`controller.metrics` — stabilization accuracy (3.26) and forgetting sums (3.25).
+- :mod:`controller.metrics` — stabilization accuracy (eq. 3.26) and forgetting sums
+  (eq. 3.25).
 
 See ``docs/controller.md`` for the equations, the readings of the thesis and the deviations.
 """

@@ -112,7 +112,8 @@ def friction_update(buf, off, p, rel, emu_err, flags):
     ``J = e~(k+1)^2 / 2`` (eq. 3.32) by the update of eq. 3.33 and eq. 3.48 along the gradient
     of eq. 3.34, eq. 3.36, eq. 3.37, eq. 3.38, eq. 3.40, eq. 3.41, eq. 3.42 and eq. 3.43, with
     ``beta`` merged into eta (eq. 3.47): ``coef = -eta e~ sign(dy/du)``, the sign derived for
-    the negated estimate being added to the command.
+    the negated estimate being added to the command. The single output's ``d f~/d out`` is 1,
+    so its common term is ``f'(n)`` (eq. 3.44).
     """
     training = 0.0
     if p[P_F_ON] > 0.5:

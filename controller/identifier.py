@@ -16,8 +16,9 @@ readings 6 to 9):
 - Output = feedback / ``ident_y_scale`` (0.05 rad/s), input = the applied command minus the
   unbalance compensation; ``a_0`` pairs with ``u(k-1)`` (one sample transport delay).
 - An offset regressor ``sign(v(k-1))`` (``ident_friction_term``) whose weight ``w_off`` is the
-  constant Coulomb torque while sliding (3.3.3: "only a constant torque" above the activation
-  speed - eq. 3.27 has no term for it, so the fit cancelled u's lasting effect, sum a ~ 0).
+  constant Coulomb torque while sliding (section 3.3.3: "only a constant torque" above the
+  activation speed - eq. 3.27 has no term for it, so the fit cancelled u's lasting effect,
+  sum a ~ 0).
   The emulator runs the model without it.
 - A ridge leak on the taps beyond first order (``ident_leakage``: ``a_1..a_r``,
   ``b_2..b_r``), so that no pole-zero pair near z = 1 absorbs slow disturbances.
@@ -173,7 +174,7 @@ def identifier_step(buf, off, p, fb, rel, u, u_unb, k, flags):
     pred = arx_predict(buf, iw, iu, iy, r)
     n_off = 0
     q_off = 0.0
-    if p[P_I_FTERM] > 0.5:  # constant friction torque while sliding (3.3: "only a
+    if p[P_I_FTERM] > 0.5:  # constant friction torque while sliding (section 3.3: "only a
         n_off = 1          # constant torque" at high speeds) -> offset regressor
         relp = buf[sc + S_RELP]
         q_off = 1.0 if relp > 0.0 else (-1.0 if relp < 0.0 else 0.0)

@@ -1,4 +1,4 @@
-"""Stabilization metrics (thesis eq 3.26) and forgetting sums (eq 3.25).
+"""Stabilization metrics (thesis eq. 3.26) and forgetting sums (eq. 3.25).
 
 The stabilization accuracy is the standard deviation of the integrated rate error,
 ``std(integral_0^t (cmd - fbk) dt)``, reported in mrad. The integral is the running sum
@@ -11,6 +11,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+__all__ = ["forgetting_sum", "integrated_error", "stabilization_accuracy_mrad",
+           "windowed_accuracy_mrad"]
+
 
 def _as_error(rate_error, dt) -> np.ndarray:
     e = np.asarray(rate_error, dtype=np.float64).ravel()
@@ -20,12 +23,12 @@ def _as_error(rate_error, dt) -> np.ndarray:
 
 
 def integrated_error(rate_error, dt: float) -> np.ndarray:
-    """Pointing error in rad: running integral of the rate error (rad/s), eq 3.26."""
+    """Pointing error in rad: running integral of the rate error (rad/s), eq. 3.26."""
     return np.cumsum(_as_error(rate_error, dt)) * dt
 
 
 def stabilization_accuracy_mrad(rate_error, dt: float) -> float:
-    """Stabilization accuracy of eq 3.26 in mrad over the whole sequence.
+    """Stabilization accuracy of eq. 3.26 in mrad over the whole sequence.
 
     Parameters
     ----------
@@ -41,7 +44,7 @@ def stabilization_accuracy_mrad(rate_error, dt: float) -> float:
 
 
 def windowed_accuracy_mrad(rate_error, dt: float, windows) -> np.ndarray:
-    """Stabilization accuracy (eq 3.26) per window, in mrad.
+    """Stabilization accuracy (eq. 3.26) per window, in mrad.
 
     Parameters
     ----------
@@ -75,9 +78,9 @@ def windowed_accuracy_mrad(rate_error, dt: float, windows) -> np.ndarray:
 
 
 def forgetting_sum(x, lam: float, initial: float = 0.0) -> np.ndarray:
-    """Running forgetting sum ``s(n) = lam * s(n-1) + x(n)`` (eq 3.25), for every sample.
+    """Running forgetting sum ``s(n) = lam * s(n-1) + x(n)`` (eq. 3.25), for every sample.
 
-    Pass ``abs(x)`` for the identifier's readiness sum (3.3.3, lam = 0.99).
+    Pass ``abs(x)`` for the identifier's readiness sum (section 3.3.3, lam = 0.99).
     """
     from scipy.signal import lfilter
 

@@ -51,7 +51,8 @@ def mlp_update(buf, x, h, o, dbuf, dout, coef, alpha, w1, b1, w2, b2, dw1, db1, 
     Every parameter ``theta`` moves by ``dtheta = coef * d(sum_m dout[m] o[m])/dtheta
     + alpha * dtheta_prev`` (weights: eq. 3.4, eq. 3.14, eq. 3.16, eq. 3.33, eq. 3.47,
     eq. 3.48; biases: eq. 3.22, eq. 3.23), with ``x, h, o`` the activations of the forward
-    pass the update refers to. ``dn/dw = out_j`` (eq. 3.7), ``dn/db = 1`` (eq. 3.24) and
+    pass the update refers to; the gradient follows the chain rule of eq. 3.6 from the outputs
+    inwards. ``dn/dw = out_j`` (eq. 3.7), ``dn/db = 1`` (eq. 3.24) and
     ``f'(n) = 1 - tanh(n)^2`` (eq. 3.8). The output-layer common term is
     ``rho_m = dout[m] * (1 - o[m]^2)`` (eq. 3.9, eq. 3.44) and the hidden one
     ``rho_i = (sum_m rho_m w2[m, i]) (1 - h[i]^2)`` (eq. 3.10, eq. 3.11, eq. 3.12, eq. 3.13,

@@ -46,8 +46,8 @@ def pid_polys_q(kp: float, ki: float, kd: float) -> tuple[np.ndarray, np.ndarray
 def loop_polynomials(kp, ki, kd, arx_a, arx_b, gain: float = 1.0, delay: int = 1):
     """``(P0, P1, Lnum, Lden)``: the characteristic polynomial ``P0 + s P1`` of the loop with
     the gains scaled by ``s``, and the loop's numerator and denominator, all in powers of
-    ``q``, at the gains ``(kp, ki, kd) * gain`` and ``delay`` samples of transport delay
-    before the ARX numerator ``arx_a``."""
+    ``q``: the PID of eq. 3.1 at the gains ``(kp, ki, kd) * gain`` in series with the ARX
+    model of eq. 3.27 (``arx_a``, ``arx_b``) behind ``delay`` samples of transport delay."""
     nc, dc = pid_polys_q(kp * gain, ki * gain, kd * gain)
     a = np.asarray(arx_a, dtype=float)
     if delay:

@@ -297,7 +297,7 @@ class GainSupervisor:
         kp, ki, kd : float
             The tuner's gains (before any previous ``gain_scale``).
         arx_a : ndarray
-            ARX numerator weights ``a0 .. ar`` (3.27).
+            ARX numerator weights ``a0 .. ar`` (eq. 3.27).
         arx_b : ndarray
             ARX denominator weights ``b1 .. br``.
         ready : bool
