@@ -42,6 +42,7 @@ from cosim.scenario_spec import (
 )
 from cosim.tomlio import apply_overrides, load_toml
 from cosim.validation import (
+    MISSING,
     check_keys,
     did_you_mean,
     get_bool,
@@ -148,21 +149,44 @@ def _plant(cfg: dict, axes: list[AxisSpec], base_dir: Path | None) -> PlantSpec:
     section = {k: v for k, v in t.items() if k != "mapping"}
     _check_finite_values(get_table(t, "parameters", "plant"), "plant.parameters")
     if kind == "fmu":
-        fmu = get_str(t, "fmu", "plant", "builtin")
-        if fmu != "builtin":
-            p = Path(fmu).expanduser()
-            if not p.is_absolute() and base_dir is not None:
-                p = (base_dir / p).resolve()
-            if not p.is_file():
-                raise ConfigError("plant.fmu", "expected 'builtin' or the path of an .fmu file, "
-                                  f"found {t['fmu']!r}: no such file")
-            section["fmu"] = str(p)
+        if "fmu" in t or not ("fmus" in t or "ssp" in t):
+            section["fmu"] = _file(t, "fmu", "plant", base_dir, ".fmu")
+        if "ssp" in t:
+            section["ssp"] = _file(t, "ssp", "plant", base_dir, ".ssp")
+        fmus = t.get("fmus")
+        if isinstance(fmus, list):  # the system's own checks come with the plant
+            section["fmus"] = [dict(f) for f in fmus]
+            for i, f in enumerate(section["fmus"]):
+                if isinstance(f, dict) and "fmu" in f:
+                    f["fmu"] = _file(f, "fmu", f"plant.fmus[{i}]", base_dir, ".fmu")
+                if isinstance(f, dict):
+                    _check_finite_values(get_table(f, "parameters", f"plant.fmus[{i}]"),
+                                         f"plant.fmus[{i}].parameters")
     return PlantSpec(kind=kind, section=section, path="plant", mapping=_mapping(t, axes))
+
+
+def _file(t: dict, key: str, path: str, base_dir: Path | None, suffix: str) -> str:
+    """A file named in the config: ``"builtin"``, or a path relative to the config file (made
+    absolute, so the resolved config runs from anywhere)."""
+    name = get_str(t, key, path, "builtin" if suffix == ".fmu" else MISSING)
+    if suffix == ".fmu" and name == "builtin":
+        return name
+    p = Path(name).expanduser()
+    if not p.is_absolute() and base_dir is not None:
+        p = (base_dir / p).resolve()
+    if not p.is_file():
+        want = "'builtin' or the path of an .fmu file" if suffix == ".fmu" else \
+            f"the path of an {suffix} file"
+        raise ConfigError(join_path(path, key), f"expected {want}, found {name!r}: no such file")
+    return str(p)
 
 
 def _check_finite_values(table: dict, path: str) -> None:
     """No NaN or inf among plant parameter values (no FMU takes them; arrays included)."""
     for k, v in table.items():
+        if isinstance(v, dict):  # a system's [plant.parameters.<instance>]
+            _check_finite_values(v, join_path(path, k))
+            continue
         items = v if isinstance(v, list) else [v]
         for i, x in enumerate(items):
             if isinstance(x, float) and not math.isfinite(x):

@@ -39,7 +39,7 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 __all__ = ["gather", "actuate", "store_sample", "post_fmi2", "post_fmi3", "new_context",
-           "warm_up", "CALL_NAMES", "CTX_WARN", "CTX_SIZE"]
+           "warm_up", "outputs_finite", "CALL_NAMES", "CTX_WARN", "CTX_SIZE", "NONFINITE"]
 
 (CTX_GET, CTX_SET, CTX_STEP, CTX_COMP, CTX_VR_OUT, CTX_N_OUT, CTX_VR_IN, CTX_N_IN,
  CTX_FRAME, CTX_WARN, CTX_FLAGS, CTX_FLAGBYTES, CTX_LASTTIME) = range(13)
@@ -47,6 +47,8 @@ __all__ = ["gather", "actuate", "store_sample", "post_fmi2", "post_fmi3", "new_c
 #: ctx[CTX_FLAGS] is the address of ctx[CTX_FLAGBYTES]
 CTX_SIZE = 13
 CALL_NAMES = {1: "set inputs", 2: "doStep", 3: "get outputs"}
+#: return code of the post functions when an output just read is NaN or infinite
+NONFINITE = 40
 
 
 @intrinsic
@@ -194,6 +196,17 @@ def store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record):
 
 
 @njit(cache=True)
+def outputs_finite(frame, first, n):
+    """False when a plant output just read is NaN or infinite (checked every period, so the
+    run stops in the period the value appears, before it is recorded)."""
+    for i in range(first, first + n):
+        v = frame[i]
+        if v - v != 0.0:
+            return False
+    return True
+
+
+@njit(cache=True)
 def post_fmi2(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
     """Write u, record period k, doStep, read the outputs and gather period k+1 (FMI 2)."""
     store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record)
@@ -215,6 +228,8 @@ def post_fmi2(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
         return 24 + st
     if st == 1:
         ctx[CTX_WARN] += 1
+    if not outputs_finite(frame, ix[5], ctx[CTX_N_OUT]):
+        return NONFINITE
     if k + 1 < ts.shape[0]:
         gather(frame, ts, ix, fs, k + 1)
     return 0
@@ -245,6 +260,8 @@ def post_fmi3(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
         return 24 + st
     if st == 1:
         ctx[CTX_WARN] += 1
+    if not outputs_finite(frame, ix[5], ctx[CTX_N_OUT]):
+        return NONFINITE
     if k + 1 < ts.shape[0]:
         gather(frame, ts, ix, fs, k + 1)
     return 0

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim import fastpath
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.fmi import (
     FmuCallError,
@@ -319,29 +320,39 @@ class FmuPlant(PlantBase):
 
     # -- compiled fast path (cosim.fastpath) --------------------------------------------------
 
+    @property
+    def fast_post(self):
+        return fastpath.post_fmi2 if self.fmi_version == 2 else fastpath.post_fmi3
+
+    def fast_warm_up(self) -> None:
+        fastpath.warm_up((self.fmi_version,))
+
+    def fast_finish(self, ctx: np.ndarray, t: float) -> None:
+        w = int(ctx[fastpath.CTX_WARN])
+        ctx[fastpath.CTX_WARN] = 0
+        self.fast_status(0, t, w)
+
     def fast_context(self, frame: np.ndarray, out_slot: int, in_slot: int) -> np.ndarray | None:
         """Addresses for :mod:`cosim.fastpath`: outputs go to ``frame[out_slot:]``, inputs are
         taken from ``frame[in_slot:]``. None when the fast path cannot be used: model exchange,
         or outputs/inputs that are not all scalar Float64 (the protocol path then reads one
         type group per call)."""
-        from cosim import fastpath as F
-
         inst = self._fmu
         if inst is None or not self._active or not frame.flags.c_contiguous \
                 or self._me is not None or not (self._reader.direct and self._writer.direct):
             return None
         addr = ctypes.cast
-        ctx = F.new_context()
-        ctx[F.CTX_GET] = addr(self._reader.function, c_void_p).value
-        ctx[F.CTX_SET] = addr(self._writer.function, c_void_p).value
-        ctx[F.CTX_STEP] = addr(inst.functions["fmi2DoStep" if self.fmi_version == 2
+        ctx = fastpath.new_context()
+        ctx[fastpath.CTX_GET] = addr(self._reader.function, c_void_p).value
+        ctx[fastpath.CTX_SET] = addr(self._writer.function, c_void_p).value
+        ctx[fastpath.CTX_STEP] = addr(inst.functions["fmi2DoStep" if self.fmi_version == 2
                                               else "fmi3DoStep"], c_void_p).value
-        ctx[F.CTX_COMP] = int(inst.component)
-        ctx[F.CTX_VR_OUT] = ctypes.addressof(self._reader.vrs)
-        ctx[F.CTX_N_OUT] = len(self.outputs)
-        ctx[F.CTX_VR_IN] = ctypes.addressof(self._writer.vrs)
-        ctx[F.CTX_N_IN] = len(self.inputs)
-        ctx[F.CTX_FRAME] = frame.ctypes.data
+        ctx[fastpath.CTX_COMP] = int(inst.component)
+        ctx[fastpath.CTX_VR_OUT] = ctypes.addressof(self._reader.vrs)
+        ctx[fastpath.CTX_N_OUT] = len(self.outputs)
+        ctx[fastpath.CTX_VR_IN] = ctypes.addressof(self._writer.vrs)
+        ctx[fastpath.CTX_N_IN] = len(self.inputs)
+        ctx[fastpath.CTX_FRAME] = frame.ctypes.data
         self._fast_frame, self._fast_out = frame, out_slot  # alive while the addresses are used
         return ctx
 
@@ -352,8 +363,6 @@ class FmuPlant(PlantBase):
         The master calls this with the code of every failing period, and once with code 0
         and ``ctx[CTX_WARN]`` when the loop ends.
         """
-        from cosim import fastpath as F
-
         warnings = int(warnings)
         if warnings:
             self._warn("doStep", None)  # keeps the first one's message
@@ -373,7 +382,7 @@ class FmuPlant(PlantBase):
                              + self._log_tail(), t)
         inst.failed_status = max(inst.failed_status, st)
         try:
-            inst.check(F.CALL_NAMES.get(call, "call"), st, t)
+            inst.check(fastpath.CALL_NAMES.get(call, "call"), st, t)
         except FmuCallError as exc:
             raise PlantError(str(exc), t) from None
 

@@ -270,7 +270,9 @@ class Master:
         warm_up_s = activate_s = 0.0
         wall0 = time.perf_counter()
         try:
-            fastpath.warm_up((plant.fmi_version,) if isinstance(plant, FastPlant) else ())
+            fastpath.warm_up(())
+            if isinstance(plant, FastPlant):
+                plant.fast_warm_up()
             self._warm_controller()
             if self.monitor is not None:
                 self.monitor.start(self)

@@ -101,21 +101,29 @@ class Plant(Protocol):
 
 @runtime_checkable
 class FastPlant(Protocol):
-    """A plant that the master may step through the compiled glue of :mod:`cosim.fastpath`.
+    """A plant whose whole side of a period the master runs as one compiled call.
 
-    Offered by co-simulation FMUs: the per-period set inputs / doStep / get outputs happen in
-    one compiled call through the FMU's C function addresses.
+    Offered by co-simulation FMUs and systems of them: the per-period set inputs / doStep /
+    get outputs go through the FMUs' C function addresses (:mod:`cosim.fastpath`,
+    :mod:`cosim.system.fastpath`), together with the recording and the next gather.
     """
 
-    #: 2 or 3: which compiled post function (:func:`cosim.fastpath.post_fmi2` / ``post_fmi3``)
-    fmi_version: int
+    #: the compiled post function: ``post(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h,
+    #: record) -> code`` (0, or a code for :meth:`fast_status`)
+    fast_post: Any
+
+    def fast_warm_up(self) -> None:
+        """Load (or compile) the plant's kernels before the first period."""
 
     def fast_context(self, frame: np.ndarray, out_slot: int, in_slot: int) -> np.ndarray | None:
-        """Addresses for the compiled path (outputs to ``frame[out_slot:]``, inputs from
-        ``frame[in_slot:]``), or None when the fast path cannot be used now."""
+        """The context of :attr:`fast_post` (outputs to ``frame[out_slot:]``, inputs from
+        ``frame[in_slot:]``), or None when the compiled path cannot be used now."""
 
     def fast_status(self, code: int, t: float, warnings: int) -> None:
         """Account ``warnings`` Warning statuses; raise the PlantError for a non-zero ``code``."""
+
+    def fast_finish(self, ctx: np.ndarray, t: float) -> None:
+        """After the last period: account what the context counted (warnings)."""
 
 
 class PlantBase:

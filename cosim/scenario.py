@@ -37,7 +37,7 @@ from cosim.units import conversion, describe
 
 __all__ = ["Prepared", "RunOutcome", "prepare", "make_controller", "run", "validate_only",
            "default_run_dir", "check_run_dir", "select_columns", "block_report", "mapping_report",
-           "in_controller_units", "PlantError"]
+           "in_controller_units", "probe_in_child", "PlantError"]
 
 
 @dataclass
@@ -409,8 +409,32 @@ def run(sc: Scenario, run_dir: Path, *, progress: bool = True, plots: bool | Non
     return RunOutcome(run_dir=run_dir, summary=summary, result=result, exit_code=code)
 
 
+def probe_in_child(sc: Scenario) -> None:
+    """Load and configure an FMU plant in a child process first, so that a binary that crashes
+    on load is a config error naming the FMU, never a crash of this process."""
+    if sc.plant.kind != "fmu":
+        return  # boards open their devices; the virtual board's plant is a child already
+    from cosim.isolation import probe_plant
+
+    outs, ins, paths = [], [], {}
+    for m in sc.plant.mapping.values():
+        ins.append(m.u.name)
+        for e in (*m.measured(), m.gyro):
+            if e.name is not None and e.name not in outs:
+                outs.append(e.name)
+                paths.setdefault(e.name, e.path)
+        paths.setdefault(m.u.name, m.u.path)
+    sim = sc.simulation
+    err = probe_plant("fmu", sc.plant.section, path=sc.plant.path, rate_hz=sim.rate_hz,
+                      seed=sim.seed, inputs=ins, outputs=outs, key_paths=paths)
+    if err is not None:
+        raise err
+
+
 def validate_only(sc: Scenario) -> dict:
-    """All checks of :func:`prepare` plus the controller and the recording columns."""
+    """All checks of :func:`prepare` plus the controller and the recording columns; the plant
+    is loaded in a child process first (:func:`probe_in_child`)."""
+    probe_in_child(sc)
     prep = prepare(sc, None)
     try:
         master = make_master(prep, make_controller(prep))

@@ -76,7 +76,7 @@ class FastStepper(ProtocolStepper):
     def __init__(self, m, ctx: np.ndarray):
         super().__init__(m)
         self.ctx = ctx
-        self.post = fastpath.post_fmi2 if m.plant.fmi_version == 2 else fastpath.post_fmi3
+        self.post = m.plant.fast_post
 
     def begin(self) -> None:
         self.refresh(0)
@@ -107,7 +107,4 @@ class FastStepper(ProtocolStepper):
         return code
 
     def finish(self, t: float) -> None:
-        w = int(self.ctx[fastpath.CTX_WARN])
-        self.ctx[fastpath.CTX_WARN] = 0
-        if w:
-            self.m.plant.warnings = getattr(self.m.plant, "warnings", 0) + w
+        self.m.plant.fast_finish(self.ctx, t)

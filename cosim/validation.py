@@ -172,9 +172,11 @@ def check_like(value: Any, default: Any, path: str) -> Any:
     if isinstance(default, float):
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(path, f"expected a number, found {type_name(value)}")
-        if not math.isfinite(float(value)):
+        v = float(value)
+        if not math.isfinite(v) and not (math.isinf(v) and v == default):
+            # inf only where the field's own default is inf ("no limit")
             raise ConfigError(path, f"expected a finite number, found {value}")
-        return float(value)
+        return v
     if isinstance(default, str):
         if not isinstance(value, str):
             raise ConfigError(path, f"expected a string, found {type_name(value)}")

@@ -384,13 +384,6 @@ def _master_run(fmus, tmp_path, compiled: bool):
     from cosim.frame import Wiring
     from cosim.master import Master
     from cosim.recording import Recorder, read_data
-    from cosim.system.fastpath import SystemFastStepper
-
-    class SystemMaster(Master):  # until the master picks the system's stepper itself
-        def _stepper(self):
-            ctx = self.plant.system_fast_context(self.frame, self.layout.sl_out.start,
-                                                 self.layout.sl_u.start) if compiled else None
-            return SystemFastStepper(self, ctx) if ctx is not None else super()._stepper()
 
     plant = FmuSystem.from_section(_section(fmus, [
         ("drive", "sysgain2", {"parameters": {"k": 4.0}}), ("body", "sysint2", {})],
@@ -399,7 +392,8 @@ def _master_run(fmus, tmp_path, compiled: bool):
                        [["body.x", "body.x", 0.0, 0.0]], ["body.x"])
     plant.configure(list(wiring.inputs), list(wiring.outputs))
     n = 400
-    m = SystemMaster(plant, PController(), wiring, np.full((n, 1), 0.3), rate_hz=1000.0)
+    m = Master(plant, PController(), wiring, np.full((n, 1), 0.3), rate_hz=1000.0)
+    m.use_fast_path = compiled
     out = tmp_path / ("fast" if compiled else "slow")
     m.attach(Recorder(out, m.recorded_names, chunk_rows=100, sample_dt=H))
     r = m.run()

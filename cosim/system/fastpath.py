@@ -12,8 +12,9 @@ copies the bits), one set of its inputs, one ``doStep``, one get of its outputs.
 
 :func:`step_all` is the plant's ``advance`` on this path; :func:`post_system` has the signature
 of :func:`cosim.fastpath.post_fmi2` (record, system inputs from the frame, :func:`step_all`,
-outputs into the frame, gather of the next period), so the master runs it through
-:class:`SystemFastStepper`. Return codes: 0, or ``(row + 1) * 256 + call * 8 + status`` for the
+outputs into the frame, gather of the next period), so the master's
+:class:`cosim.steppers.FastStepper` runs it. Return codes: 0, or
+``(row + 1) * 256 + call * 8 + status`` for the
 first call worse than Warning (call 1 set, 2 doStep, 3 get), or ``(row + 1) * 256 + 32`` for an
 FMI 3.0 termination request.
 """
@@ -26,9 +27,8 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from cosim import fastpath
-from cosim.steppers import FastStepper, ProtocolStepper
 
-__all__ = ["NCOL", "SystemFastStepper", "apply_links", "new_context", "post_system",
+__all__ = ["NCOL", "apply_links", "new_context", "post_system",
            "read_outputs", "step_all", "values_of", "warm_up", "ROW_FIELDS"]
 
 # header
@@ -230,19 +230,6 @@ def post_system(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
     if k + 1 < ts.shape[0]:
         fastpath.gather(frame, ts, ix, fs, k + 1)
     return 0
-
-
-class SystemFastStepper(FastStepper):
-    """The master's compiled stepper for a system: :class:`cosim.steppers.FastStepper` with
-    :func:`post_system` and the system's context (``plant.system_fast_context(...)``)."""
-
-    def __init__(self, m, ctx: np.ndarray):
-        ProtocolStepper.__init__(self, m)
-        self.ctx = ctx
-        self.post = post_system
-
-    def finish(self, t: float) -> None:
-        """Warnings are counted per instance in the context; the plant reads them there."""
 
 
 def warm_up() -> None:

@@ -18,7 +18,7 @@ a period makes one get and one set per instance (per type group present) and no 
 allocation. When every instance is co-simulation and every element it sets or gets is a scalar
 Float64, the whole period is one compiled call (:func:`cosim.system.fastpath.step_all`), on the
 protocol path too; the master runs its compiled stepper through
-:meth:`FmuSystem.system_fast_context` and :class:`cosim.system.fastpath.SystemFastStepper`.
+:meth:`FmuSystem.fast_context` (the master's :class:`cosim.steppers.FastStepper`).
 
 Activation initialises the instances in stepping order, each with its inputs taken from the
 outputs of the instances initialised before it (start values otherwise; zero for the system
@@ -316,8 +316,18 @@ class FmuSystem(PlantBase):
 
     # -- compiled path for the master --------------------------------------------------------
 
-    def system_fast_context(self, frame: np.ndarray, out_slot: int, in_slot: int
-                            ) -> np.ndarray | None:
+    @property
+    def fast_post(self):
+        return fastpath.post_system
+
+    def fast_warm_up(self) -> None:
+        fastpath.warm_up()
+
+    def fast_finish(self, ctx: np.ndarray, t: float) -> None:
+        """Warnings are counted per instance in the context; :attr:`warnings` reads them."""
+
+    def fast_context(self, frame: np.ndarray, out_slot: int, in_slot: int
+                     ) -> np.ndarray | None:
         """The context of :func:`cosim.system.fastpath.post_system` (which takes the system
         inputs from ``frame[ix[3]:]`` and puts the outputs at ``frame[ix[5]:]``, the slots
         the master passes here), or None when the compiled path cannot be used (model
