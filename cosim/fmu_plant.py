@@ -53,6 +53,7 @@ from cosim.fmi.model_exchange import fixed_step
 from cosim.fmi.variables import FLOAT_TYPES, start_as_float
 from cosim.fmu_section import raise_all, read_section, resolve_fmu_path
 from cosim.plant import PlantBase
+from cosim.units import Unit, unit_definition
 
 #: fast-path return code for a non-finite output (see :meth:`FmuPlant.fast_status`)
 NONFINITE_CODE = 40
@@ -317,6 +318,14 @@ class FmuPlant(PlantBase):
         if inst is not None:
             inst.close()
         self.archive.cleanup()
+
+    def unit(self, name: str) -> Unit | None:
+        """The unit the FMU declares for ``name`` (with its definition, when it has one)."""
+        try:
+            el = self.table.resolve(name)
+        except VariableProblem:
+            return None
+        return unit_definition(self.table.md, el.var.unit)
 
     # -- compiled fast path (cosim.fastpath) --------------------------------------------------
 

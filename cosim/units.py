@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Unit", "ROLE_DIMENSIONS", "conversion", "describe"]
+__all__ = ["Unit", "ROLE_DIMENSIONS", "unit_definition", "conversion", "describe"]
 
 _BASES = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
@@ -40,6 +40,18 @@ class Unit:
         parts = [f"{k}^{e}" if e != 1 else k for k, e in zip(_BASES, self.exponents,
                                                             strict=True) if e]
         return "·".join(parts) or "1"
+
+
+def unit_definition(model_description, name: str | None) -> Unit | None:
+    """The unit ``name`` as the FMU's ``UnitDefinitions`` define it (base units, factor,
+    offset); a name without a definition is a :class:`Unit` with no base units; None for no
+    name."""
+    if name is None:
+        return None
+    for u in getattr(model_description, "unitDefinitions", None) or ():
+        if u.name == name and u.baseUnit is not None:
+            return Unit.from_fmi(u)
+    return Unit(name)
 
 
 def _dims(**kw: int) -> tuple[int, ...]:

@@ -62,3 +62,57 @@ def test_wrong_dimension_names_the_mapping_key():
         in_controller_units(e, UnitPlant())
     assert exc.value.path == "plant.mapping.traverse.hull_rate"
     assert "'v'" in str(exc.value) and "m/s" in str(exc.value)
+
+
+def _units_run(tmp_path, gyro: str):
+    import numpy as np
+
+    from cosim.cli import main
+    from cosim.recording import load_run
+    from support_fmu import build_fmu
+
+    fmu = build_fmu("units2")
+    cfg = tmp_path / "units.toml"
+    cfg.write_text(f"""
+[simulation]
+stop_time_s = 0.2
+[plant]
+fmu = "{fmu}"
+[plant.mapping.elevation]
+u = "u"
+gyro = {gyro}
+rel_rate = "rate_dps"
+accel = 0.0
+hull_rate = 0.0
+[controller.elevation]
+tuner.enabled = false
+ident.enabled = false
+friction.enabled = false
+unbalance.enabled = false
+[command.elevation]
+shape = "constant"
+amplitude_dps = 20.0
+rate_limit_dps2 = 0.0
+[recording]
+plots = false
+csv = false
+mat = false
+""")
+    out = tmp_path / gyro.replace('"', "").replace(" ", "")[:12]
+    assert main(["run", str(cfg), "--out", str(out), "-q"]) == 0
+    run = load_run(out)
+    return run, np.asarray(run.signals["plant.rate_dps"]), np.asarray(
+        run.signals["elevation.error"]), np.asarray(run.signals["elevation.command"])
+
+
+def test_a_plant_in_deg_per_s_is_controlled_in_rad_per_s(tmp_path):
+    run, rate_dps, err, cmd = _units_run(tmp_path, '"rate_dps"')
+    # the controller's error is the command minus the declared deg/s converted to rad/s
+    assert err[5:] == pytest.approx(cmd[5:] - rate_dps[5:] * DEG, rel=1e-12, abs=1e-15)
+    # and the loop settles the plant near the commanded 20 deg/s (it is a P loop on a lag)
+    assert 5.0 < rate_dps[-1] < 20.0
+
+
+def test_declared_unit_and_the_mappings_gain_both_apply(tmp_path):
+    _, rate_dps, err, cmd = _units_run(tmp_path, '{ name = "rate_dps", gain = 0.5 }')
+    assert err[5:] == pytest.approx(cmd[5:] - 0.5 * rate_dps[5:] * DEG, rel=1e-12, abs=1e-15)

@@ -33,7 +33,7 @@ from cosim.errors import ConfigError
 from cosim.fmi import Element, VariableProblem, VariableTable
 from cosim.fmi.variables import FLOAT_TYPES, INT_RANGES
 from cosim.system.spec import ConnectionSpec, EndUnit, split_name
-from cosim.units import Unit
+from cosim.units import unit_definition
 from cosim.validation import did_you_mean, join_path
 
 __all__ = ["Link", "Node", "algebraic_loop", "declared_unit", "depends_on", "resolve_links",
@@ -76,12 +76,12 @@ def type_class(var_type: str) -> str | None:
 
 def declared_unit(table: VariableTable, unit_name: str | None) -> EndUnit | None:
     """The unit an FMU declares under ``unit_name``, with its definition when it has one."""
-    if unit_name is None:
+    u = unit_definition(table.md, unit_name)
+    if u is None:
         return None
-    for u in table.md.unitDefinitions or ():
-        if u.name == unit_name and u.baseUnit is not None:
-            return EndUnit(Unit.from_fmi(u), True)
-    return EndUnit(Unit(unit_name), False)
+    defined = any(d.name == unit_name and d.baseUnit is not None
+                  for d in table.md.unitDefinitions or ())
+    return EndUnit(u, defined)
 
 
 def unit_affine(su: EndUnit | None, du: EndUnit | None) -> tuple[float, float]:
