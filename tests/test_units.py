@@ -66,10 +66,10 @@ def test_wrong_dimension_names_the_mapping_key():
 
 def _units_run(tmp_path, gyro: str):
     import numpy as np
+    from support_fmu import build_fmu
 
     from cosim.cli import main
     from cosim.recording import load_run
-    from support_fmu import build_fmu
 
     fmu = build_fmu("units2")
     cfg = tmp_path / "units.toml"
