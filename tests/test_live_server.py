@@ -200,17 +200,17 @@ def test_a_stalled_client_does_not_slow_the_loop(tmp_path):
     walls: dict[str, list[float]] = {"without": [], "with": []}
     for i in range(2):
         for mode in ("without", "with"):
-            mon, th, out = _start(tmp_path / f"{mode}{i}", 60.0, wait_start=True)
+            mon, th, out = _start(tmp_path / f"{mode}{i}", 90.0, wait_start=True)
             _wait(lambda m=mon: _state(m).get("loop") == "waiting for start",
                   what="the loop to wait")
             sock = probe.stalled_client(mon.url) if mode == "with" else None
             _get(mon, "/api/change", {"X-Cosim-Token": mon.token}, "POST",
                  json.dumps({"type": "start", "token": mon.token}).encode())
             th.join(120)
-            if sock is not None:
-                st = _state(mon)
-                assert st["clients"] == 1 and st["slow_clients"] == 1, st
-                assert st["skipped_updates"] > 0
+            if sock is not None:  # the server holds it as behind, skipping its updates
+                st = _wait(lambda m=mon: (s := _state(m))["slow_clients"] == 1
+                           and s["skipped_updates"] > 0 and s, what="the page to fall behind")
+                assert st["clients"] == 1
                 sock.close()
             mon.close(0)
             assert "error" not in out, out.get("error")

@@ -23,8 +23,12 @@ __all__ = ["connect", "send_text", "read_message", "stalled_client", "run_with_p
 
 
 def connect(url: str, origin: str | None = None, token: str | None = None,
-            timeout: float = 10.0) -> tuple[socket.socket, int, bytes]:
-    """Open the page's WebSocket; (socket, HTTP status, rest of the bytes read)."""
+            timeout: float = 10.0, rcvbuf: int | None = None
+            ) -> tuple[socket.socket, int, bytes]:
+    """Open the page's WebSocket; (socket, HTTP status, rest of the bytes read).
+
+    ``rcvbuf`` caps the receive buffer before connecting (a client that soon stops taking).
+    """
     parts = urlsplit(url)
     host, port = parts.hostname or "127.0.0.1", parts.port or 80
     if token is None:
@@ -35,7 +39,11 @@ def connect(url: str, origin: str | None = None, token: str | None = None,
     req = (f"GET /ws?token={token} HTTP/1.1\r\nHost: {netloc}\r\nUpgrade: websocket\r\n"
            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
            + (f"Origin: {origin}\r\n" if origin else "") + "\r\n")
-    s = socket.create_connection((host, port), timeout=timeout)
+    s = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_STREAM)
+    s.settimeout(timeout)
+    if rcvbuf is not None:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
+    s.connect((host, port))
     s.sendall(req.encode())
     buf = b""
     while b"\r\n\r\n" not in buf:
@@ -108,10 +116,9 @@ def _subscribe_all(s: socket.socket, buf: bytearray, timeout: float) -> None:
 
 def stalled_client(url: str, timeout: float = 30.0) -> socket.socket:
     """Connect, subscribe to every series, and return the socket unread from then on."""
-    s, status, rest = connect(url)
+    s, status, rest = connect(url, rcvbuf=4096)  # its window fills up soon
     if status != 101:
         raise ConnectionError(f"WebSocket refused: HTTP {status}")
-    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)  # fill up soon
     _subscribe_all(s, bytearray(rest), timeout)
     return s
 
