@@ -352,13 +352,13 @@ class IsolatedPlant(PlantBase):
 
 def isolated_factory(section: dict, *, path: str = "plant", rate_hz: float = 1000.0,
                      seed: int = 0, out_dir: Path | None = None) -> Any:
-    """The ``fmu`` plant kind with ``isolate = true``: an :class:`IsolatedPlant` serving an
-    FmuPlant built in the child (``isolate = false``: the FmuPlant itself)."""
+    """The ``fmu`` plant kind with ``isolate = true``: an :class:`IsolatedPlant` serving the
+    plant (one FMU or a system) built in the child; ``isolate = false``: that plant itself."""
     isolate, timeout, rest = split_section(section, path)
     if not isolate:
-        from cosim.fmu_plant import FmuPlant
+        from cosim.plant import load_plant
 
-        return FmuPlant(rest, path=path, rate_hz=rate_hz, seed=seed, out_dir=out_dir)
+        return load_plant("fmu", rest, path=path, rate_hz=rate_hz, seed=seed, out_dir=out_dir)
     return IsolatedPlant("fmu", rest, path=path, rate_hz=rate_hz, seed=seed, out_dir=out_dir,
                          step_timeout_s=timeout, label="FMU", config_key=f"{path}.fmu")
 

@@ -95,6 +95,8 @@ class _Server:
         self.plant.configure(list(inputs), list(outputs), key_paths)
         self.block = SharedBlock.attach(block_path, n)
         b = self.block.array
+        if b[H["magic"]] != MAGIC:
+            raise RuntimeError(f"{block_path} is not an isolated plant's shared block")
         ni, no = len(inputs), len(outputs)
         self.nd = len(self.plant.diagnostic_names)
         self.u = b[HEADER:HEADER + ni]

@@ -21,6 +21,7 @@ import pytest
 from support_fmu import build_fmu
 
 import cosim.scenario
+from cosim import config
 from cosim.cli import main
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.isolation import IsolatedPlant, isolated_factory, probe_plant
@@ -71,30 +72,10 @@ def write_config(path: Path, fmu: Path, isolate: bool = True, plant: str = "", *
     return path
 
 
-def fmu_kind_takes_isolate() -> bool:
-    """Whether the ``fmu`` entry point already honours ``[plant] isolate``."""
-    from cosim.plant import load_plant
-
-    try:
-        plant = load_plant("fmu", {"fmu": str(build_fmu("crash2")), "isolate": False},
-                           path="plant", rate_hz=1000.0, seed=0, out_dir=None)
-    except ConfigError as exc:
-        if exc.path == "plant.isolate":
-            return False
-        raise
-    plant.close()
-    return True
-
-
-@pytest.fixture(scope="module")
-def wired() -> bool:
-    return fmu_kind_takes_isolate()
-
-
 @pytest.fixture(autouse=True)
-def isolated(monkeypatch, wired):
-    """Route ``isolate = true`` to :func:`cosim.isolation.isolated_factory` until the ``fmu``
-    entry point does, and record every isolated plant made, to check what it left behind."""
+def isolated(monkeypatch):
+    """Every isolated plant made, to check what it left behind: no child, zombie, temporary
+    directory or shared-memory segment."""
     made: list[IsolatedPlant] = []
     init = IsolatedPlant.__init__
 
@@ -103,15 +84,6 @@ def isolated(monkeypatch, wired):
         init(self, *a, **k)
 
     monkeypatch.setattr(IsolatedPlant, "__init__", recording_init)
-    if not wired:
-        original = cosim.scenario.load_plant
-
-        def load_plant(kind, section, **kw):
-            if kind == "fmu" and section.get("isolate"):
-                return isolated_factory(section, **kw)
-            return original(kind, section, **kw)
-
-        monkeypatch.setattr(cosim.scenario, "load_plant", load_plant)
     shm_before = set(Path("/dev/shm").glob(f"cosim-shm-{os.getpid()}-*"))
     yield made
     for plant in made:
@@ -203,15 +175,6 @@ def test_probe_plant_reports_a_crash_on_load_and_the_plants_own_errors(crash_fmu
     assert isinstance(err, PlantConfigError) and err.path == "plant.mapping.traverse.gyro"
 
 
-def _validate_calls_the_probe() -> bool:
-    from cosim.commands import validate
-
-    src = Path(validate.__file__).read_text() + Path(cosim.scenario.__file__).read_text()
-    return "probe_plant" in src
-
-
-@pytest.mark.xfail(not _validate_calls_the_probe(), strict=True,
-                   reason="cosim validate does not load the FMU in a child process yet")
 def test_validate_reports_a_binary_that_crashes_on_load(tmp_path):
     cfg = write_config(tmp_path / "c.toml", build_fmu("crashload2"), isolate=False)
     proc = subprocess.run([sys.executable, "-m", "cosim.cli", "validate", str(cfg)],
@@ -259,8 +222,6 @@ def test_isolation_of_the_built_in_plant_gives_the_same_time_series_bit_for_bit(
                                     {"terminate_at_s": 0.1}],
                          ids=["error-status", "nan-output", "terminate"])
 def test_the_fmus_own_failures_read_as_in_process(tmp_path, params):
-    from cosim import config
-
     fmu = build_fmu("status2")
     got = {}
     for iso in (False, True):
@@ -368,3 +329,46 @@ def test_shared_block_and_errors_cross_the_boundary():
     assert type(e) is PlantError and e.time == 0.25 and str(e) == "t = 0.25 s: doStep failed"
     e = unpack_error(pack_error(ValueError("odd")))
     assert type(e) is ValueError and "in the isolated plant process" in e.__notes__[0]
+
+
+def _system(crash_fmu, **crash_params):
+    return {"fmus": [{"name": "drive", "fmu": str(build_fmu("sysgain2")),
+                      "parameters": {"k": 2.0}},
+                     {"name": "body", "fmu": str(crash_fmu), "parameters": crash_params}],
+            "connections": [{"from": "drive.y", "to": "body.u"}]}
+
+
+def _steps(plant, n: int) -> np.ndarray:
+    plant.configure(["drive.u"], ["drive.y", "body.y"])
+    plant.activate(0.0)
+    y, out = np.zeros(2), np.zeros((n, 2))
+    for k in range(n):
+        plant.read(y)
+        out[k] = y
+        plant.write(np.array([np.sin(0.05 * k)]))
+        plant.advance(k * 1e-3, 1e-3)
+    return out
+
+
+def test_a_system_of_fmus_is_isolated_as_a_whole(crash_fmu):
+    from cosim.plant import load_plant
+
+    runs = []
+    for isolate in (False, True):
+        plant = load_plant("fmu", {**_system(crash_fmu), "isolate": isolate}, path="plant",
+                           rate_hz=1000.0, seed=0, out_dir=None)
+        assert isinstance(plant, IsolatedPlant) == isolate
+        try:
+            runs.append(_steps(plant, 200))
+        finally:
+            plant.close()
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert np.ptp(runs[1][:, 1]) > 0
+    plant = load_plant("fmu", {**_system(crash_fmu, crash_at_s=0.05), "isolate": True},
+                       path="plant", rate_hz=1000.0, seed=0, out_dir=None)
+    try:
+        with pytest.raises(PlantError, match=r"t = 0\.05 s: the isolated FMU process died "
+                                             r"with SIGSEGV \(segmentation fault\)"):
+            _steps(plant, 200)
+    finally:
+        plant.close()
