@@ -130,7 +130,7 @@ def live_page_cost(cfg, out: Path) -> None:
     print(f"live page, {cfg.simulation.stop_time_s:g} s each: jitter p99 without "
           f"{t0['period_jitter_p99_us']:.1f} us, with a page connected "
           f"{t1['period_jitter_p99_us']:.1f} us (the page received "
-          f"{(counts or {}).get('data_rows', 0)} rows)")
+          f"{counts.get('data_rows', 0)} rows)")
     print(f"RESULT live_jitter_p99_without_us={t0['period_jitter_p99_us']:.1f} us")
     print(f"RESULT live_jitter_p99_with_page_us={t1['period_jitter_p99_us']:.1f} us")
     print(f"RESULT live_jitter_p99_delta_us={d:.1f} us")

@@ -230,28 +230,53 @@ def main() -> None:
         live_page_cost(cfg, tmp, live_pairs)
 
 
+class _LoopClock:
+    """A monitor that only reads the loop thread's CPU clock at the first and last period."""
+
+    every = 1 << 62
+
+    def start(self, master) -> None:
+        self.loop_cpu_s = -time.thread_time()
+
+    def exchange(self, k, t, frame, signals):
+        return ()
+
+    def finish(self, result) -> None:
+        self.loop_cpu_s += time.thread_time()
+
+
 def live_page_cost(cfg, tmp: Path, pairs: int) -> None:
     """The run without the live page and with it and a reading page connected, interleaved
-    (best of ``pairs`` each): the real-time factors and their ratio."""
+    (best of ``pairs`` each): the real-time factors, and the loop thread's CPU time per
+    period, which other load on the machine does not inflate."""
     from cosim import scenario
     from cosim.live.probe import run_with_page
 
-    best: dict[str, float] = {}
+    wall: dict[str, float] = {}
+    cpu: dict[str, float] = {}
     rows = 0
     for i in range(pairs):
-        o = scenario.run(cfg, tmp / f"nolive{i}", progress=False)
-        best["none"] = min(best.get("none", 1e9), o.summary["timing"]["wall_s"])
+        clock = _LoopClock()
+        o = scenario.run(cfg, tmp / f"nolive{i}", progress=False, monitor=clock)
+        wall["none"] = min(wall.get("none", 1e9), o.summary["timing"]["wall_s"])
+        cpu["none"] = min(cpu.get("none", 1e9), clock.loop_cpu_s / o.result.steps)
         o, counts = run_with_page(cfg, tmp / f"live{i}")
-        best["page"] = min(best.get("page", 1e9), o.summary["timing"]["wall_s"])
-        rows = max(rows, (counts or {}).get("data_rows", 0))
+        wall["page"] = min(wall.get("page", 1e9), o.summary["timing"]["wall_s"])
+        cpu["page"] = min(cpu.get("page", 1e9), counts["loop_cpu_s"] / o.result.steps)
+        rows = max(rows, counts.get("data_rows", 0))
     sim = cfg.simulation.stop_time_s
-    rtf_none, rtf_page = sim / best["none"], sim / best["page"]
+    rtf_none, rtf_page = sim / wall["none"], sim / wall["page"]
+    us_none, us_page = cpu["none"] * 1e6, cpu["page"] * 1e6
     print(f"live page (best of {pairs}): RTF without {rtf_none:6.1f}, with a page connected "
-          f"{rtf_page:6.1f} (ratio {rtf_page / rtf_none:.3f}; the page received {rows} rows)")
+          f"{rtf_page:6.1f} (ratio {rtf_page / rtf_none:.3f}); loop CPU per period "
+          f"{us_none:.2f} us without, {us_page:.2f} us with (ratio {us_page / us_none:.3f}); "
+          f"the page received {rows} rows")
     print(f"RESULT live_rtf_without={rtf_none:.1f} x")
     print(f"RESULT live_rtf_with_page={rtf_page:.1f} x")
     print(f"RESULT live_rtf_ratio={rtf_page / rtf_none:.3f} ratio")
-
+    print(f"RESULT live_loop_cpu_us_without={us_none:.3f} us")
+    print(f"RESULT live_loop_cpu_us_with_page={us_page:.3f} us")
+    print(f"RESULT live_loop_cpu_ratio={us_page / us_none:.3f} ratio")
 
 if __name__ == "__main__":
     main()

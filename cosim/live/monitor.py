@@ -90,6 +90,7 @@ class LiveMonitor:
         self.handoff: H.Handoff | None = None
         self.run_dir: Path | None = None
         self.applied: list[Event] = []
+        self.loop_cpu_s = 0.0
         init = {"token": self.token, "host": host, "port": int(port), "public": bool(public),
                 "title": scenario.title or scenario.source.stem, "bench": self.bench,
                 "wait_start": bool(wait_start), "axes": list(scenario.axis_names)}
@@ -175,6 +176,7 @@ class LiveMonitor:
                     raise RuntimeError("the live page server ended before the start")
                 time.sleep(0.02)
         self._hdr[H.H_STATE] = H.STATE_RUNNING
+        self.loop_cpu_s = -time.thread_time()  # the loop thread's CPU time, for benchmarks
 
     def exchange(self, k: int, t: float, frame: np.ndarray, signals: np.ndarray):
         """One frame into the ring (never waits); the page's changes, if any."""
@@ -241,6 +243,7 @@ class LiveMonitor:
 
     def finish(self, result) -> None:
         """Final status to the page; the live events into the run directory."""
+        self.loop_cpu_s += time.thread_time()
         h = self.handoff
         if h is None:
             return

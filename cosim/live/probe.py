@@ -140,7 +140,9 @@ def run_with_page(sc, run_dir, *, page: bool = True, stream=None):
     """Run a scenario with the live page and, if ``page``, a reading client connected from
     another process before the first period (benchmarks: the same run with and without).
 
-    Returns the :class:`cosim.scenario.RunOutcome` and the client's counts (or None).
+    Returns the :class:`cosim.scenario.RunOutcome` and the client's counts (``messages``,
+    ``data_rows``, ``bytes``; empty without a page) with ``loop_cpu_s``, the loop thread's
+    CPU time from the first period to the last.
     """
     import subprocess
     import threading
@@ -173,10 +175,11 @@ def run_with_page(sc, run_dir, *, page: bool = True, stream=None):
             _api(mon, "/api/change", {"type": "stop"})
             th.join()
         mon.close(0.5)
-    counts = None
+    counts: dict = {}
     if client is not None:
         text, _ = client.communicate(timeout=30)
         counts = json.loads(text.strip().splitlines()[-1]) if text.strip() else {}
+    counts["loop_cpu_s"] = mon.loop_cpu_s
     return out["outcome"], counts
 
 
