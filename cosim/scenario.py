@@ -15,6 +15,7 @@ import dataclasses
 import datetime as _dt
 import fnmatch
 import math
+import signal
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -28,9 +29,10 @@ from cosim.command import DEG, command_series
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.events import Event
 from cosim.frame import Wiring
+from cosim.interrupts import StopSignals
 from cosim.master import Master, MasterResult
 from cosim.plant import Plant, load_plant
-from cosim.recording import CONFIG_FILE, Recorder, export_all, write_summary, write_text_atomic
+from cosim.recording import CONFIG_FILE, Recorder, export_all, write_text_atomic
 from cosim.scenario_spec import MappedSignal, Scenario
 from cosim.tomlio import dumps_toml
 from cosim.units import conversion, describe
@@ -395,10 +397,15 @@ def run(sc: Scenario, run_dir: Path, *, progress: bool = True, plots: bool | Non
         raise
     result = master.run()  # always deactivates and closes the plant
     summary = run_summary(prep, master, result, run_dir)
-    write_summary(run_dir, summary)  # what ran is on disk before the exports start
     do_plots = (rec_spec.plots if plots is None else plots) and result.steps > 1
-    summary = export_all(run_dir, summary, csv=rec_spec.csv, mat=rec_spec.mat, plots=do_plots,
-                         stream=stream if progress else None)
+
+    def interrupted(signum, _frame):  # SIGTERM too ends the exports as Ctrl-C does
+        summary["interrupted_by"] = summary.get("interrupted_by") or signal.Signals(signum).name
+        raise KeyboardInterrupt
+
+    with StopSignals(interrupted):
+        summary = export_all(run_dir, summary, csv=rec_spec.csv, mat=rec_spec.mat,
+                             plots=do_plots, stream=stream if progress else None)
     code = 0
     if summary["status"] == "interrupted":
         code = 130
