@@ -192,6 +192,20 @@ def test_z_stop_ends_the_run_with_the_changes_in_its_summary(live):
     _wait(lambda: _state(mon).get("status"), what="the final status")
 
 
+def test_stop_before_the_start_never_starts_the_plant(tmp_path):
+    mon, th, out = _start(tmp_path, 60.0, wait_start=True)
+    try:
+        _wait(lambda: _state(mon).get("loop") == "waiting for start", what="the loop to wait")
+        _get(mon, "/api/change", {"X-Cosim-Token": mon.token}, "POST",
+             json.dumps({"type": "stop", "token": mon.token}).encode())
+        th.join(60)
+    finally:
+        mon.close(0)
+    s = out["outcome"].summary
+    assert s["status"] == "interrupted" and s["steps"] == 0
+    assert s["interrupted_by"] == "stopped from the live page before the start"
+
+
 @pytest.mark.slow
 def test_a_stalled_client_does_not_slow_the_loop(tmp_path):
     """Same run, with a client that subscribes to everything and never reads, and without:

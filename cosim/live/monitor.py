@@ -171,7 +171,11 @@ class LiveMonitor:
             print("live page: waiting for its start button (outputs safe; Ctrl-C aborts)",
                   file=self.stream, flush=True)
             stop = getattr(master, "_stop", [False])
-            while int(self._hdr[H.H_START]) == 0 and not stop[0]:
+            while int(self._hdr[H.H_START]) == 0:
+                if int(self._hdr[H.H_STOP]) or stop[0]:  # never started: the plant stays off
+                    if not stop[0]:
+                        master.request_stop("stopped from the live page before the start")
+                    raise KeyboardInterrupt
                 if self._proc.poll() is not None:
                     raise RuntimeError("the live page server ended before the start")
                 time.sleep(0.02)
