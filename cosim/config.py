@@ -386,6 +386,10 @@ _COLUMNS_PER_AXIS = 200
 
 def _check_size(sim: Simulation, naxes: int, rec: RecordingSpec) -> None:
     """At least one period, and arrays that fit the memory ceiling (before anything runs)."""
+    periods = sim.stop_time_s * sim.rate_hz
+    if not math.isfinite(periods) or periods > 1e15:
+        raise ConfigError("simulation.stop_time_s", f"expected a run of at most 1e15 periods, "
+                          f"found {sim.stop_time_s:g} s at {sim.rate_hz:g} Hz")
     if sim.n_steps < 1:
         raise ConfigError("simulation.stop_time_s",
                           f"expected at least one controller period ({sim.h:g} s), found "
