@@ -14,7 +14,7 @@ Three ways in, from the floor up:
   CVode over each 1 ms period;
 * the same co-simulation period with the FMU in a child process (``[plant] isolate = true``,
   :mod:`cosim.isolation`): one shared-memory round trip per period on top;
-* a system of two FMUs with one connection (:class:`cosim.fmu_system.FmuSystem`: the gain FMU
+* a system of two FMUs with one connection (:class:`cosim.system.plant.FmuSystem`: the gain FMU
   of ``tests/fmus/sysgain2`` feeding this FMU's ``u_el``), the same period: ``system_step_us``
   next to ``plant_cs_period_us``.
 
@@ -251,7 +251,7 @@ def system_period(section: dict, inputs: list[str], outputs: list[str], steps: i
     """Median µs per period of FmuSystem.write + advance + read, and whether it was compiled."""
     import numpy as np
 
-    from cosim.fmu_system import FmuSystem
+    from cosim.system.plant import FmuSystem
 
     per = []
     for _ in range(trials):
