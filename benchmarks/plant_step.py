@@ -33,8 +33,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from cosim.fmi.runner import PlantRunner
 from fmu_plants.build import SRC_DIR, ensure_built
-from fmu_plants.runner import PlantRunner
 
 C_LOOP = r"""
 #include <dlfcn.h>

@@ -8,7 +8,7 @@ import threading
 import numpy as np
 import pytest
 
-from fmu_plants.runner import FmuCallError, PlantRunner
+from cosim.fmi.runner import FmuCallError, PlantRunner
 
 SIGNALS = ["gyro_el", "gyro_tr", "rel_rate_el", "hull_pitch_rate", "hull_bounce", "accel_el",
            "friction_torque_el", "rel_angle_tr", "distance"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fmu_plants.runner import PlantRunner
+from cosim.fmi.runner import PlantRunner
 
 TR = {"viscous_tr_nms": 0.0, "speed_kmh": 0.0}
 RATIO = 1.5  # breakaway / Coulomb in these tests

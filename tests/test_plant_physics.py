@@ -7,7 +7,7 @@ import pytest
 from scipy.signal import welch
 from scipy.stats import norm
 
-from fmu_plants.runner import PlantRunner
+from cosim.fmi.runner import PlantRunner
 
 G = 9.80665
 STILL = {"speed_kmh": 0.0}

@@ -364,7 +364,7 @@ def test_restored_state_with_an_absurd_parameter_is_refused(version):
     whose j_el_kgm2 was overwritten with NaN is refused, and the instance keeps running."""
     import struct
 
-    from fmu_plants.runner import PlantRunner
+    from cosim.fmi.runner import PlantRunner
 
     with PlantRunner(version, {}) as p:
         get_state = p.slave.getFMUState if version == 3 else p.slave.getFMUstate

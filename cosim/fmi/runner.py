@@ -2,7 +2,7 @@
 
 Used by the plant's tests and benchmark, and handy for quick looks at the model::
 
-    from fmu_plants.runner import PlantRunner
+    from cosim.fmi.runner import PlantRunner
     with PlantRunner(fmi_version=2, parameters={"terrain": 1}) as p:
         res = p.run(10.0, 1e-3, outputs=["hull_pitch_rate", "gyro_el"])
 
