@@ -47,7 +47,6 @@ from .layout import (
     F_FW2,
     F_FX,
     F_FXP,
-    F_SC,
     FLAG_FRICTION,
     P_F_ALPHA,
     P_F_CLIP,
@@ -64,8 +63,9 @@ from .layout import (
     S_ERUN,
     S_FFROZEN,
     S_FPREV,
+    field,
 )
-from .low_level import clip, shift_in
+from .low_level import clip, copy_into, shift_in
 from .networks import mlp_forward, mlp_update
 
 __all__ = ["friction_forward", "friction_update"]
@@ -74,7 +74,7 @@ _ONE = np.ones(1)  # d f~/d out of the single output: the common term is f'(n) (
 
 
 @njit(**BLOCK_JIT)
-def friction_forward(buf, off, p, rel):
+def friction_forward(buf, off, p, sc, rel):
     """The compensation of step ``k``; returns ``(u_friction, estimate)``, 0 when off.
 
     Forward pass on the clipped relative rates; ``u_friction = -estimate`` is added to the
@@ -82,29 +82,27 @@ def friction_forward(buf, off, p, rel):
     The activations of ``k-1`` are kept for :func:`friction_update`.
     """
     if not p[P_F_ON] > 0.5:
-        buf[off[F_SC] + S_FPREV] = 0.0
+        sc[S_FPREV] = 0.0
         return 0.0, 0.0
-    fx = off[F_FX]
-    fh = off[F_FH]
-    fo = off[F_FO]
+    fx = field(buf, off, F_FX)
+    fh = field(buf, off, F_FH)
+    fo = field(buf, off, F_FO)
+    copy_into(field(buf, off, F_FXP), fx)
+    copy_into(field(buf, off, F_FHP), fh)
+    copy_into(field(buf, off, F_FOP), fo)
     fnin = int(p[P_F_N])
-    fnh = int(p[P_F_H])
-    for i in range(fnin):
-        buf[off[F_FXP] + i] = buf[fx + i]
-    for i in range(fnh):
-        buf[off[F_FHP] + i] = buf[fh + i]
-    buf[off[F_FOP]] = buf[fo]
     # input saturated at the edge of the training region (Coulomb friction is constant beyond
     # it): the network is never evaluated where it was not trained
     vclip = p[P_F_CLIP]
-    shift_in(buf, fx, fnin, clip(rel, -vclip, vclip) / p[P_F_VSCALE])
-    mlp_forward(buf, fx, off[F_FW1], off[F_FB1], off[F_FW2], off[F_FB2], fh, fo, fnin, fnh, 1)
-    f_est = p[P_F_GAIN] * buf[fo]
+    shift_in(fx, fnin, clip(rel, -vclip, vclip) / p[P_F_VSCALE])
+    mlp_forward(fx, field(buf, off, F_FW1), field(buf, off, F_FB1), field(buf, off, F_FW2),
+                field(buf, off, F_FB2), fh, fo, fnin, int(p[P_F_H]), 1)
+    f_est = p[P_F_GAIN] * fo[0]
     return -f_est, f_est
 
 
 @njit(**BLOCK_JIT)
-def friction_update(buf, off, p, rel, emu_err, flags):
+def friction_update(buf, off, p, sc, rel, emu_err, flags):
     """Back-propagation step with ``e~(k)`` on the activations of ``k-1``; returns
     ``(training, flags)``.
 
@@ -117,17 +115,19 @@ def friction_update(buf, off, p, rel, emu_err, flags):
     """
     training = 0.0
     if p[P_F_ON] > 0.5:
-        sc = off[F_SC]
-        if (p[P_F_TRAIN] > 0.5 and buf[sc + S_FFROZEN] < 0.5 and buf[sc + S_ERUN] > 0.5
-                and buf[sc + S_FPREV] > 0.5 and abs(rel) < p[P_F_VACT]):
+        if (p[P_F_TRAIN] > 0.5 and sc[S_FFROZEN] < 0.5 and sc[S_ERUN] > 0.5
+                and sc[S_FPREV] > 0.5 and abs(rel) < p[P_F_VACT]):
             training = 1.0
             coef = -p[P_F_ETA] * emu_err * p[P_SIGN]  # eq. 3.48
-            ok = mlp_update(buf, off[F_FXP], off[F_FHP], off[F_FOP], _ONE, 0, coef,
-                            p[P_F_ALPHA], off[F_FW1], off[F_FB1], off[F_FW2], off[F_FB2],
-                            off[F_FDW1], off[F_FDB1], off[F_FDW2], off[F_FDB2], int(p[P_F_N]),
-                            int(p[P_F_H]), 1, p[P_WMAX])
+            ok = mlp_update(field(buf, off, F_FXP), field(buf, off, F_FHP),
+                            field(buf, off, F_FOP), _ONE, coef, p[P_F_ALPHA],
+                            field(buf, off, F_FW1), field(buf, off, F_FB1),
+                            field(buf, off, F_FW2), field(buf, off, F_FB2),
+                            field(buf, off, F_FDW1), field(buf, off, F_FDB1),
+                            field(buf, off, F_FDW2), field(buf, off, F_FDB2),
+                            int(p[P_F_N]), int(p[P_F_H]), 1, p[P_WMAX])
             if not ok:
-                buf[sc + S_FFROZEN] = 1.0
+                sc[S_FFROZEN] = 1.0
                 flags |= FLAG_FRICTION
-        buf[sc + S_FPREV] = 1.0
+        sc[S_FPREV] = 1.0
     return training, flags

@@ -4,9 +4,9 @@ Figures 3.17 and 3.18, Table 8), compiled.
 The ARX model of eq. 3.27, ``w = (a_0..a_r, b_1..b_r, w_off)`` (Figure 3.18 plus one offset
 weight), trained by LMS (eq. 3.31) above the activation speed; once ready, the emulator runs
 the model in closed loop with a copy of the PID, and its PID output ``u~`` trains the
-friction network (:mod:`controller.friction`). :func:`arx_predict` and :func:`lms_update`
-work on vectors in one flat array ``buf``, passed as start indices: ``buf[uh + i]`` is the
-input ``i`` samples before the newest one, ``buf[yh + i]`` the output ``i + 1`` samples back.
+friction network (:mod:`controller.friction`). In :func:`arx_predict` and
+:func:`lms_update`, ``uh[i]`` is the input ``i`` samples before the newest one and ``yh[i]``
+the output ``i + 1`` samples back.
 :func:`random_arx_model` draws identified-looking models for the tests and benchmarks of the
 gain supervisor.
 
@@ -74,30 +74,30 @@ from .layout import (
     S_ISUM,
     S_ITRAINED,
     S_RELP,
+    field,
 )
-from .low_level import clip, pid_increment, shift_in
+from .low_level import clip, copy_into, pid_increment, shift_in
 
 __all__ = ["arx_predict", "emulator_step", "identifier_step", "lms_update", "random_arx_model"]
 
 
 @njit(cache=True)
-def arx_predict(buf, w, uh, yh, r):
+def arx_predict(w, uh, yh, r):
     """ARX prediction of eq. 3.27: ``sum_i a_i u[i] - sum_i b_i y[i-1]``.
 
     ``w = (a_0..a_r, b_1..b_r)`` (Figure 3.18), ``uh[i]`` = input ``i`` samples before the
-    newest one, ``yh[i]`` = output ``i + 1`` samples back; all three are start indices into
-    ``buf``.
+    newest one, ``yh[i]`` = output ``i + 1`` samples back.
     """
     s = 0.0
     for i in range(r + 1):
-        s += buf[w + i] * buf[uh + i]
+        s += w[i] * uh[i]
     for i in range(r):
-        s -= buf[w + r + 1 + i] * buf[yh + i]
+        s -= w[r + 1 + i] * yh[i]
     return s
 
 
 @njit(cache=True)
-def lms_update(buf, w, dw, uh, yh, r, err, eta, alpha, wmax, q_off=0.0, n_off=0, leak=0.0):
+def lms_update(w, dw, uh, yh, r, err, eta, alpha, wmax, q_off=0.0, n_off=0, leak=0.0):
     """LMS step with momentum (Table 8): ``w += 2 eta q err + alpha dw_prev``.
 
     Gradient descent on ``J = (y - y~)^2`` (eq. 3.28, eq. 3.29, eq. 3.30) with
@@ -105,52 +105,50 @@ def lms_update(buf, w, dw, uh, yh, r, err, eta, alpha, wmax, q_off=0.0, n_off=0,
     is replaced by ``1 / |q|^2`` (a normalized-LMS bound) so that a large regressor cannot make
     the update diverge.
 
-    ``w``, ``dw`` (``2r + 2`` slots each), ``uh``, ``yh`` are start indices into ``buf``.
     ``q`` is the regressor of :func:`arx_predict` (``uh`` then ``-yh``), followed by ``n_off``
     (0 or 1) offset regressor ``q_off`` whose weight is ``w[2r+1]`` (the constant friction
     torque while sliding). ``leak`` > 0 adds the gradient of ``leak * |w_hi|^2`` (ridge) for the
     taps beyond the first-order ones (``a_1..a_r``, ``b_2..b_r``): taps the data do not need
     decay, so that no pole-zero pair near z = 1 can hide the integrating dynamics.
     Committed only if every new weight is finite and within ``wmax``; returns False (weights
-    untouched, all ``2r + 2`` momenta zeroed) otherwise.
+    untouched) otherwise.
     """
     qq = q_off * q_off * n_off
     for i in range(r + 1):
-        qq += buf[uh + i] * buf[uh + i]
+        qq += uh[i] * uh[i]
     for i in range(r):
-        qq += buf[yh + i] * buf[yh + i]
+        qq += yh[i] * yh[i]
     mu = 2.0 * eta
     if mu * qq > 1.0:  # step bounded for stability on large regressors (documented deviation)
         mu = 1.0 / qq
     g = mu * err
     ok = True
     for i in range(r + 1):
-        d = g * buf[uh + i] + alpha * buf[dw + i]
+        d = g * uh[i] + alpha * dw[i]
         if i > 0:
-            d -= mu * leak * buf[w + i]
-        buf[dw + i] = d
-        if not (abs(buf[w + i] + d) <= wmax):
+            d -= mu * leak * w[i]
+        dw[i] = d
+        if not (abs(w[i] + d) <= wmax):
             ok = False
     for i in range(r):
-        d = -g * buf[yh + i] + alpha * buf[dw + r + 1 + i]
+        d = -g * yh[i] + alpha * dw[r + 1 + i]
         if i > 0:
-            d -= mu * leak * buf[w + r + 1 + i]
-        buf[dw + r + 1 + i] = d
-        if not (abs(buf[w + r + 1 + i] + d) <= wmax):
+            d -= mu * leak * w[r + 1 + i]
+        dw[r + 1 + i] = d
+        if not (abs(w[r + 1 + i] + d) <= wmax):
             ok = False
     nw = 2 * r + 1
     if n_off > 0:
-        d = g * q_off + alpha * buf[dw + nw]
-        buf[dw + nw] = d
-        if not (abs(buf[w + nw] + d) <= wmax):
+        d = g * q_off + alpha * dw[nw]
+        dw[nw] = d
+        if not (abs(w[nw] + d) <= wmax):
             ok = False
         nw += 1
     if ok:
         for i in range(nw):
-            buf[w + i] += buf[dw + i]
+            w[i] += dw[i]
     else:
-        for i in range(2 * r + 2):
-            buf[dw + i] = 0.0
+        dw[:] = 0.0
     return ok
 
 
@@ -164,42 +162,41 @@ def identifier_step(buf, off, p, fb, rel, u, u_unb, k, flags):
     compensation (which cancels the unbalance torque and is not part of the linear dynamics),
     output ``fb / ident_y_scale``.
     """
-    sc = off[F_SC]
+    sc = field(buf, off, F_SC)
     r = int(p[P_I_R])
     yscale = p[P_I_YSCALE]
-    iw = off[F_IW]
-    iu = off[F_IU]
-    iy = off[F_IY]
+    iw = field(buf, off, F_IW)
+    iu = field(buf, off, F_IU)
+    iy = field(buf, off, F_IY)
     yn = fb / yscale
-    pred = arx_predict(buf, iw, iu, iy, r)
+    pred = arx_predict(iw, iu, iy, r)
     n_off = 0
     q_off = 0.0
     if p[P_I_FTERM] > 0.5:  # constant friction torque while sliding (section 3.3: "only a
         n_off = 1          # constant torque" at high speeds) -> offset regressor
-        relp = buf[sc + S_RELP]
-        q_off = 1.0 if relp > 0.0 else (-1.0 if relp < 0.0 else 0.0)
-        pred += buf[iw + 2 * r + 1] * q_off
+        q_off = 1.0 if sc[S_RELP] > 0.0 else (-1.0 if sc[S_RELP] < 0.0 else 0.0)
+        pred += iw[2 * r + 1] * q_off
     err_n = yn - pred
     ident_y = pred * yscale
     ident_err = err_n * yscale
-    buf[sc + S_ISUM] = p[P_I_LAM] * buf[sc + S_ISUM] + abs(ident_err)
+    sc[S_ISUM] = p[P_I_LAM] * sc[S_ISUM] + abs(ident_err)
     training = 0.0
-    if (p[P_I_TRAIN] > 0.5 and buf[sc + S_IFROZEN] < 0.5 and abs(rel) > p[P_I_VACT]
+    if (p[P_I_TRAIN] > 0.5 and sc[S_IFROZEN] < 0.5 and abs(rel) > p[P_I_VACT]
             and k > r):
         training = 1.0
-        ok = lms_update(buf, iw, off[F_IDW], iu, iy, r, err_n, p[P_I_ETA], p[P_I_ALPHA],
-                        p[P_WMAX], q_off, n_off, p[P_I_LEAK])
+        ok = lms_update(iw, field(buf, off, F_IDW), iu, iy, r, err_n, p[P_I_ETA],
+                        p[P_I_ALPHA], p[P_WMAX], q_off, n_off, p[P_I_LEAK])
         if ok:
-            buf[sc + S_ITRAINED] += 1.0
+            sc[S_ITRAINED] += 1.0
         else:
-            buf[sc + S_IFROZEN] = 1.0
+            sc[S_IFROZEN] = 1.0
             flags |= FLAG_IDENT
-    if (buf[sc + S_IREADY] < 0.5 and buf[sc + S_ISUM] < p[P_I_THR]
-            and buf[sc + S_ITRAINED] * p[P_DT] >= p[P_I_MINTRAIN]):
-        buf[sc + S_IREADY] = 1.0  # latched: the emulator keeps running once started
-    shift_in(buf, iu, r + 1, u - u_unb)
-    shift_in(buf, iy, r, yn)
-    buf[sc + S_RELP] = rel
+    if (sc[S_IREADY] < 0.5 and sc[S_ISUM] < p[P_I_THR]
+            and sc[S_ITRAINED] * p[P_DT] >= p[P_I_MINTRAIN]):
+        sc[S_IREADY] = 1.0  # latched: the emulator keeps running once started
+    shift_in(iu, r + 1, u - u_unb)
+    shift_in(iy, r, yn)
+    sc[S_RELP] = rel
     return ident_y, ident_err, training, flags
 
 
@@ -213,32 +210,30 @@ def emulator_step(buf, off, p, cmd, e, e1, u_pid, kpa, kia, kda, flags):
     initial conditions") and is re-synchronised at the next step when its output is
     non-finite or beyond ``emulator_y_limit`` (flagged).
     """
-    sc = off[F_SC]
+    sc = field(buf, off, F_SC)
     r = int(p[P_I_R])
-    eu = off[F_EU]
-    ey = off[F_EY]
-    if buf[sc + S_ERUN] < 0.5:  # start from the real loop's state
-        for i in range(r + 1):
-            buf[eu + i] = buf[off[F_IU] + i]
-        for i in range(r):
-            buf[ey + i] = buf[off[F_IY] + i]
-        buf[sc + S_EU] = u_pid
-        buf[sc + S_EE1] = e
-        buf[sc + S_EE2] = e1
-        buf[sc + S_ERUN] = 1.0
-    ypred = arx_predict(buf, off[F_IW], eu, ey, r)
+    eu = field(buf, off, F_EU)
+    ey = field(buf, off, F_EY)
+    if sc[S_ERUN] < 0.5:  # start from the real loop's state
+        copy_into(eu, field(buf, off, F_IU))
+        copy_into(ey, field(buf, off, F_IY))
+        sc[S_EU] = u_pid
+        sc[S_EE1] = e
+        sc[S_EE2] = e1
+        sc[S_ERUN] = 1.0
+    ypred = arx_predict(field(buf, off, F_IW), eu, ey, r)
     ey_rad = ypred * p[P_I_YSCALE]
     if math.isfinite(ey_rad) and abs(ey_rad) <= p[P_E_YLIM]:
         ee = cmd - ey_rad
-        ue = clip(buf[sc + S_EU] + pid_increment(kpa, kia, kda, ee, buf[sc + S_EE1],
-                                                 buf[sc + S_EE2]), p[P_UMIN], p[P_UMAX])
-        buf[sc + S_EU] = ue
-        buf[sc + S_EE2] = buf[sc + S_EE1]
-        buf[sc + S_EE1] = ee
-        shift_in(buf, eu, r + 1, ue)
-        shift_in(buf, ey, r, ypred)
+        ue = clip(sc[S_EU] + pid_increment(kpa, kia, kda, ee, sc[S_EE1], sc[S_EE2]),
+                  p[P_UMIN], p[P_UMAX])
+        sc[S_EU] = ue
+        sc[S_EE2] = sc[S_EE1]
+        sc[S_EE1] = ee
+        shift_in(eu, r + 1, ue)
+        shift_in(ey, r, ypred)
         return ey_rad, u_pid - ue, flags  # e~ = u - u~, eq. 3.32
-    buf[sc + S_ERUN] = 0.0  # re-synchronise next step
+    sc[S_ERUN] = 0.0  # re-synchronise next step
     return 0.0, 0.0, flags | FLAG_EMULATOR
 
 

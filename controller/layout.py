@@ -6,17 +6,18 @@ passes per axis as an offset row (:func:`field_offsets`); the scalar field holds
 ``S_*``. The parameters of an axis are one float64 row (:func:`param_row`, indices ``P_*``);
 the signals of a step are one float64 row (``G_*``, then the ARX weights).
 
-The compiled step addresses the buffer by index: ``buf[off[F_TX] + i]`` is element ``i`` of
-the tuner's delay line, ``buf[off[F_SC] + S_KP]`` the proportional gain. Why: numba counts
-references to arrays atomically, for every view made and for every array passed into a
-function with branches, and its optimiser removes these counts only within simple code. A
-step of per-block functions over views measured a quarter slower than one function doing the
-same. So the blocks make no views, and they are compiled with :data:`BLOCK_JIT`, which turns
-numba's runtime (the reference counting) off for them: they only index arrays their caller
-owns, never allocate or return one (numba refuses to compile a block that would), so there is
-nothing to count. ``_nrt`` is numba's switch for its runtime but not among its documented
-options; should a numba release drop it, remove it from :data:`BLOCK_JIT` (the results stay
-the same, the step gets slower).
+The compiled blocks take views of the buffer with :func:`field` and are compiled with
+:data:`BLOCK_JIT`, which turns numba's runtime (its reference counting) off for them. Why:
+numba counts references to arrays atomically, for every view made and for every array passed
+into a function with branches, and its optimiser removes these counts only within simple
+code; a step of per-block functions with the counting on measured a quarter slower than the
+single function it replaced. The blocks only use arrays their caller owns, never allocate
+or return one (numba refuses to compile a block that would, e.g. a slice assignment ``a[:] =
+b``: use :func:`controller.low_level.copy_into`), so there is nothing to count. The numerics
+they call (:mod:`controller.networks`, :func:`controller.identifier.lms_update`, ...) keep the
+runtime and take separate arrays, which lets the compiler vectorise their loops. ``_nrt`` is
+numba's switch for its runtime but not among its documented options; should a numba release
+drop it, remove it from :data:`BLOCK_JIT` (the results stay the same, the step gets slower).
 
 Adding a parameter the compiled step reads: append its name to ``PARAM_NAMES`` and its index
 to the ``P_*`` unpacking (same position). Adding a state field: append to ``FIELD_NAMES``,
@@ -28,13 +29,15 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from numba import njit
 
 from .params import AxisParams
 
 __all__ = [
     "BLOCK_JIT", "FIELD_NAMES", "FLAG_EMULATOR", "FLAG_FRICTION", "FLAG_IDENT", "FLAG_MEASUREMENT",
     "FLAG_OUTPUT", "FLAG_TUNER", "INPUT_NAMES", "N_FIELDS", "N_FIXED_SIGNALS", "N_PARAMS",
-    "N_SCALARS", "PARAM_NAMES", "SCALAR_NAMES", "SIGNAL_NAMES", "field_offsets", "field_sizes",
+    "N_SCALARS", "PARAM_NAMES", "SCALAR_NAMES", "SIGNAL_NAMES", "field", "field_offsets",
+    "field_sizes",
     "param_row", "signal_names_for",
     # parameter row indices
     "P_TMAX", "P_SIGN", "P_KP", "P_KI", "P_KD", "P_UMIN", "P_UMAX", "P_UNB_ON", "P_UNB_M",
@@ -149,6 +152,15 @@ SIGNAL_NAMES = (
  G_IY, G_IERR, G_ISUM, G_ITRAIN, G_IREADY, G_EY, G_EU, G_EERR, G_FEST, G_FTRAIN, G_FLAGS,
  G_SUPN) = range(len(SIGNAL_NAMES))
 N_FIXED_SIGNALS = len(SIGNAL_NAMES)
+
+
+@njit(cache=True, inline="always")
+def field(buf, off, f):
+    """View of state field ``f`` of one axis (``off`` = that axis' offset row).
+
+    Inlined into the caller, so that a block compiled without numba's runtime can take views.
+    """
+    return buf[off[f]:off[f + 1]]
 
 
 def field_sizes(p: AxisParams) -> list[int]:

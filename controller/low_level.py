@@ -1,11 +1,11 @@
 """The low-level stabilization controller (thesis section 3.1, Figure 3.3), compiled blocks.
 
 Measurement guard, unbalance compensation, disturbance feed-forward and the incremental PID,
-plus the delay-line and clamp helpers the other blocks share. Each block reads the parameter
-row ``p`` (indices ``P_*`` of :mod:`controller.layout`), updates the axis' part of the state
-buffer ``buf`` in place (addressed by index through the axis' offset row ``off``) and returns
-what the later blocks need, with the latched health flags passed through;
-:mod:`controller.step` calls them in order.
+plus the delay-line, copy and clamp helpers the other blocks share. Each block reads the
+parameter row ``p`` (indices ``P_*`` of :mod:`controller.layout`), updates its fields of the
+axis' state buffer in place (views by :func:`~controller.layout.field`) and returns what the
+later blocks need, with the latched health flags passed through; :mod:`controller.step`
+calls them in order.
 
 Deviations from the thesis (details: docs/controller.md, readings 13 to 15):
 
@@ -25,7 +25,6 @@ from numba import njit
 from .layout import (
     BLOCK_JIT,
     F_MLAST,
-    F_SC,
     FLAG_MEASUREMENT,
     FLAG_OUTPUT,
     P_FF_GAIN,
@@ -43,11 +42,12 @@ from .layout import (
     S_KI,
     S_KP,
     S_UPID,
+    field,
 )
 
 __all__ = [
-    "applied_gains", "clip", "feedforward_command", "guard_measurements", "pid_command",
-    "pid_increment", "shift_in", "unbalance_command",
+    "applied_gains", "clip", "copy_into", "feedforward_command", "guard_measurements",
+    "pid_command", "pid_increment", "shift_in", "unbalance_command",
 ]
 
 
@@ -58,12 +58,19 @@ def clip(x, lo, hi):
 
 
 @njit(cache=True)
-def shift_in(buf, hist, n, value):
-    """Push ``value`` into the delay line of ``n`` slots at ``buf[hist:]`` (``buf[hist]`` =
-    newest)."""
+def shift_in(hist, n, value):
+    """Push ``value`` into the first ``n`` slots of a delay line (``hist[0]`` = newest)."""
     for i in range(n - 1, 0, -1):
-        buf[hist + i] = buf[hist + i - 1]
-    buf[hist] = value
+        hist[i] = hist[i - 1]
+    hist[0] = value
+
+
+@njit(cache=True)
+def copy_into(dst, src):
+    """``dst[:] = src`` element by element (a slice assignment needs numba's runtime, which the
+    blocks run without)."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
 
 
 @njit(cache=True)
@@ -76,7 +83,7 @@ def pid_increment(kp, ki, kd, e, e1, e2):
 def guard_measurements(buf, off, meas, flags):
     """The step's inputs ``(cmd, fb, rel, acc, hull, flags)``: a non-finite measurement is
     replaced by the last finite one (kept in the ``m_last`` field) and flagged."""
-    mlast = off[F_MLAST]
+    mlast = field(buf, off, F_MLAST)
     cmd = meas[0]
     fb = meas[1]
     rel = meas[2]
@@ -85,16 +92,16 @@ def guard_measurements(buf, off, meas, flags):
     if not (math.isfinite(cmd) and math.isfinite(fb) and math.isfinite(rel)
             and math.isfinite(acc) and math.isfinite(hull)):
         flags |= FLAG_MEASUREMENT
-        cmd = cmd if math.isfinite(cmd) else buf[mlast]
-        fb = fb if math.isfinite(fb) else buf[mlast + 1]
-        rel = rel if math.isfinite(rel) else buf[mlast + 2]
-        acc = acc if math.isfinite(acc) else buf[mlast + 3]
-        hull = hull if math.isfinite(hull) else buf[mlast + 4]
-    buf[mlast] = cmd
-    buf[mlast + 1] = fb
-    buf[mlast + 2] = rel
-    buf[mlast + 3] = acc
-    buf[mlast + 4] = hull
+        cmd = cmd if math.isfinite(cmd) else mlast[0]
+        fb = fb if math.isfinite(fb) else mlast[1]
+        rel = rel if math.isfinite(rel) else mlast[2]
+        acc = acc if math.isfinite(acc) else mlast[3]
+        hull = hull if math.isfinite(hull) else mlast[4]
+    mlast[0] = cmd
+    mlast[1] = fb
+    mlast[2] = rel
+    mlast[3] = acc
+    mlast[4] = hull
     return cmd, fb, rel, acc, hull, flags
 
 
@@ -118,27 +125,26 @@ def feedforward_command(p, hull):
 
 
 @njit(**BLOCK_JIT)
-def applied_gains(buf, off, p, gscale):
-    """The gains the PID applies, ``K * gain_scale * pid_gain_unit`` (Kp, Ki, Kd)."""
-    sc = off[F_SC]
+def applied_gains(p, sc, gscale):
+    """The gains the PID applies, ``K * gain_scale * pid_gain_unit`` (Kp, Ki, Kd); ``sc`` is
+    the scalar field."""
     gunit = gscale * p[P_GUNIT]
-    return buf[sc + S_KP] * gunit, buf[sc + S_KI] * gunit, buf[sc + S_KD] * gunit
+    return sc[S_KP] * gunit, sc[S_KI] * gunit, sc[S_KD] * gunit
 
 
 @njit(**BLOCK_JIT)
-def pid_command(buf, off, p, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flags):
+def pid_command(p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flags):
     """The PID of eq. 3.1 and the total command; returns ``(u_pid, u, flags)``.
 
     The PID state is clamped to ``[u_min - u_add, u_max - u_add]``, ``u_add`` the clipped sum
     of the other contributions, so that the total stays in range and nothing winds up. A
-    non-finite PID state or command becomes 0 (flagged). Shifts the error history.
+    non-finite PID state or command becomes 0 (flagged). Shifts the error history in the
+    scalar field ``sc``.
     """
-    sc = off[F_SC]
     umin = p[P_UMIN]
     umax = p[P_UMAX]
     u_add = clip(u_unb + u_ff + u_fric, umin, umax)
-    u_pid = clip(buf[sc + S_UPID] + pid_increment(kpa, kia, kda, e, e1, e2), umin - u_add,
-                 umax - u_add)
+    u_pid = clip(sc[S_UPID] + pid_increment(kpa, kia, kda, e, e1, e2), umin - u_add, umax - u_add)
     if not math.isfinite(u_pid):
         u_pid = 0.0
         flags |= FLAG_OUTPUT
@@ -146,7 +152,7 @@ def pid_command(buf, off, p, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flag
     if not math.isfinite(u):
         u = 0.0
         flags |= FLAG_OUTPUT
-    buf[sc + S_UPID] = u_pid
-    buf[sc + S_E2] = e1
-    buf[sc + S_E1] = e
+    sc[S_UPID] = u_pid
+    sc[S_E2] = e1
+    sc[S_E1] = e
     return u_pid, u, flags

@@ -1,13 +1,11 @@
 """The one-hidden-layer tanh network of the tuner and of the friction compensator, compiled.
 
-All vectors live in one flat float64 array ``buf`` (the controller's state buffer) and are
-passed as start indices into it (see :mod:`controller.layout` for why). Weights are row-major:
-``buf[w1 + i*nin + j]`` joins input ``j`` to hidden neuron ``i``, ``buf[w2 + m*nh + i]``
-hidden neuron ``i`` to output ``m``. :func:`mlp_forward` is the forward pass of Figures 3.5
-and 3.19, :func:`mlp_update` one back-propagation step with momentum; the caller supplies
-the derivative of its objective with respect to each output (``dout``) and the step size
-including its sign (``coef``): the tuner's ``du/dout`` of eq. 3.18 to eq. 3.21, the friction
-compensator's 1 (eq. 3.44).
+Weights are flat row-major arrays: ``w1[i*nin + j]`` joins input ``j`` to hidden neuron
+``i``, ``w2[m*nh + i]`` hidden neuron ``i`` to output ``m``. :func:`mlp_forward` is the forward
+pass of Figures 3.5 and 3.19, :func:`mlp_update` one back-propagation step with momentum; the
+caller supplies the derivative of its objective with respect to each output (``dout``) and
+the step size including its sign (``coef``): the tuner's ``du/dout`` of eq. 3.18 to
+eq. 3.21, the friction compensator's 1 (eq. 3.44).
 
 Health guard (not in the thesis): an update whose new weights would be non-finite or exceed
 ``wmax`` in magnitude is refused, the weights are left as they were and the momenta zeroed.
@@ -23,28 +21,28 @@ __all__ = ["mlp_forward", "mlp_update"]
 
 
 @njit(cache=True)
-def mlp_forward(buf, x, w1, b1, w2, b2, h, o, nin, nh, nout):
+def mlp_forward(x, w1, b1, w2, b2, h, o, nin, nh, nout):
     """Forward pass of a one-hidden-layer tanh network (Figures 3.5 and 3.19).
 
     ``h[i] = tanh(b1[i] + sum_j w1[i*nin + j] x[j])``,
-    ``o[m] = tanh(b2[m] + sum_i w2[m*nh + i] h[i])``; every name is a start index into ``buf``.
+    ``o[m] = tanh(b2[m] + sum_i w2[m*nh + i] h[i])``.
     """
     for i in range(nh):
-        s = buf[b1 + i]
-        row = w1 + i * nin
+        s = b1[i]
+        row = i * nin
         for j in range(nin):
-            s += buf[row + j] * buf[x + j]
-        buf[h + i] = math.tanh(s)
+            s += w1[row + j] * x[j]
+        h[i] = math.tanh(s)
     for m in range(nout):
-        s = buf[b2 + m]
-        row = w2 + m * nh
+        s = b2[m]
+        row = m * nh
         for i in range(nh):
-            s += buf[row + i] * buf[h + i]
-        buf[o + m] = math.tanh(s)
+            s += w2[row + i] * h[i]
+        o[m] = math.tanh(s)
 
 
 @njit(cache=True)
-def mlp_update(buf, x, h, o, dbuf, dout, coef, alpha, w1, b1, w2, b2, dw1, db1, dw2, db2,
+def mlp_update(x, h, o, dout, coef, alpha, w1, b1, w2, b2, dw1, db1, dw2, db2,
                nin, nh, nout, wmax):
     """One back-propagation step with momentum.
 
@@ -58,62 +56,56 @@ def mlp_update(buf, x, h, o, dbuf, dout, coef, alpha, w1, b1, w2, b2, dw1, db1, 
     ``rho_i = (sum_m rho_m w2[m, i]) (1 - h[i]^2)`` (eq. 3.10, eq. 3.11, eq. 3.12, eq. 3.13,
     eq. 3.45, eq. 3.46).
 
-    All names but ``dbuf`` are start indices into ``buf``; ``dout`` indexes ``dbuf`` (the
-    tuner's sensitivities are in ``buf``, the friction network's constant 1 is not). The new
-    momenta are computed first; the weights are committed only if every new weight is finite
-    and within ``wmax`` (health guard). Returns True when committed, False when the update was
-    refused (weights untouched, momenta zeroed).
+    The new momenta are computed first; the weights are committed only if every new weight is
+    finite and within ``wmax`` (health guard). Returns True when committed, False when the
+    update was refused (weights untouched, momenta zeroed).
     """
     ok = True
     # hidden common terms use the weights before this update (standard back-propagation)
     for i in range(nh):
         back = 0.0
         for m in range(nout):
-            back += dbuf[dout + m] * (1.0 - buf[o + m] * buf[o + m]) * buf[w2 + m * nh + i]
-        rho_h = back * (1.0 - buf[h + i] * buf[h + i])
+            back += dout[m] * (1.0 - o[m] * o[m]) * w2[m * nh + i]
+        rho_h = back * (1.0 - h[i] * h[i])
         g = coef * rho_h
-        d = g + alpha * buf[db1 + i]
-        buf[db1 + i] = d
-        nb = buf[b1 + i] + d
+        d = g + alpha * db1[i]
+        db1[i] = d
+        nb = b1[i] + d
         if not (abs(nb) <= wmax):
             ok = False
         row = i * nin
         for j in range(nin):
-            d = g * buf[x + j] + alpha * buf[dw1 + row + j]
-            buf[dw1 + row + j] = d
-            nw = buf[w1 + row + j] + d
+            d = g * x[j] + alpha * dw1[row + j]
+            dw1[row + j] = d
+            nw = w1[row + j] + d
             if not (abs(nw) <= wmax):
                 ok = False
     for m in range(nout):
-        g = coef * dbuf[dout + m] * (1.0 - buf[o + m] * buf[o + m])
-        d = g + alpha * buf[db2 + m]
-        buf[db2 + m] = d
-        if not (abs(buf[b2 + m] + d) <= wmax):
+        g = coef * dout[m] * (1.0 - o[m] * o[m])
+        d = g + alpha * db2[m]
+        db2[m] = d
+        if not (abs(b2[m] + d) <= wmax):
             ok = False
         row = m * nh
         for i in range(nh):
-            d = g * buf[h + i] + alpha * buf[dw2 + row + i]
-            buf[dw2 + row + i] = d
-            if not (abs(buf[w2 + row + i] + d) <= wmax):
+            d = g * h[i] + alpha * dw2[row + i]
+            dw2[row + i] = d
+            if not (abs(w2[row + i] + d) <= wmax):
                 ok = False
     if ok:
         for i in range(nh):
-            buf[b1 + i] += buf[db1 + i]
+            b1[i] += db1[i]
             row = i * nin
             for j in range(nin):
-                buf[w1 + row + j] += buf[dw1 + row + j]
+                w1[row + j] += dw1[row + j]
         for m in range(nout):
-            buf[b2 + m] += buf[db2 + m]
+            b2[m] += db2[m]
             row = m * nh
             for i in range(nh):
-                buf[w2 + row + i] += buf[dw2 + row + i]
+                w2[row + i] += dw2[row + i]
     else:
-        for i in range(nh * nin):
-            buf[dw1 + i] = 0.0
-        for i in range(nh):
-            buf[db1 + i] = 0.0
-        for i in range(nout * nh):
-            buf[dw2 + i] = 0.0
-        for i in range(nout):
-            buf[db2 + i] = 0.0
+        dw1[:] = 0.0
+        db1[:] = 0.0
+        dw2[:] = 0.0
+        db2[:] = 0.0
     return ok

@@ -70,6 +70,7 @@ from .layout import (
     S_STEP,
     S_TSUM,
     S_U,
+    field,
 )
 from .low_level import (
     applied_gains,
@@ -102,30 +103,29 @@ def axis_step(buf, off, p, meas, gscale, sig):
     sig : ndarray of float64
         This axis' signal row (written).
     """
-    sc = off[F_SC]
-    flags = int(buf[sc + S_FLAGS])
-    k = buf[sc + S_STEP]
+    sc = field(buf, off, F_SC)
+    flags = int(sc[S_FLAGS])
+    k = sc[S_STEP]
 
     # 1. measurement guard
     cmd, fb, rel, acc, hull, flags = guard_measurements(buf, off, meas, flags)
     if not math.isfinite(gscale):
         gscale = 1.0
     e = cmd - fb
-    e1 = buf[sc + S_E1]
-    e2 = buf[sc + S_E2]
+    e1 = sc[S_E1]
+    e2 = sc[S_E2]
 
     # 2. neural PID tuner
-    tuner_training, flags = tuner_step(buf, off, p, e, e1, e2, flags)
-    kpa, kia, kda = applied_gains(buf, off, p, gscale)
+    tuner_training, flags = tuner_step(buf, off, p, sc, e, e1, e2, flags)
+    kpa, kia, kda = applied_gains(p, sc, gscale)
 
     # 3. unbalance, feed-forward, friction forward pass
     u_unb = unbalance_command(p, acc)
     u_ff = feedforward_command(p, hull)
-    u_fric, f_est = friction_forward(buf, off, p, rel)
+    u_fric, f_est = friction_forward(buf, off, p, sc, rel)
 
     # 4. PID, clamped: no windup
-    u_pid, u, flags = pid_command(buf, off, p, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric,
-                                  flags)
+    u_pid, u, flags = pid_command(p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flags)
 
     # 5. identifier and emulator
     ident_y = 0.0
@@ -136,18 +136,18 @@ def axis_step(buf, off, p, meas, gscale, sig):
     if p[P_I_ON] > 0.5:
         ident_y, ident_err, ident_training, flags = identifier_step(
             buf, off, p, fb, rel, u, u_unb, k, flags)
-        if p[P_E_ON] > 0.5 and buf[sc + S_IREADY] > 0.5:
+        if p[P_E_ON] > 0.5 and sc[S_IREADY] > 0.5:
             emu_y, emu_err, flags = emulator_step(buf, off, p, cmd, e, e1, u_pid, kpa, kia, kda,
                                                   flags)
         else:
-            buf[sc + S_ERUN] = 0.0
+            sc[S_ERUN] = 0.0
 
     # 6. friction network update
-    friction_training, flags = friction_update(buf, off, p, rel, emu_err, flags)
+    friction_training, flags = friction_update(buf, off, p, sc, rel, emu_err, flags)
 
-    buf[sc + S_FLAGS] = flags
-    buf[sc + S_U] = u
-    buf[sc + S_STEP] = k + 1.0
+    sc[S_FLAGS] = flags
+    sc[S_U] = u
+    sc[S_STEP] = k + 1.0
 
     # signals
     sig[G_U] = u
@@ -156,26 +156,26 @@ def axis_step(buf, off, p, meas, gscale, sig):
     sig[G_UFRIC] = u_fric
     sig[G_UFF] = u_ff
     sig[G_ERR] = e
-    sig[G_KP] = buf[sc + S_KP]
-    sig[G_KI] = buf[sc + S_KI]
-    sig[G_KD] = buf[sc + S_KD]
+    sig[G_KP] = sc[S_KP]
+    sig[G_KI] = sc[S_KI]
+    sig[G_KD] = sc[S_KD]
     sig[G_GSCALE] = gscale
-    sig[G_TSUM] = buf[sc + S_TSUM]
+    sig[G_TSUM] = sc[S_TSUM]
     sig[G_TTRAIN] = tuner_training
     sig[G_IY] = ident_y
     sig[G_IERR] = ident_err
-    sig[G_ISUM] = buf[sc + S_ISUM]
+    sig[G_ISUM] = sc[S_ISUM]
     sig[G_ITRAIN] = ident_training
-    sig[G_IREADY] = buf[sc + S_IREADY]
+    sig[G_IREADY] = sc[S_IREADY]
     sig[G_EY] = emu_y
-    sig[G_EU] = buf[sc + S_EU] if buf[sc + S_ERUN] > 0.5 else 0.0
+    sig[G_EU] = sc[S_EU] if sc[S_ERUN] > 0.5 else 0.0
     sig[G_EERR] = emu_err
     sig[G_FEST] = f_est
     sig[G_FTRAIN] = friction_training
     sig[G_FLAGS] = flags
-    iw = off[F_IW]
+    iw = field(buf, off, F_IW)
     for i in range(2 * int(p[P_I_R]) + 1):
-        sig[N_FIXED_SIGNALS + i] = buf[iw + i]
+        sig[N_FIXED_SIGNALS + i] = iw[i]
     return u
 
 

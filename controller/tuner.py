@@ -37,7 +37,6 @@ from numba import njit
 
 from .layout import (
     BLOCK_JIT,
-    F_SC,
     F_TB1,
     F_TB2,
     F_TD,
@@ -78,6 +77,7 @@ from .layout import (
     S_TFROZEN,
     S_TPREV,
     S_TSUM,
+    field,
 )
 from .low_level import clip, shift_in
 from .networks import mlp_forward, mlp_update
@@ -86,7 +86,7 @@ __all__ = ["tuner_gains", "tuner_sensitivities", "tuner_step", "tuner_update"]
 
 
 @njit(**BLOCK_JIT)
-def tuner_update(buf, off, p, e, flags):
+def tuner_update(buf, off, p, sc, e, flags):
     """Back-propagation step with ``e(k)`` as the ``e(k+1)`` of the activations stored at
     ``k-1``; returns the flags (tuner frozen when the update is refused).
 
@@ -96,96 +96,96 @@ def tuner_update(buf, off, p, e, flags):
     ``du/dout`` (:func:`tuner_sensitivities`) of an output at or beyond a limit of its gain is
     zeroed when the step would push it further out (projection; it may still move back in).
     """
-    to = off[F_TO]
-    td = off[F_TD]
+    to = field(buf, off, F_TO)
+    td = field(buf, off, F_TD)
     coef = p[P_T_ETA] * (e / p[P_T_ELIM]) * p[P_SIGN]  # eq. 3.16
     for m in range(3):
-        if ((buf[to + m] <= 0.0 and coef * buf[td + m] < 0.0)
-                or (buf[to + m] >= 1.0 and coef * buf[td + m] > 0.0)):
-            buf[td + m] = 0.0
-    ok = mlp_update(buf, off[F_TX], off[F_TH], to, buf, td, coef, p[P_T_ALPHA], off[F_TW1],
-                    off[F_TB1], off[F_TW2], off[F_TB2], off[F_TDW1], off[F_TDB1], off[F_TDW2],
-                    off[F_TDB2], int(p[P_T_N]), int(p[P_T_H]), 3, p[P_WMAX])
+        if (to[m] <= 0.0 and coef * td[m] < 0.0) or (to[m] >= 1.0 and coef * td[m] > 0.0):
+            td[m] = 0.0
+    ok = mlp_update(field(buf, off, F_TX), field(buf, off, F_TH), to, td, coef, p[P_T_ALPHA],
+                    field(buf, off, F_TW1), field(buf, off, F_TB1), field(buf, off, F_TW2),
+                    field(buf, off, F_TB2), field(buf, off, F_TDW1), field(buf, off, F_TDB1),
+                    field(buf, off, F_TDW2), field(buf, off, F_TDB2), int(p[P_T_N]),
+                    int(p[P_T_H]), 3, p[P_WMAX])
     if not ok:
-        buf[off[F_SC] + S_TFROZEN] = 1.0
+        sc[S_TFROZEN] = 1.0
         flags |= FLAG_TUNER
     return flags
 
 
 @njit(**BLOCK_JIT)
-def tuner_sensitivities(buf, off, p, e, e1, e2):
-    """Store ``du/dout`` of the three outputs (the factors of rho in eq. 3.18 to eq. 3.21).
+def tuner_sensitivities(p, td, e, e1, e2):
+    """Store ``du/dout`` of the three outputs in ``td`` (the factors of rho in eq. 3.18 to
+    eq. 3.21).
 
     ``du/dKp = e(k) - e(k-1)`` (eq. 3.18), ``du/dKi = e(k)`` (eq. 3.19),
     ``du/dKd = e(k) - 2 e(k-1) + e(k-2)`` (eq. 3.20, eq. 3.21), each divided by
     ``tuner_error_limit``; with ``tuner_range_gradient`` times the gain's range relative to
     the range of Ki (chain rule through the gain mapping of :func:`tuner_gains`).
     """
-    td = off[F_TD]
     elim = p[P_T_ELIM]
-    buf[td] = (e - e1) / elim  # du/dKp, eq. 3.18
-    buf[td + 1] = e / elim  # du/dKi, eq. 3.19
-    buf[td + 2] = (e - 2.0 * e1 + e2) / elim  # du/dKd, eq. 3.20, eq. 3.21
+    td[0] = (e - e1) / elim  # du/dKp, eq. 3.18
+    td[1] = e / elim  # du/dKi, eq. 3.19
+    td[2] = (e - 2.0 * e1 + e2) / elim  # du/dKd, eq. 3.20, eq. 3.21
     if p[P_T_RANGE] > 0.5:
         # du/dout_m = (K_max - K_min)_m du/dK_m, relative to the range of Ki (whose step
         # therefore stays as it was)
         rki = p[P_KI_MAX] - p[P_KI_MIN]
         if rki > 0.0:
-            buf[td] *= (p[P_KP_MAX] - p[P_KP_MIN]) / rki
-            buf[td + 2] *= (p[P_KD_MAX] - p[P_KD_MIN]) / rki
+            td[0] *= (p[P_KP_MAX] - p[P_KP_MIN]) / rki
+            td[2] *= (p[P_KD_MAX] - p[P_KD_MIN]) / rki
 
 
 @njit(**BLOCK_JIT)
-def tuner_gains(buf, off, p, flags):
-    """Gains from the network outputs into the scalar field; returns the flags.
+def tuner_gains(p, sc, to, flags):
+    """Gains from the network outputs ``to`` into the scalar field ``sc``; returns the flags.
 
     ``K = K_min + (K_max - K_min) clip(out, 0, 1)`` (the mapping that replaces ``K = out`` of
     eq. 3.17). Non-finite or out-of-limit gains keep the last good ones (tuner frozen,
     flagged).
     """
-    sc = off[F_SC]
-    to = off[F_TO]
-    kp = p[P_KP_MIN] + (p[P_KP_MAX] - p[P_KP_MIN]) * clip(buf[to], 0.0, 1.0)
-    ki = p[P_KI_MIN] + (p[P_KI_MAX] - p[P_KI_MIN]) * clip(buf[to + 1], 0.0, 1.0)
-    kd = p[P_KD_MIN] + (p[P_KD_MAX] - p[P_KD_MIN]) * clip(buf[to + 2], 0.0, 1.0)
+    kp = p[P_KP_MIN] + (p[P_KP_MAX] - p[P_KP_MIN]) * clip(to[0], 0.0, 1.0)
+    ki = p[P_KI_MIN] + (p[P_KI_MAX] - p[P_KI_MIN]) * clip(to[1], 0.0, 1.0)
+    kd = p[P_KD_MIN] + (p[P_KD_MAX] - p[P_KD_MIN]) * clip(to[2], 0.0, 1.0)
     if (math.isfinite(kp) and math.isfinite(ki) and math.isfinite(kd)
             and p[P_KP_MIN] <= kp <= p[P_KP_MAX] and p[P_KI_MIN] <= ki <= p[P_KI_MAX]
             and p[P_KD_MIN] <= kd <= p[P_KD_MAX]):
-        buf[sc + S_KP] = kp
-        buf[sc + S_KI] = ki
-        buf[sc + S_KD] = kd
+        sc[S_KP] = kp
+        sc[S_KI] = ki
+        sc[S_KD] = kd
     else:
-        buf[sc + S_TFROZEN] = 1.0
+        sc[S_TFROZEN] = 1.0
         flags |= FLAG_TUNER
     return flags
 
 
 @njit(**BLOCK_JIT)
-def tuner_step(buf, off, p, e, e1, e2, flags):
+def tuner_step(buf, off, p, sc, e, e1, e2, flags):
     """The tuner block; returns ``(training, flags)``.
 
     Forgetting sum of the error (eq. 3.25); while its magnitude exceeds the threshold, the
     update of :func:`tuner_update`; then the delay line, the sensitivities, the forward pass
     and the gains for step ``k``. With the tuner off, the fixed ``pid_*`` gains.
     """
-    sc = off[F_SC]
-    buf[sc + S_TSUM] = p[P_T_LAM] * buf[sc + S_TSUM] + e  # eq. 3.25
+    sc[S_TSUM] = p[P_T_LAM] * sc[S_TSUM] + e  # eq. 3.25
     training = 0.0
     if p[P_T_ON] > 0.5:
         nin = int(p[P_T_N])
-        if (p[P_T_TRAIN] > 0.5 and buf[sc + S_TFROZEN] < 0.5 and buf[sc + S_TPREV] > 0.5
-                and abs(buf[sc + S_TSUM]) > p[P_T_THR]):
+        tx = field(buf, off, F_TX)
+        to = field(buf, off, F_TO)
+        if (p[P_T_TRAIN] > 0.5 and sc[S_TFROZEN] < 0.5 and sc[S_TPREV] > 0.5
+                and abs(sc[S_TSUM]) > p[P_T_THR]):
             training = 1.0
-            flags = tuner_update(buf, off, p, e, flags)
-        shift_in(buf, off[F_TX], nin, e / (2.0 * p[P_T_ELIM]))  # inputs in about +-0.5 (3.2.2)
-        tuner_sensitivities(buf, off, p, e, e1, e2)
-        mlp_forward(buf, off[F_TX], off[F_TW1], off[F_TB1], off[F_TW2], off[F_TB2], off[F_TH],
-                    off[F_TO], nin, int(p[P_T_H]), 3)
-        buf[sc + S_TPREV] = 1.0
-        flags = tuner_gains(buf, off, p, flags)
+            flags = tuner_update(buf, off, p, sc, e, flags)
+        shift_in(tx, nin, e / (2.0 * p[P_T_ELIM]))  # inputs in about [-0.5, 0.5] (3.2.2)
+        tuner_sensitivities(p, field(buf, off, F_TD), e, e1, e2)
+        mlp_forward(tx, field(buf, off, F_TW1), field(buf, off, F_TB1), field(buf, off, F_TW2),
+                    field(buf, off, F_TB2), field(buf, off, F_TH), to, nin, int(p[P_T_H]), 3)
+        sc[S_TPREV] = 1.0
+        flags = tuner_gains(p, sc, to, flags)
     else:
-        buf[sc + S_KP] = p[P_KP]
-        buf[sc + S_KI] = p[P_KI]
-        buf[sc + S_KD] = p[P_KD]
-        buf[sc + S_TPREV] = 0.0
+        sc[S_KP] = p[P_KP]
+        sc[S_KI] = p[P_KI]
+        sc[S_KD] = p[P_KD]
+        sc[S_TPREV] = 0.0
     return training, flags

@@ -290,3 +290,40 @@ def test_supervisor_hook_called_at_its_rate(monkeypatch):
     assert c.gain_scale[0] == 1.0
     c.step(_meas(2))
     assert len(calls) == 3
+
+
+_LEAK_CHECK = """
+import numpy as np
+from numba.core.runtime import rtsys
+import controller
+p = dict(ident_ready_min_train_s=0.0, ident_ready_threshold=1e9)
+c = controller.TwoAxisController(elevation=controller.AxisParams.elevation(**p),
+                                 traverse=controller.AxisParams.traverse(**p))
+rng = np.random.default_rng(0)
+m = np.zeros((2, 5))
+def run(n):
+    for k in range(n):
+        m[:] = rng.normal(0, 0.02, (2, 5))
+        m[:, 2] = 0.05 if (k // 5) % 2 else 0.005  # both speed regions: every block trains
+        m[:, 3] = 9.81
+        c.step(m)
+run(100)
+s0 = rtsys.get_allocation_stats()
+run(3000)
+s1 = rtsys.get_allocation_stats()
+assert c.signal("elevation", "ident_ready") == 1.0
+print((s1.mi_alloc - s0.mi_alloc) - (s1.mi_free - s0.mi_free), s1.mi_alloc - s0.mi_alloc)
+"""
+
+
+def test_steps_leave_no_runtime_references_behind():
+    """The blocks run without numba's reference counting (layout.BLOCK_JIT): whatever the
+    step hands to the counted numerics must come back balanced, or the state buffer leaks."""
+    import os
+    import subprocess
+
+    env = dict(os.environ, NUMBA_NRT_STATS="1")
+    out = subprocess.run([sys.executable, "-c", _LEAK_CHECK], env=env, capture_output=True,
+                         text=True, timeout=600, check=True).stdout.split()
+    net, created = int(out[0]), int(out[1])
+    assert created > 0 and net == 0

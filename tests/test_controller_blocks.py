@@ -9,40 +9,26 @@ from controller.low_level import pid_increment, shift_in
 from controller.networks import mlp_forward, mlp_update
 
 
-def _pack(*arrays):
-    """One flat buffer holding copies of ``arrays`` (the compiled numerics address vectors by
-    start index into one buffer, as in the controller's state), the start indices, and views
-    of the buffer in the same order."""
-    sizes = [np.size(a) for a in arrays]
-    starts = [int(s) for s in np.cumsum([0] + sizes[:-1])]
-    buf = np.concatenate([np.ravel(np.asarray(a, dtype=float)) for a in arrays])
-    return buf, starts, [buf[s:s + n] for s, n in zip(starts, sizes, strict=True)]
-
-
-_NAMES = ("w1", "b1", "w2", "b2")
-
-
 def _net(rng, nin, nh, nout, scale=0.6):
     return dict(w1=rng.uniform(-scale, scale, nh * nin), b1=rng.uniform(-scale, scale, nh),
                 w2=rng.uniform(-scale, scale, nout * nh), b2=rng.uniform(-scale, scale, nout))
 
 
 def _out(net, x, nin, nh, nout):
-    buf, idx, views = _pack(x, *(net[k] for k in _NAMES), np.zeros(nh), np.zeros(nout))
-    mlp_forward(buf, *idx, nin, nh, nout)
-    return views[5].copy(), views[6].copy()
+    h = np.zeros(nh)
+    o = np.zeros(nout)
+    mlp_forward(x, net["w1"], net["b1"], net["w2"], net["b2"], h, o, nin, nh, nout)
+    return h, o
 
 
 def _update(net, x, dout, coef, alpha, nin, nh, nout, moms=None):
-    """One mlp_update from the activations of ``net`` at ``x``: (new weights, new momenta)."""
     h, o = _out(net, x, nin, nh, nout)
+    new = {k: v.copy() for k, v in net.items()}
     moms = moms or {k: np.zeros_like(v) for k, v in net.items()}
-    buf, idx, views = _pack(x, h, o, dout, *(net[k] for k in _NAMES), *(moms[k] for k in _NAMES))
-    ix, ih, io, idout = idx[:4]
-    ok = mlp_update(buf, ix, ih, io, buf, idout, coef, alpha, *idx[4:], nin, nh, nout, 1e6)
+    ok = mlp_update(x, h, o, dout, coef, alpha, new["w1"], new["b1"], new["w2"], new["b2"],
+                    moms["w1"], moms["b1"], moms["w2"], moms["b2"], nin, nh, nout, 1e6)
     assert ok
-    new = {k: views[4 + i].copy() for i, k in enumerate(_NAMES)}
-    return new, {k: views[8 + i].copy() for i, k in enumerate(_NAMES)}
+    return new, moms
 
 
 @pytest.mark.parametrize("nin,nh,nout", [(10, 20, 3), (15, 3, 1), (4, 5, 2)])
@@ -137,16 +123,14 @@ def test_update_refused_on_non_finite_or_huge_weights():
     net = _net(rng, 3, 4, 1)
     x = rng.uniform(-1, 1, 3)
     h, o = _out(net, x, 3, 4, 1)
-    moms = [np.full_like(net[k], 0.01) for k in _NAMES]
-    buf, idx, views = _pack(x, h, o, *(net[k] for k in _NAMES), *moms)
+    w = {k: v.copy() for k, v in net.items()}
+    m = {k: np.zeros_like(v) for k, v in net.items()}
     for coef in (np.inf, np.nan, 1e12):
-        # the friction network's call: the constant dout = 1 outside the buffer
-        ok = mlp_update(buf, idx[0], idx[1], idx[2], np.ones(1), 0, coef, 0.4, *idx[3:], 3, 4, 1,
-                        1e6)
+        ok = mlp_update(x, h, o, np.ones(1), coef, 0.4, w["w1"], w["b1"], w["w2"], w["b2"],
+                        m["w1"], m["b1"], m["w2"], m["b2"], 3, 4, 1, 1e6)
         assert not ok
-        for i, k in enumerate(_NAMES):
-            np.testing.assert_array_equal(views[3 + i], net[k])
-            np.testing.assert_array_equal(views[7 + i], 0.0)  # momenta dropped
+        for k in net:
+            np.testing.assert_array_equal(w[k], net[k])
 
 
 def _arx_system(r, rng):
@@ -189,15 +173,16 @@ def test_lms_recovers_known_arx_and_emulator_reproduces_it(r):
     n = 60000
     u = rng.uniform(-1, 1, n)
     y = _simulate(a, b, u)
-    # weights a_0..a_r, b_1..b_r and the (unused) offset weight, momenta, histories
-    buf, (iw, idw, iuh, iyh), (w, _, uh, yh) = _pack(
-        np.zeros(2 * r + 2), np.zeros(2 * r + 2), np.zeros(r + 1), np.zeros(r))
+    w = np.zeros(2 * r + 1)
+    dw = np.zeros_like(w)
+    uh = np.zeros(r + 1)
+    yh = np.zeros(r)
     for k in range(n):
-        err = y[k] - arx_predict(buf, iw, iuh, iyh, r)
-        lms_update(buf, iw, idw, iuh, iyh, r, err, 0.03, 0.4, 1e6)
-        shift_in(buf, iuh, r + 1, u[k])
-        shift_in(buf, iyh, r, y[k])
-    true = np.concatenate([a, b, [0.0]])
+        err = y[k] - arx_predict(w, uh, yh, r)
+        lms_update(w, dw, uh, yh, r, err, 0.03, 0.4, 1e6)
+        shift_in(uh, r + 1, u[k])
+        shift_in(yh, r, y[k])
+    true = np.concatenate([a, b])
     assert np.abs(w - true).max() < 0.01, (w, true)
     # emulator: the identified model driven by a fresh input, fed back its own output
     u2 = rng.uniform(-1, 1, 5000)
@@ -206,20 +191,22 @@ def test_lms_recovers_known_arx_and_emulator_reproduces_it(r):
     yh[:] = 0
     ye = np.zeros_like(y2)
     for k in range(len(u2)):
-        ye[k] = arx_predict(buf, iw, iuh, iyh, r)
-        shift_in(buf, iuh, r + 1, u2[k])
-        shift_in(buf, iyh, r, ye[k])
+        ye[k] = arx_predict(w, uh, yh, r)
+        shift_in(uh, r + 1, u2[k])
+        shift_in(yh, r, ye[k])
     assert np.sqrt(np.mean((ye - y2) ** 2)) < 0.02 * np.sqrt(np.mean(y2 ** 2))
 
 
 def test_lms_step_bound_keeps_large_regressors_stable():
     r = 3
-    buf, (iw, idw, iuh, iyh), _ = _pack(
-        np.zeros(2 * r + 2), np.zeros(2 * r + 2), np.full(r + 1, 50.0), np.full(r, -50.0))
+    w = np.zeros(2 * r + 1)
+    dw = np.zeros_like(w)
+    uh = np.full(r + 1, 50.0)
+    yh = np.full(r, -50.0)
     for _ in range(200):
-        err = 1.0 - arx_predict(buf, iw, iuh, iyh, r)
-        assert lms_update(buf, iw, idw, iuh, iyh, r, err, 0.03, 0.4, 1e6)
-    assert arx_predict(buf, iw, iuh, iyh, r) == pytest.approx(1.0, abs=1e-6)
+        err = 1.0 - arx_predict(w, uh, yh, r)
+        assert lms_update(w, dw, uh, yh, r, err, 0.03, 0.4, 1e6)
+    assert arx_predict(w, uh, yh, r) == pytest.approx(1.0, abs=1e-6)
 
 
 def test_incremental_pid_equals_positional_pid():

@@ -100,28 +100,19 @@ def _integrating_axis_data(n=60000, seed=0):
     return y, u, v, g
 
 
-def _arx_buffer(r, w=0.0, uh=0.0, yh=0.0):
-    """Weights, momenta and histories of an order-r identifier in one flat buffer (the compiled
-    numerics address vectors by start index): (buffer, start indices, weight view)."""
-    buf = np.zeros(2 * (2 * r + 2) + 2 * r + 1)
-    iw, idw, iuh, iyh = 0, 2 * r + 2, 4 * r + 4, 5 * r + 5
-    buf[iw:idw] = w
-    buf[iuh:iyh] = uh
-    buf[iyh:] = yh
-    return buf, (iw, idw, iuh, iyh), buf[iw:idw]
-
-
 def _train(y, u, v, r, friction_term, leak):
-    buf, (iw, idw, iuh, iyh), w = _arx_buffer(r)
+    w = np.zeros(2 * r + 2)
+    dw = np.zeros_like(w)
+    uh = np.zeros(r + 1)
+    yh = np.zeros(r)
     for k in range(1, len(y)):
         q = float(np.sign(v[k - 1])) if friction_term else 0.0
-        err = y[k] - arx_predict(buf, iw, iuh, iyh, r) - w[2 * r + 1] * q
+        err = y[k] - arx_predict(w, uh, yh, r) - w[2 * r + 1] * q
         if abs(v[k]) > 0.2:  # the activation-speed gate
-            lms_update(buf, iw, idw, iuh, iyh, r, err, 0.03, 0.4, 1e6, q, int(friction_term),
-                       leak)
-        shift_in(buf, iuh, r + 1, u[k])
-        shift_in(buf, iyh, r, y[k])
-    return w.copy()
+            lms_update(w, dw, uh, yh, r, err, 0.03, 0.4, 1e6, q, int(friction_term), leak)
+        shift_in(uh, r + 1, u[k])
+        shift_in(yh, r, y[k])
+    return w
 
 
 def _step_response(w, r, n):
@@ -147,8 +138,11 @@ def test_identifier_offset_term_recovers_an_integrating_axis_that_plain_lms_miss
 
 def test_leakage_decays_only_the_taps_beyond_first_order():
     r = 3
-    buf, (iw, idw, iuh, iyh), w = _arx_buffer(r, w=0.5, uh=0.1, yh=0.1)
-    lms_update(buf, iw, idw, iuh, iyh, r, 0.0, 0.03, 0.0, 1e6, 1.0, 1, 0.1)  # leak only
+    w = np.full(2 * r + 2, 0.5)
+    dw = np.zeros_like(w)
+    uh = np.full(r + 1, 0.1)
+    yh = np.full(r, 0.1)
+    lms_update(w, dw, uh, yh, r, 0.0, 0.03, 0.0, 1e6, 1.0, 1, 0.1)  # zero error: leak only
     first_order = [0, r + 1, 2 * r + 1]  # a_0, b_1 and the offset weight
     np.testing.assert_array_equal(w[first_order], 0.5)
     others = [i for i in range(2 * r + 2) if i not in first_order]
