@@ -8,7 +8,10 @@ advances like a co-simulation step: ``advance(t, h)`` integrates the continuous 
 * state events (sign changes of the event indicators): located by CVode's root finding, or
   for the fixed-step solvers by regula falsi on the step; the event is handled just after the
   crossing, so the FMU sees the indicator changed;
-* step events (``completedIntegratorStep`` asks for event mode).
+* step events: ``completedIntegratorStep`` is called after every accepted internal step of
+  the solver (when the FMU needs it: FMI 2.0 unless ``completedIntegratorStepNotNeeded``,
+  FMI 3.0 when ``needsCompletedIntegratorStep``) and may ask for event mode there; CVode then
+  runs one internal step per call.
 
 Each event runs the event iteration (``enterEventMode``, ``newDiscreteStates`` /
 ``updateDiscreteStates`` until done, ``enterContinuousTimeMode``) and restarts the solver from
@@ -34,6 +37,10 @@ from cosim.fmi.instance import FmuCallError, FmuInstance
 
 SOLVERS = ("cvode", "euler", "rk4")
 _EPS = 1e-12
+#: solver steps and events in one period beyond which advance gives up
+_MAX_STEPS = 100000
+#: CVode's itask for one internal step (cvode.h; FMPy defines only CV_NORMAL)
+_CV_ONE_STEP = 2
 
 
 class MeIntegrator:
@@ -79,6 +86,7 @@ class MeIntegrator:
         self.z = np.zeros(max(1, self.nz))
         self._bool = c_int if v == 2 else c_bool
         self._enter, self._term = self._bool(), self._bool()
+        self._true = 1 if v == 2 else True  # noSetFMUStatePriorToCurrentPoint
         self.time = 0.0
         self.next_event: float | None = None
         #: (time, kind) of every event handled: "time", "state", "step", "set"
@@ -169,7 +177,7 @@ class MeIntegrator:
         """Integrate from ``t`` (the current time) to ``t + h``, handling every event."""
         t_end = t + h
         tol = _EPS * max(1.0, abs(t_end))
-        for _ in range(100000):
+        for _ in range(_MAX_STEPS + 1):
             if self.time >= t_end - tol:
                 break
             target = t_end
@@ -177,30 +185,39 @@ class MeIntegrator:
             if self.next_event is not None and self.next_event < t_end - tol:
                 target, time_event = max(self.next_event, self.time), True
             if self.solver == "cvode":
-                reached, state_event = self._cv.step(target)
+                reached, state_event = self._cv.step(target, self.needs_completed)
+                self._load(reached, self.x)
+                step_event = self._step_done(reached)
             else:
-                reached, state_event = self._fixed(target)
+                reached, state_event, step_event = self._fixed(target)
+                self._load(reached, self.x)
             self.time = reached
-            self._load(reached, self.x)
-            step_event = False
-            if self.needs_completed:
-                c = self.inst.component
-                args = (c, 1 if self.inst.fmi_version == 2 else True, byref(self._enter),
-                        byref(self._term))
-                self._ck("completedIntegratorStep", self._completed(*args), reached)
-                if self._term.value:
-                    raise FmuCallError("completedIntegratorStep", 0, self.inst.log.tail(),
-                                       reached, text="the FMU requested termination "
-                                       "(terminateSimulation)")
-                step_event = bool(self._enter.value)
             hit_time = time_event and abs(reached - target) <= tol
             if state_event or hit_time or step_event:
                 self.event(reached, "state" if state_event else
                            ("time" if hit_time else "step"))
+        else:
+            raise FmuCallError("advance", 3, self.inst.log.tail(), self.time,
+                               text=f"more than {_MAX_STEPS} solver steps and events between "
+                               f"t = {t:.9g} s and t = {t_end:.9g} s")
         self.time = t_end
 
-    def _fixed(self, target: float) -> tuple[float, bool]:
-        """Fixed steps up to ``target``; stop just after the first indicator sign change."""
+    def _step_done(self, t: float) -> bool:
+        """``completedIntegratorStep`` after an accepted step that ended at ``t`` (time and
+        states loaded); True when the FMU asks for event mode (a step event)."""
+        if not self.needs_completed:
+            return False
+        self._ck("completedIntegratorStep", self._completed(
+            self.inst.component, self._true, byref(self._enter), byref(self._term)), t)
+        if self._term.value:
+            raise FmuCallError("completedIntegratorStep", 0, self.inst.log.tail(), t,
+                               text="the FMU requested termination (terminateSimulation)")
+        return bool(self._enter.value)
+
+    def _fixed(self, target: float) -> tuple[float, bool, bool]:
+        """Fixed steps up to ``target``; stop just after the first indicator sign change, or
+        after the step at whose end the FMU asks for a step event. Returns the time reached,
+        whether a state event and whether a step event ended the steps."""
         span = target - self.time
         n = max(1, math.ceil(span / self.max_step - 1e-9))
         dt = span / n
@@ -209,16 +226,21 @@ class MeIntegrator:
         start = self.time
         for k in range(n):
             t0 = start + k * dt
+            t1 = target if k == n - 1 else t0 + dt
             x0 = self.x.copy()
             self.x[:] = self._step(t0, x0, dt)
-            self._load(t0 + dt, self.x)
+            self._load(t1, self.x)
             self._indicators(z1)
             crossed = self._crossing(z0, z1)
             if crossed is not None:
-                return self._locate(t0, x0, dt, z0, crossed), True
+                t_hit = self._locate(t0, x0, dt, z0, crossed)
+                return t_hit, True, self._step_done(t_hit)
             z0[:] = z1
+            if self._step_done(t1):
+                self.z[:] = z1
+                return t1, False, True
         self.z[:] = z1
-        return target, False
+        return target, False, False
 
     @staticmethod
     def _crossing(z0: np.ndarray, z1: np.ndarray) -> int | None:
@@ -337,6 +359,7 @@ class _CVode:
         from fmpy.sundials import CV_NORMAL, CV_ROOT_RETURN, CVode, CVodeGetRootInfo, CVodeReInit
 
         self._cvode, self._normal, self._root = CVode, CV_NORMAL, CV_ROOT_RETURN
+        self._one_step = _CV_ONE_STEP
         self._rootinfo, self._reinit = CVodeGetRootInfo, CVodeReInit
         self.tret = c_double()
         self.roots = (c_int * max(1, me.nz))()
@@ -374,10 +397,14 @@ class _CVode:
             return -1
         return 0
 
-    def step(self, target: float) -> tuple[float, bool]:
+    def step(self, target: float, one_step: bool = False) -> tuple[float, bool]:
+        """Integrate towards ``target`` (never past it): all the way, or one internal step
+        (``one_step``, for ``completedIntegratorStep`` after each). Returns the time reached
+        and whether a root (state event) ended the call."""
         me = self.me
         self._stop(self.mem, target)
-        flag = self._cvode(self.mem, target, self.y, byref(self.tret), self._normal)
+        flag = self._cvode(self.mem, target, self.y, byref(self.tret),
+                           self._one_step if one_step else self._normal)
         if self.error is not None:
             err, self.error = self.error, None
             raise err

@@ -16,6 +16,9 @@ void frame_log(Inst *m, fmi2Status status, const char *fmt, ...) {
         m->cb->logger(m->cb->componentEnvironment, m->name, status, "log", "%s", buf);
 }
 
+__attribute__((weak)) int model_step_event(Inst *m) { (void)m; return 0; }
+__attribute__((weak)) void model_enter_event(Inst *m) { (void)m; }
+
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
 
@@ -124,7 +127,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2Stri
 { (void)c; (void)k; (void)v; return fmi2Discard; }
 
 /* model exchange */
-fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2EnterEventMode(fmi2Component c) { model_enter_event(c); return fmi2OK; }
 fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
     Inst *m = c;
     model_event(m);
@@ -138,8 +141,8 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e) {
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean p, fmi2Boolean *enter,
                                        fmi2Boolean *term) {
-    (void)p; *enter = fmi2False; *term = ((Inst *)c)->terminated ? fmi2True : fmi2False;
-    return fmi2OK; }
+    (void)p; *enter = model_step_event(c) ? fmi2True : fmi2False;
+    *term = ((Inst *)c)->terminated ? fmi2True : fmi2False; return fmi2OK; }
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { ((Inst *)c)->t = t; return fmi2OK; }
 fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n) {
     Inst *m = c; for (size_t k = 0; k < n && k < 8; k++) m->x[k] = x[k]; return fmi2OK; }

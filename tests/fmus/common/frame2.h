@@ -36,4 +36,7 @@ int model_nz(void);
 void model_derivs(Inst *m, double *dx);    /* ME: from m->x, m->t */
 void model_indicators(Inst *m, double *z);
 void model_event(Inst *m);                 /* ME event: may change m->x, m->terminated */
+/* optional hooks (the frame's weak defaults: no step event, nothing to do) */
+int model_step_event(Inst *m);             /* ME completedIntegratorStep: nonzero = event */
+void model_enter_event(Inst *m);           /* ME enterEventMode */
 #endif

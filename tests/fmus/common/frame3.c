@@ -14,6 +14,9 @@ void frame_log(Inst *m, fmi3Status status, const char *fmt, ...) {
     if (m->log) m->log(m->env, status, "log", buf);
 }
 
+__attribute__((weak)) int model_step_event(Inst *m) { (void)m; return 0; }
+__attribute__((weak)) void model_enter_event(Inst *m) { (void)m; }
+
 void slot(Inst *m, unsigned vr, int type, size_t n) { m->v[vr].type = type; m->v[vr].n = n; }
 
 static Inst *create(fmi3String name, fmi3String token, fmi3InstanceEnvironment env,
@@ -55,7 +58,7 @@ fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean td, fmi3Float
     fmi3Float64 t0, fmi3Boolean sd, fmi3Float64 stop) {
     (void)td; (void)tol; (void)sd; (void)stop; ((Inst *)c)->t = t0; return fmi3OK; }
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c) { return model_init(c); }
-fmi3Status fmi3EnterEventMode(fmi3Instance c) { (void)c; return fmi3OK; }
+fmi3Status fmi3EnterEventMode(fmi3Instance c) { model_enter_event(c); return fmi3OK; }
 fmi3Status fmi3Terminate(fmi3Instance c) { (void)c; return fmi3OK; }
 fmi3Status fmi3Reset(fmi3Instance c) { model_setup(c); return fmi3OK; }
 
@@ -191,7 +194,8 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *need, fmi3Boole
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { (void)c; return fmi3OK; }
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean p, fmi3Boolean *enter,
                                        fmi3Boolean *term) {
-    (void)p; *enter = false; *term = ((Inst *)c)->terminate ? true : false; return fmi3OK; }
+    (void)p; *enter = model_step_event(c) ? true : false;
+    *term = ((Inst *)c)->terminate ? true : false; return fmi3OK; }
 fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) { ((Inst *)c)->t = t; return fmi3OK; }
 fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t n) {
     Inst *m = c; for (size_t k = 0; k < n && k < 8; k++) m->x[k] = x[k]; return fmi3OK; }

@@ -52,4 +52,7 @@ size_t model_nz(Inst *m);
 void model_derivs(Inst *m, double *dx);
 void model_indicators(Inst *m, double *z);
 void model_event(Inst *m);                 /* ME event; may change m->x, m->terminate */
+/* optional hooks (the frame's weak defaults: no step event, nothing to do) */
+int model_step_event(Inst *m);             /* ME completedIntegratorStep: nonzero = event */
+void model_enter_event(Inst *m);           /* ME enterEventMode */
 #endif

@@ -1,0 +1,133 @@
+"""The FMI conformance table of docs/fmus.md: the cells that the other FMU test files leave open.
+
+Each test runs an FMU of ``tests/fmus/`` built for the feature: ``units3`` (FMI 3.0 units at the
+mapping), ``crash3`` (a binary that crashes), ``unloadable3`` (a binary that does not load),
+``sysint3`` with ``sysgain3`` (an SSP of FMI 3.0 components), ``tunable3`` (a strict FMU that
+counts a tunable parameter set outside event mode), ``stepevent2`` / ``stepevent3`` (step events
+at ``completedIntegratorStep``), ``events2`` (scenario events of every FMI 2.0 type) and
+``clock3`` (FMI 3.0 clocks, which are refused).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from support_fmu import build_fmu, rezip
+
+from cosim.fmu_plant import FmuPlant
+
+H = 1e-3
+DEG = math.pi / 180.0
+
+
+@pytest.fixture(autouse=True)
+def no_leftovers():
+    """No test leaves an extracted FMU of this process in the temporary directory."""
+    tmp = Path(tempfile.gettempdir())
+    mine = f"cosim-fmu-{os.getpid()}-*"
+    before = set(tmp.glob(mine))
+    yield
+    assert set(tmp.glob(mine)) - before == set()
+
+
+def _scenario(path: Path, plant: str, mapping: str, stop: float = 0.2) -> Path:
+    """A one-axis (elevation) P-loop scenario on the plant table ``plant``."""
+    path.write_text(f"""
+[simulation]
+stop_time_s = {stop}
+[plant]
+{plant}
+[plant.mapping.elevation]
+{mapping}
+accel = 0.0
+hull_rate = 0.0
+[controller.elevation]
+tuner.enabled = false
+ident.enabled = false
+friction.enabled = false
+unbalance.enabled = false
+[command.elevation]
+shape = "constant"
+amplitude_dps = 20.0
+rate_limit_dps2 = 0.0
+[recording]
+every = 1
+plots = false
+csv = false
+mat = false
+""")
+    return path
+
+
+def _me_steps(plant, n: int, k0: int = 0, names=("x", "violations")) -> np.ndarray:
+    y, rows = np.zeros(len(names)), []
+    for k in range(n):
+        plant.advance((k0 + k) * H, H)
+        plant.read(y)
+        rows.append(y.copy())
+    return np.array(rows)
+
+
+# -- step events: completedIntegratorStep after every integrator step ------------------------
+
+RATE, THRESHOLD, T_END = 1.0, 0.01234, 0.2
+STEP_NAMES = ("x", "peak", "resets", "calls")
+
+
+def _step_event_plant(fmu: Path, solver: str, **keys) -> FmuPlant:
+    plant = FmuPlant({"fmu": str(fmu), "solver": solver, **keys})
+    plant.configure([], list(STEP_NAMES))
+    plant.activate(0.0)
+    return plant
+
+
+@pytest.mark.parametrize("solver,keys", [("rk4", {}), ("euler", {}),
+                                         ("cvode", {"max_step_s": 1e-4})],
+                         ids=["rk4", "euler", "cvode"])
+@pytest.mark.parametrize("version", [2, 3])
+def test_step_events_after_every_integrator_step(version, solver, keys):
+    """stepevent2/3 look at x only when an integrator step is reported and then ask for an
+    event that takes THRESHOLD off x: reported after every internal step (0.1 ms here), x
+    never passes THRESHOLD by more than one step's increase."""
+    plant = _step_event_plant(build_fmu(f"stepevent{version}"), solver, **keys)
+    try:
+        x, peak, resets, calls = _me_steps(plant, int(round(T_END / H)), names=STEP_NAMES)[-1]
+        steps = [t for t, kind in plant.me_events if kind == "step"]
+    finally:
+        plant.close()
+    internal = 1e-4  # the fixed solvers' tenth of the period, CVode's max_step_s
+    assert calls >= T_END / internal - 1  # one report per internal step (not per period)
+    assert len(steps) == resets == math.floor(RATE * T_END / THRESHOLD)
+    assert THRESHOLD <= peak <= THRESHOLD + RATE * internal * (1 + 1e-9)
+    assert x + resets * THRESHOLD == pytest.approx(RATE * T_END, rel=1e-12)
+    assert np.all(np.diff(steps) > THRESHOLD - RATE * internal * (1 + 1e-9))
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_completed_integrator_step_only_when_the_fmu_needs_it(tmp_path, version):
+    """FMI 2.0 ``completedIntegratorStepNotNeeded="true"``, FMI 3.0 without
+    ``needsCompletedIntegratorStep`` (default false): never called, so no step events."""
+    src = build_fmu(f"stepevent{version}")
+    with zipfile.ZipFile(src) as z:
+        xml = z.read("modelDescription.xml").decode()
+    if version == 2:
+        xml = xml.replace('<ModelExchange modelIdentifier="StepEvent2"/>',
+                          '<ModelExchange modelIdentifier="StepEvent2" '
+                          'completedIntegratorStepNotNeeded="true"/>')
+    else:
+        xml = xml.replace(' needsCompletedIntegratorStep="true"', "")
+    fmu = rezip(src, tmp_path / f"stepevent{version}.fmu",
+                replace={"modelDescription.xml": xml.encode()})
+    plant = _step_event_plant(fmu, "rk4")
+    try:
+        x, peak, resets, calls = _me_steps(plant, 50, names=STEP_NAMES)[-1]
+        assert (calls, resets, peak) == (0, 0, 0.0) and x == pytest.approx(RATE * 0.05)
+        assert not [e for e in plant.me_events if e[1] == "step"]
+    finally:
+        plant.close()
