@@ -53,8 +53,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="then this long without and with the live page connected (0 = skip)")
     args = ap.parse_args(argv)
 
-    from cosim import config as C
-    from cosim import scenario
+    from cosim import config, scenario
 
     sets = [
         f"simulation.rate_hz={args.rate}",
@@ -68,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         "recording.csv=false",
         "recording.plots=false",
     ]
-    cfg = C.load(CONFIG, sets, args.duration)
+    cfg = config.load(CONFIG, sets, args.duration)
     tmp = None
     if args.out is None:
         tmp = tempfile.TemporaryDirectory(prefix="hil_timing_")
@@ -111,7 +110,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"RESULT worst_overrun_streak={t['worst_overrun_streak']} count")
     print(f"RESULT overruns={t['overruns']} count")
     if args.live_s > 0:
-        live_page_cost(C.load(CONFIG, sets, args.live_s), run_dir.with_name(run_dir.name + "-live"))
+        live_page_cost(config.load(CONFIG, sets, args.live_s),
+                       run_dir.with_name(run_dir.name + "-live"))
     if tmp is not None:
         tmp.cleanup()
     return 0 if s["status"] == "completed" else 1

@@ -52,7 +52,8 @@ class NullController:
 
 def _master(prep, ctrl, with_recorder: bool, run_dir: Path | None):
     from cosim.recording import Recorder
-    from cosim.scenario import make_master, select_columns
+    from cosim.run_dir import select_columns
+    from cosim.scenario import make_master
 
     rec = prep.scenario.recording
     rate = prep.scenario.simulation.rate_hz
@@ -113,20 +114,19 @@ def main() -> None:
                     help="pairs of runs with and without the live page (default --repeat)")
     args = ap.parse_args()
 
-    from cosim import config as C
-    from cosim import scenario
+    from cosim import config, scenario
     from cosim.recording import export_csv, export_mat
 
     sets = ["recording.plots=false", "recording.csv=false", "recording.mat=false"]
     if args.every:
         sets.append(f"recording.every={args.every}")
-    cfg = C.load(args.config, sets, args.stop_time)
+    cfg = config.load(args.config, sets, args.stop_time)
     n = cfg.simulation.n_steps
     every = cfg.recording.every
     tmp = Path(tempfile.mkdtemp(prefix="cosim-speed-"))
 
     # warm-up: JIT caches, FMU build, imports (not timed)
-    warm = C.load(args.config, sets, 1.0)
+    warm = config.load(args.config, sets, 1.0)
     scenario.run(warm, tmp / "warm", progress=False)
 
     # 1. the run as cosim run does it (best of --repeat: the machine is shared)

@@ -28,6 +28,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "analyze": ("cosim.commands.analyze", "linear analysis of the identified models of a run"),
     "identify": ("cosim.commands.identify", "measure a plant's frequency response on the FMU"),
     "sweep": ("cosim.commands.sweep", "run a grid of scenario variants (local pool or Dask)"),
+    "scope": ("cosim.commands.scope", "the live page on a run directory (finished or running)"),
 }
 
 EXIT_INTERRUPTED = 130

@@ -12,12 +12,9 @@ the summary, the exports and the plots, also after Ctrl-C/SIGTERM and after a pl
 from __future__ import annotations
 
 import dataclasses
-import datetime as _dt
-import fnmatch
 import math
 import signal
 import sys
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,12 +30,13 @@ from cosim.interrupts import StopSignals
 from cosim.master import Master, MasterResult
 from cosim.plant import Plant, load_plant
 from cosim.recording import CONFIG_FILE, Recorder, export_all, write_text_atomic
+from cosim.run_dir import select_columns
 from cosim.scenario_spec import MappedSignal, Scenario
 from cosim.tomlio import dumps_toml
 from cosim.units import conversion, describe
 
 __all__ = ["Prepared", "RunOutcome", "prepare", "make_controller", "run", "validate_only",
-           "default_run_dir", "check_run_dir", "select_columns", "block_report", "mapping_report",
+           "block_report", "mapping_report",
            "in_controller_units", "probe_in_child", "PlantError"]
 
 
@@ -296,58 +294,6 @@ def make_master(prep: Prepared, ctrl, monitor=None) -> Master:
                   rate_limits=[sc.commands[a].rate_limit_dps2 * DEG for a in prep.axes])
 
 
-def check_run_dir(run_dir: Path, key: str) -> None:
-    """The run directory can be created and written (checked before anything runs)."""
-    import tempfile
-
-    p = Path(run_dir)
-    if p.exists() and not p.is_dir():
-        raise ConfigError(key, f"expected a directory for the run, found a file: {str(p)!r}")
-    probe = p
-    while not probe.exists():
-        if probe.parent == probe:
-            break
-        probe = probe.parent
-    if not probe.is_dir():
-        raise ConfigError(key, f"cannot create {str(p)!r}: {str(probe)!r} is a file")
-    try:  # root passes os.access everywhere: try for real, leaving nothing behind
-        with tempfile.TemporaryFile(dir=probe):
-            pass
-    except OSError as exc:
-        raise ConfigError(key, f"cannot create or write {str(p)!r}: writing into "
-                          f"{str(probe)!r} failed ({exc.strerror})") from None
-
-
-def default_run_dir(sc: Scenario, base: Path | None = None) -> Path:
-    parent = Path(sc.simulation.out_dir or "runs")
-    if base is not None and not parent.is_absolute():
-        parent = base / parent
-    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    d = parent / f"{sc.source.stem}-{stamp}"
-    i = 1
-    while d.exists():
-        d = parent / f"{sc.source.stem}-{stamp}-{i}"
-        i += 1
-    return d
-
-
-def select_columns(names: list[str], patterns: Sequence[str], path: str = "recording.signals"
-                   ) -> list[int]:
-    """Indices of the columns to record: ``time`` plus names matching any glob pattern.
-
-    A pattern that matches nothing is an error naming it, with the closest column names.
-    """
-    from cosim.validation import closest
-
-    visible = [(i, n) for i, n in enumerate(names) if not n.startswith(("const.", "meas."))]
-    for j, p in enumerate(patterns):
-        if not any(fnmatch.fnmatchcase(n, p) for _, n in visible):
-            raise ConfigError(f"{path}[{j}]", f"pattern {p!r} matches no signal"
-                              f"{closest(p, [n for _, n in visible])}")
-    return [i for i, n in visible
-            if n == "time" or any(fnmatch.fnmatchcase(n, p) for p in patterns)]
-
-
 @dataclass
 class RunOutcome:
     run_dir: Path
@@ -380,7 +326,7 @@ def run(sc: Scenario, run_dir: Path, *, progress: bool = True, plots: bool | Non
         master.select(select_columns(master.column_names, rec_spec.signals))
         if replace:
             for pattern in ("timeseries.*", "summary.json", "config.resolved.toml",
-                            "plots/*.png", "events.*"):
+                            "plots/*.png", "events.live.toml", "config.replay.toml"):
                 for f in run_dir.glob(pattern):
                     f.unlink()
         run_dir.mkdir(parents=True, exist_ok=True)

@@ -132,12 +132,11 @@ def run_point(base: str, overrides: list[str], stop_time_s: float | None, run_di
     Config errors and failed runs come back as a summary with ``status`` and ``error`` rather
     than as exceptions: one bad point must not cost the others.
     """
-    from cosim import config as C
-    from cosim import scenario
+    from cosim import config, scenario
 
     t0 = time.perf_counter()
     try:
-        cfg = C.load(base, overrides, stop_time_s)
+        cfg = config.load(base, overrides, stop_time_s)
         outcome = scenario.run(cfg, Path(run_dir), progress=False, plots=False)
         summary = outcome.summary
     except ConfigError as exc:
@@ -264,17 +263,17 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
     that cluster; otherwise they run on a local pool of ``workers`` processes (default: the
     number of CPUs). Ctrl-C cancels the pending runs and keeps the finished ones.
     """
-    from cosim import config as C
+    from cosim import config
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     # check the base and every override once here, before any worker starts
-    base_cfg = C.load(sweep.base, [f"{k}={toml_value(v)}" for k, v in sweep.fixed.items()],
+    base_cfg = config.load(sweep.base, [f"{k}={toml_value(v)}" for k, v in sweep.fixed.items()],
                       sweep.stop_time_s)
     seed = base_cfg.simulation.seed if base_seed is None else base_seed
     points = sweep.points()
     for point in points:
-        C.load(sweep.base, point_overrides(sweep, point, seed), sweep.stop_time_s)
+        config.load(sweep.base, point_overrides(sweep, point, seed), sweep.stop_time_s)
     jobs = [(str(sweep.base), point_overrides(sweep, p, seed), sweep.stop_time_s,
              str(out_dir / "points" / f"{p['index']:04d}")) for p in points]
     workers = workers or os.cpu_count() or 1

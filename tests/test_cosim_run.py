@@ -13,6 +13,7 @@ from cosim import config as C
 from cosim import scenario
 from cosim.cli import main
 from cosim.recording import load_run
+from cosim.run_dir import default_run_dir
 
 #: the scenario examples of thesis chapters 5.1 and 6.2 (bench, supervisor and sweep
 #: examples are tested with their own packages)
@@ -309,7 +310,7 @@ def test_out_dir_refuses_to_overwrite(tmp_path, capsys):
 
 def test_default_run_dir_name(tmp_path):
     cfg = C.load(EXAMPLES[0])
-    d = scenario.default_run_dir(cfg, base=tmp_path)
+    d = default_run_dir(cfg, base=tmp_path)
     assert d.parent == tmp_path / "runs"
     assert d.name.startswith(EXAMPLES[0].stem + "-")
 

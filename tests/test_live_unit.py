@@ -20,9 +20,9 @@ TOKEN = "t0k3n-for-tests"
 
 
 def _params():
-    from cosim.live.changes import axis_api
+    from cosim.axis_params import base_axis_params
 
-    return {"elevation": axis_api().base_axis_params("elevation")}
+    return {"elevation": base_axis_params("elevation")}
 
 
 @pytest.mark.parametrize("text, expected", [

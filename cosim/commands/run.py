@@ -27,30 +27,41 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="allow --out to point at a directory that holds a previous run")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     add_quiet_argument(parser, "no progress bar and no summary table")
+    from cosim.live import add_live_arguments
+
+    add_live_arguments(parser)
     parser.epilog = ("Exit codes: 0 ok, 1 error, 2 config error, 3 plant error, "
                      "4 safety fault, 130 interrupted (data and summary kept).")
 
 
 def main(args: argparse.Namespace) -> int:
-    from cosim import config as C
-    from cosim import scenario
+    from cosim import config, scenario
     from cosim.errors import ConfigError
     from cosim.recording import HEADER_FILE
+    from cosim.run_dir import check_run_dir, default_run_dir
     from cosim.summary import format_table
 
     check_stop_time(args.stop_time)
-    cfg = C.load(args.config, args.overrides, args.stop_time)
+    cfg = config.load(args.config, args.overrides, args.stop_time)
     if args.out is not None:
         run_dir = args.out
-        scenario.check_run_dir(run_dir, "--out")
+        check_run_dir(run_dir, "--out")
         if (run_dir / HEADER_FILE).exists() and not args.force:
             raise ConfigError("--out", f"{run_dir} already holds a run; choose another "
                               "directory or pass --force")
     else:
-        run_dir = scenario.default_run_dir(cfg)
-        scenario.check_run_dir(run_dir, "simulation.out_dir")
-    outcome = scenario.run(cfg, run_dir, progress=not args.quiet,
-                           plots=False if args.no_plots else None, replace=args.force)
+        run_dir = default_run_dir(cfg)
+        check_run_dir(run_dir, "simulation.out_dir")
+    from cosim.live import monitor_from_args
+
+    monitor = monitor_from_args(args, cfg)  # None without --live; prints the URL and token
+    try:
+        outcome = scenario.run(cfg, run_dir, progress=not args.quiet,
+                               plots=False if args.no_plots else None, replace=args.force,
+                               monitor=monitor)
+    finally:
+        if monitor is not None:
+            monitor.close()
     s = outcome.summary
     if not args.quiet:
         print(format_table(s))

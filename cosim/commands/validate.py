@@ -20,14 +20,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from cosim import config as C
-    from cosim import scenario
+    from cosim import config, scenario
+    from cosim.run_dir import check_run_dir, default_run_dir
 
     check_stop_time(args.stop_time)
     if is_sweep(args.config):
         return _validate_sweep(args)
-    cfg = C.load(args.config, args.overrides, args.stop_time)
-    scenario.check_run_dir(scenario.default_run_dir(cfg), "simulation.out_dir")
+    cfg = config.load(args.config, args.overrides, args.stop_time)
+    check_run_dir(default_run_dir(cfg), "simulation.out_dir")
     info = scenario.validate_only(cfg)
     print(f"{args.config}: valid")
     print(f"  axes: {', '.join(info['axes'])}; {info['steps']} periods of "
@@ -54,8 +54,7 @@ def is_sweep(path) -> bool:
 
 def _validate_sweep(args: argparse.Namespace) -> int:
     """The sweep file, its base scenario with the plant, and every variant's config."""
-    from cosim import config as C
-    from cosim import scenario
+    from cosim import config, scenario
     from cosim.errors import ConfigError
     from cosim.sweep import load_sweep, point_overrides
     from cosim.tomlio import toml_value
@@ -63,12 +62,12 @@ def _validate_sweep(args: argparse.Namespace) -> int:
     sweep = load_sweep(args.config)
     stop = args.stop_time or sweep.stop_time_s
     fixed = [f"{k}={toml_value(v)}" for k, v in sweep.fixed.items()]
-    base = C.load(sweep.base, [*fixed, *args.overrides], stop)
+    base = config.load(sweep.base, [*fixed, *args.overrides], stop)
     scenario.validate_only(base)
     points = sweep.points()
     for p in points:
         try:
-            C.load(sweep.base, [*point_overrides(sweep, p, base.simulation.seed),
+            config.load(sweep.base, [*point_overrides(sweep, p, base.simulation.seed),
                                 *args.overrides], stop)
         except ConfigError as exc:
             values = ", ".join(f"{k}={toml_value(v)}" for k, v in p["values"].items())

@@ -17,26 +17,17 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from cosim import axis_params
 from cosim.errors import ConfigError
 from cosim.validation import did_you_mean, type_name
 
 __all__ = ["Request", "RequestError", "parse_message", "check_change", "token_matches",
-           "axis_api", "WRITE_TYPES", "MAX_MESSAGE_BYTES"]
+           "WRITE_TYPES", "MAX_MESSAGE_BYTES"]
 
 WRITE_TYPES = ("set", "command", "start", "stop")
 READ_TYPES = ("subscribe", "ping")
 MAX_MESSAGE_BYTES = 16384
 MAX_SUBSCRIBED = 64
-
-
-def axis_api():
-    """The module with the controller-option checks the config uses (``cosim.axis_params``;
-    ``cosim.config`` in versions before that split)."""
-    try:
-        from cosim import axis_params as api
-    except ImportError:  # pragma: no cover - older layout
-        from cosim import config as api
-    return api
 
 
 class RequestError(ValueError):
@@ -149,7 +140,7 @@ def check_change(msg: dict, axes: list[str], params: dict) -> Request:
         raise RequestError("missing key: expected the option's value", "value")
     path = f"live.{axis}.{option}"
     try:
-        value = axis_api().check_controller_option(axis, option, msg["value"], path)
+        value = axis_params.check_controller_option(axis, option, msg["value"], path)
         if option in {f.name for f in dataclasses.fields(params[axis])}:
             dataclasses.replace(params[axis], **{option: value})
     except ConfigError as exc:

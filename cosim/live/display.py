@@ -63,16 +63,15 @@ def run_axis_params(cfg: dict, axis: str, given: dict | None = None):
     read with the config's own parser, and, should that refuse it (a config written by another
     version), field by field, keeping the defaults of what does not fit.
     """
+    from cosim import axis_params
     from cosim.errors import ConfigError
-    from cosim.live.changes import axis_api
 
-    api = axis_api()
-    base = api.base_axis_params(axis)
+    base = axis_params.base_axis_params(axis)
     names = {f.name for f in dataclasses.fields(base)}
     if given is None:
         table = (cfg.get("controller") or {}).get(axis) or {}
         try:
-            return dataclasses.replace(base, **api.parse_axis_params(
+            return dataclasses.replace(base, **axis_params.parse_axis_params(
                 table, axis, f"controller.{axis}"))
         except (ConfigError, ValueError, TypeError):
             given = {k: v for k, v in table.items() if k in names}
@@ -158,13 +157,13 @@ class DisplayModel:
 
     def options(self) -> dict[str, list[dict]]:
         """Per axis the options the page may set: name, kind (switch or number), value."""
-        from cosim.live.changes import axis_api
+        from cosim.axis_params import controller_options
 
         out = {}
         for a in self.axes:
             p = self.params[a]
             rows = []
-            for name in axis_api().controller_options():
+            for name in controller_options():
                 v = getattr(p, name, None)
                 if isinstance(v, bool):
                     rows.append({"name": name, "kind": "switch", "value": v})
