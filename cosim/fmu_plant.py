@@ -88,6 +88,9 @@ class FmuPlant(PlantBase):
             cfg.instance_name
         self.rel_tol, self.abs_tol, self.max_step_s = cfg.rel_tol, cfg.abs_tol, cfg.max_step_s
         self.model_identifier = self.archive.model_identifier(self.interface)
+        #: the FMI call(s) one period's advance makes, for messages about it
+        self.advance_call = "doStep" if self.interface == "cs" else \
+            "the model-exchange integration"
         self.parameters, self._structural = cfg.parameters, cfg.structural
         #: signal name -> config key path, for messages (superseded by configure's key_paths)
         self.key_paths: dict[str, str] = {}

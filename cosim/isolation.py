@@ -16,7 +16,7 @@ Transport (:mod:`cosim.isolation_transport`):
   writes the inputs, advances and reads the outputs straight into the block, so
   :meth:`IsolatedPlant.read` is a copy. Both sides spin for ``spin_s`` (1 ms) before they
   sleep on the doorbell socket;
-* control calls (configure, activate, set_value, deactivate, close, the start-value and
+* control calls (configure, activate, set_value, deactivate, close, the start-value, unit and
   settable queries, summary) are pickled messages on a socket, announced through the block's
   control counter once the block exists;
 * a read that fails after a step (a non-finite output) is raised by the next
@@ -58,6 +58,7 @@ from cosim.isolation_transport import (
     unpack_error,
 )
 from cosim.plant import PlantBase
+from cosim.units import Unit
 
 __all__ = ["ISOLATION_KEYS", "IsolatedPlant", "isolated_factory", "probe_plant",
            "split_section"]
@@ -132,6 +133,8 @@ class IsolatedPlant(PlantBase):
         self.diagnostic_names = tuple(ready["diagnostic_names"])
         self.realtime = bool(ready["realtime"])
         self.pid = int(ready["pid"])
+        #: what the plant's advance calls (an FMU's doStep, or its model-exchange integration)
+        self._phases = dict(_FMU_PHASES, advance=ready.get("advance_call") or "doStep")
         self._started = True
 
     # -- the child process ---------------------------------------------------------------------
@@ -222,6 +225,10 @@ class IsolatedPlant(PlantBase):
     def check_value(self, name: str, value: Any) -> str | None:
         return self._control("check_value", name, value)
 
+    def unit(self, name: str) -> Unit | None:
+        """The unit the plant in the child declares for ``name`` (the mapping converts it)."""
+        return self._control("unit", name)
+
     def configure(self, inputs: Sequence[str], outputs: Sequence[str],
                   key_paths: Mapping[str, str] | None = None) -> None:
         """Configure the plant in the child and map the shared block of this configuration."""
@@ -290,7 +297,7 @@ class IsolatedPlant(PlantBase):
 
     def _lost(self, why: str, t: float, h: float) -> None:
         phase = PHASES.get(self._hdr[_PHASE], "advance")
-        what = _FMU_PHASES[phase] if self.label == "FMU" else f"{phase}()"
+        what = self._phases[phase] if self.label == "FMU" else f"{phase}()"
         at = t + h if phase == "read" else t
         if why == TIMEOUT:
             self._hung(what, self.step_timeout_s, f"{self.path}.step_timeout_s", at)

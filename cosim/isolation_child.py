@@ -135,7 +135,7 @@ class _Server:
                 value = self._close()
             elif op in ("configure", "activate", "set_value", "info"):
                 value = getattr(self, op)(*args)
-            elif op in ("start_value", "check_settable", "check_value", "deactivate"):
+            elif op in ("start_value", "unit", "check_settable", "check_value", "deactivate"):
                 value = getattr(self.plant, op)(*args)
             else:
                 raise ValueError(f"unknown control message {op!r}")
@@ -214,7 +214,7 @@ class _Server:
             p = self.plant
             ready = {"output_names": list(p.output_names), "input_names": list(p.input_names),
                      "diagnostic_names": list(p.diagnostic_names), "realtime": bool(p.realtime),
-                     "pid": os.getpid()}
+                     "pid": os.getpid(), "advance_call": getattr(p, "advance_call", None)}
         except BaseException as exc:  # noqa: BLE001 - delivered to the parent
             self._send("err", pack_error(exc))
             return 2

@@ -10,6 +10,7 @@ at ``completedIntegratorStep``), ``events2`` (scenario events of every FMI 2.0 t
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tempfile
@@ -20,7 +21,9 @@ import numpy as np
 import pytest
 from support_fmu import build_fmu, rezip
 
+from cosim.cli import main
 from cosim.fmu_plant import FmuPlant
+from cosim.recording import load_run
 
 H = 1e-3
 DEG = math.pi / 180.0
@@ -131,3 +134,83 @@ def test_completed_integrator_step_only_when_the_fmu_needs_it(tmp_path, version)
         assert not [e for e in plant.me_events if e[1] == "step"]
     finally:
         plant.close()
+
+
+# -- units declared and converted at the mapping (FMI 3.0) ----------------------------------
+
+
+UNITS3_MAPPING = """u = { name = "torque_knm", gain = 2000.0 }
+gyro = "rate_dps"
+rel_rate = "rate_dps"
+"""
+
+
+def test_fmi3_units_declared_and_converted_at_the_mapping(tmp_path):
+    fmu = build_fmu("units3")
+    plant = FmuPlant({"fmu": str(fmu)})
+    try:  # rate_dps has its unit through its declared type (Float64Type unit="deg/s")
+        rate, torque = plant.unit("rate_dps"), plant.unit("torque_knm")
+        assert rate.name == "deg/s" and rate.factor == pytest.approx(DEG)
+        assert rate.exponents == (0, 0, -1, 0, 0, 0, 0, 1)
+        assert torque.name == "kN.m" and torque.factor == 1000.0
+        assert plant.unit("motor_temp").offset == 273.15
+    finally:
+        plant.close()
+    runs = {}
+    for isolate in (False, True):
+        cfg = _scenario(tmp_path / f"units-{isolate}.toml",
+                        f'fmu = "{fmu}"\nisolate = {str(isolate).lower()}', UNITS3_MAPPING)
+        out = tmp_path / f"run-{isolate}"
+        assert main(["run", str(cfg), "--out", str(out), "-q"]) == 0
+        runs[isolate] = load_run(out).signals
+    s = runs[False]
+    rate_dps, err, cmd = s["plant.rate_dps"], s["elevation.error"], s["elevation.command"]
+    # the controller's error is the command minus the plant's deg/s in rad/s ...
+    assert err[5:] == pytest.approx(cmd[5:] - rate_dps[5:] * DEG, rel=1e-12, abs=1e-15)
+    # ... and u = 1 is 2000 N.m, which the plant gets as 2 kN.m
+    assert np.allclose(s["plant.torque_knm"], 2.0 * s["elevation.u"], rtol=1e-15, atol=0)
+    assert 15.0 < rate_dps[-1] < 20.0  # the loop holds the plant near the commanded 20 deg/s
+    # the same conversions when the FMU runs in a child process
+    assert sorted(runs[True]) == sorted(s)
+    for name in s:
+        np.testing.assert_array_equal(runs[True][name], s[name], err_msg=name)
+
+
+# -- isolation of a crashing binary (FMI 3.0) -----------------------------------------------
+
+
+CRASH_MAPPING = 'u = "u"\nfeedback = "y"\ngyro = "y"\nrel_rate = "y"\n'
+
+
+def _crash_plant(fmu: Path, isolate: bool, interface: str, **params) -> str:
+    rows = "\n".join(f"{k} = {json.dumps(v)}" for k, v in params.items())
+    return (f'fmu = "{fmu}"\ninterface = "{interface}"\nisolate = {str(isolate).lower()}\n'
+            f"[plant.parameters]\n{rows}")
+
+
+# co-simulation crashes in doStep from 0.1 s; model exchange in the derivatives from 0.1005 s,
+# which the integration of the period from 0.1 s evaluates
+@pytest.mark.parametrize("interface,at,call", [("cs", 0.1, "doStep"),
+                                               ("me", 0.1005, "the model-exchange integration")])
+def test_fmi3_crash_is_isolated_and_the_data_is_kept(tmp_path, capsys, interface, at, call):
+    fmu = build_fmu("crash3")
+    ref = tmp_path / "ref"
+    cfg = _scenario(tmp_path / "ref.toml", _crash_plant(fmu, False, interface, crash_at_s=-1.0),
+                    CRASH_MAPPING, stop=0.3)
+    assert main(["run", str(cfg), "--out", str(ref), "-q"]) == 0
+    reference = load_run(ref).signals
+    cfg = _scenario(tmp_path / "crash.toml", _crash_plant(fmu, True, interface, crash_at_s=at,
+                                                          crash_mode=1), CRASH_MAPPING, stop=0.3)
+    out = tmp_path / "run"
+    capsys.readouterr()
+    assert main(["run", str(cfg), "--out", str(out), "-q"]) == 3
+    message = ("t = 0.1 s: the isolated FMU process died with SIGSEGV (segmentation fault) "
+               f"during {call}")
+    assert message in capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["error"] == message
+    run = load_run(out)
+    assert len(run.time) == 101 and run.time[-1] == pytest.approx(0.1)
+    assert np.ptp(run.signals["plant.y"]) > 0
+    for name, values in reference.items():  # exactly the in-process samples up to the crash
+        np.testing.assert_array_equal(run.signals[name], values[:101], err_msg=name)
