@@ -22,8 +22,10 @@ import pytest
 from support_fmu import build_fmu, rezip
 
 from cosim.cli import main
+from cosim.errors import ConfigError
 from cosim.fmu_plant import FmuPlant
 from cosim.recording import load_run
+from cosim.system.plant import FmuSystem
 
 H = 1e-3
 DEG = math.pi / 180.0
@@ -214,3 +216,39 @@ def test_fmi3_crash_is_isolated_and_the_data_is_kept(tmp_path, capsys, interface
     assert np.ptp(run.signals["plant.y"]) > 0
     for name, values in reference.items():  # exactly the in-process samples up to the crash
         np.testing.assert_array_equal(run.signals[name], values[:101], err_msg=name)
+
+
+# -- clocks and scheduled execution (FMI 3.0): not supported, refused by name ---------------
+
+
+def test_fmi3_clocks_are_refused_naming_the_feature(tmp_path):
+    fmu = build_fmu("clock3")
+    with pytest.raises(ConfigError) as exc:
+        FmuPlant({"fmu": str(fmu)})
+    assert exc.value.path == "plant.fmu"
+    assert str(exc.value).endswith(": FMI 3.0 clocks are not supported: it declares the clock "
+                                   "'tick' (clocked: 'count'); export the FMU without clocks")
+    with pytest.raises(ConfigError) as exc:  # in a system too, under its key
+        FmuSystem.from_section({"fmus": [{"name": "c", "fmu": str(fmu)}]})
+    assert exc.value.path == "plant.fmus[0].fmu" and "clocks are not supported" in str(exc.value)
+    with zipfile.ZipFile(fmu) as z:
+        xml = z.read("modelDescription.xml").decode()
+    xml = xml.replace('<CoSimulation modelIdentifier="Clock3" '
+                      'canHandleVariableCommunicationStepSize="true"/>',
+                      '<ScheduledExecution modelIdentifier="Clock3"/>')
+    xml = xml.replace('<ModelExchange modelIdentifier="Clock3"/>', "")
+    se = rezip(fmu, tmp_path / "scheduled.fmu", replace={"modelDescription.xml": xml.encode()})
+    with pytest.raises(ConfigError) as exc:
+        FmuPlant({"fmu": str(se)})
+    assert exc.value.path == "plant.fmu"
+    assert "scheduled.fmu: FMI 3.0 scheduled execution is not supported (the FMU has no " \
+        "co-simulation or model-exchange interface)" in str(exc.value)
+
+
+def test_fmi3_clocks_are_refused_by_cosim_validate(tmp_path, capsys):
+    cfg = _scenario(tmp_path / "clock.toml", f'fmu = "{build_fmu("clock3")}"',
+                    'u = "u"\ngyro = "y"\nrel_rate = "y"\n')
+    assert main(["validate", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "plant.fmu:" in err and "FMI 3.0 clocks are not supported" in err
+    assert "Traceback" not in err

@@ -3,7 +3,8 @@
 :meth:`FmuArchive.open` reads the archive without extracting anything and refuses, with a
 one-line :class:`FmuFileError`: a file that is not a zip archive; an archive without
 ``modelDescription.xml``; malformed XML (with line and column); FMI 1.0 (and unknown versions);
-entries with absolute paths or ``..`` components. :meth:`FmuArchive.binary_problem` says when no
+entries with absolute paths or ``..`` components; FMI 3.0 clocks and scheduled execution (not
+supported: the FMU is refused naming the feature). :meth:`FmuArchive.binary_problem` says when no
 binary exists for this platform (naming the platforms the FMU has). :meth:`FmuArchive.extract`
 unpacks into a fresh temporary directory that :meth:`FmuArchive.cleanup` removes again; nothing
 is ever written outside it.
@@ -105,8 +106,20 @@ class FmuArchive:
             msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             raise FmuFileError(f"{label}: cannot read modelDescription.xml: {msg}") from None
         if md.coSimulation is None and md.modelExchange is None:
+            if getattr(md, "scheduledExecution", None) is not None:
+                raise FmuFileError(f"{label}: FMI 3.0 scheduled execution is not supported "
+                                   "(the FMU has no co-simulation or model-exchange interface); "
+                                   "export it for co-simulation or model exchange")
             raise FmuFileError(f"{label} has neither a co-simulation nor a model-exchange "
                                "interface")
+        clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+        if clocks:
+            clocked = [v.name for v in md.modelVariables if getattr(v, "clocks", None)]
+            raise FmuFileError(
+                f"{label}: FMI 3.0 clocks are not supported: it declares the clock"
+                f"{'s' if len(clocks) > 1 else ''} {', '.join(map(repr, clocks))}"
+                + (f" (clocked: {', '.join(map(repr, clocked))})" if clocked else "")
+                + "; export the FMU without clocks")
         return cls(p, md, names)
 
     # -- interfaces and binaries ---------------------------------------------------------------
