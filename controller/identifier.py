@@ -46,7 +46,6 @@ from .layout import (
     F_IU,
     F_IW,
     F_IY,
-    F_SC,
     FLAG_EMULATOR,
     FLAG_IDENT,
     P_DT,
@@ -153,16 +152,15 @@ def lms_update(w, dw, uh, yh, r, err, eta, alpha, wmax, q_off=0.0, n_off=0, leak
 
 
 @njit(**BLOCK_JIT)
-def identifier_step(buf, off, p, fb, rel, u, u_unb, k, flags):
+def identifier_step(buf, off, p, sc, fb, rel, u, u_unb, k, flags):
     """The identifier block; returns ``(y, error, training, flags)`` (rad/s).
 
     One-step prediction of eq. 3.27 (plus the offset term), error, forgetting sum of
     ``|error|``, LMS (eq. 3.31, :func:`lms_update`) above the activation speed, readiness
     (latched), then the histories for the next prediction: input ``u`` minus the unbalance
     compensation (which cancels the unbalance torque and is not part of the linear dynamics),
-    output ``fb / ident_y_scale``.
+    output ``fb / ident_y_scale``. ``sc`` is the scalar field.
     """
-    sc = field(buf, off, F_SC)
     r = int(p[P_I_R])
     yscale = p[P_I_YSCALE]
     iw = field(buf, off, F_IW)
@@ -201,16 +199,15 @@ def identifier_step(buf, off, p, fb, rel, u, u_unb, k, flags):
 
 
 @njit(**BLOCK_JIT)
-def emulator_step(buf, off, p, cmd, e, e1, u_pid, kpa, kia, kda, flags):
+def emulator_step(buf, off, p, sc, cmd, e, e1, u_pid, kpa, kia, kda, flags):
     """The virtual linear emulator; returns ``(y, e~, flags)``, ``e~ = u - u~`` of eq. 3.32.
 
     The identified model of eq. 3.27 (without the offset term) driven by a copy of the PID
     (eq. 3.35) with the same applied gains and command, clamped to the actuator range. It
     starts from the real loop's state (histories, this step's PID output and errors: "the same
     initial conditions") and is re-synchronised at the next step when its output is
-    non-finite or beyond ``emulator_y_limit`` (flagged).
+    non-finite or beyond ``emulator_y_limit`` (flagged). ``sc`` is the scalar field.
     """
-    sc = field(buf, off, F_SC)
     r = int(p[P_I_R])
     eu = field(buf, off, F_EU)
     ey = field(buf, off, F_EY)

@@ -135,10 +135,10 @@ def axis_step(buf, off, p, meas, gscale, sig):
     emu_err = 0.0
     if p[P_I_ON] > 0.5:
         ident_y, ident_err, ident_training, flags = identifier_step(
-            buf, off, p, fb, rel, u, u_unb, k, flags)
+            buf, off, p, sc, fb, rel, u, u_unb, k, flags)
         if p[P_E_ON] > 0.5 and sc[S_IREADY] > 0.5:
-            emu_y, emu_err, flags = emulator_step(buf, off, p, cmd, e, e1, u_pid, kpa, kia, kda,
-                                                  flags)
+            emu_y, emu_err, flags = emulator_step(buf, off, p, sc, cmd, e, e1, u_pid, kpa, kia,
+                                                  kda, flags)
         else:
             sc[S_ERUN] = 0.0
 
