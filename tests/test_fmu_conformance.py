@@ -252,3 +252,112 @@ def test_fmi3_clocks_are_refused_by_cosim_validate(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "plant.fmu:" in err and "FMI 3.0 clocks are not supported" in err
     assert "Traceback" not in err
+
+
+# -- a binary that fails to load (FMI 3.0) --------------------------------------------------
+
+
+def test_fmi3_binary_that_fails_to_load():
+    plant = FmuPlant({"fmu": str(build_fmu("unloadable3"))})
+    try:
+        with pytest.raises(ConfigError) as exc:
+            plant.configure(["u"], ["y"])
+    finally:
+        plant.close()
+    msg = str(exc.value)
+    assert exc.value.path == "plant.fmu" and "\n" not in msg
+    assert "cannot load its binary Unloadable3.so" in msg
+    assert "undefined symbol: turret_cosim_missing_function3" in msg
+
+
+# -- SSP with FMI 3.0 components ----------------------------------------------------------
+
+SSD3 = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription version="1.0" name="drivetrain3"
+  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
+  <ssd:System name="root">
+    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+      <ssv:ParameterSet version="1.0" name="system"><ssv:Parameters>
+        <ssv:Parameter name="body.x0"><ssv:Real value="45" unit="deg"/></ssv:Parameter>
+      </ssv:Parameters></ssv:ParameterSet>
+    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+    <ssd:Elements>
+      <ssd:Component name="drive" source="resources/gain3.fmu" implementation="CoSimulation">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real unit="rad/s"/></ssd:Connector>
+          <ssd:Connector name="y" kind="output"><ssc:Real unit="rad/s"/></ssd:Connector>
+        </ssd:Connectors>
+        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="drive"><ssv:Parameters>
+            <ssv:Parameter name="k"><ssv:Real value="2"/></ssv:Parameter>
+          </ssv:Parameters></ssv:ParameterSet>
+        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:Component name="body" source="resources/int3.fmu" implementation="%(impl)s">
+        <ssd:Connectors>
+          <ssd:Connector name="u" kind="input"><ssc:Real unit="rad/s"/></ssd:Connector>
+          <ssd:Connector name="x" kind="output"><ssc:Real unit="rad"/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="drive" startConnector="y" endElement="body"
+          endConnector="u"><ssc:LinearTransformation factor="3" offset="0.5"/></ssd:Connection>
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:Units>
+    <ssc:Unit name="deg"><ssc:BaseUnit rad="1" factor="0.017453292519943295"/></ssc:Unit>
+  </ssd:Units>
+</ssd:SystemStructureDescription>
+"""
+
+
+def _system_run(plant, u):
+    plant.configure(["drive.u"], ["drive.y", "body.x"])
+    plant.activate(0.0)
+    y, rows = np.zeros(2), []
+    try:
+        for k, uk in enumerate(u):
+            plant.write(np.array([uk]))
+            plant.advance(k * H, H)
+            plant.read(y)
+            rows.append(y.copy())
+    finally:
+        plant.deactivate()
+        plant.close()
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("impl,interface", [("CoSimulation", "cs"), ("ModelExchange", "me")])
+def test_ssp_with_fmi3_components(tmp_path, impl, interface):
+    """Two FMI 3.0 components: parameter bindings on a component and on the system (in deg
+    for the integrator's x0 in rad, converted with the SSD's and the FMU's units), a
+    LinearTransformation on the connection, the integrator as co-simulation or model exchange;
+    the same as the config's system of the same FMUs, and the analytic result."""
+    gain, integ = build_fmu("sysgain3"), build_fmu("sysint3")
+    ssp = tmp_path / "system3.ssp"
+    with zipfile.ZipFile(ssp, "w") as z:
+        z.writestr("SystemStructure.ssd", SSD3 % {"impl": impl})
+        z.write(gain, "resources/gain3.fmu")
+        z.write(integ, "resources/int3.fmu")
+    plant = FmuSystem.from_section({"ssp": str(ssp)})
+    s = plant.summary()
+    assert [(i["name"], i["fmi_version"], i["interface"]) for i in s["instances"]] == \
+        [("drive", 3, "cs"), ("body", 3, interface)]
+    assert s["connections"] == [{"from": "drive.y", "to": "body.u", "a": 3.0, "b": 0.5}]
+    assert plant.start_value("body.x0") == pytest.approx(math.pi / 4, rel=1e-15)
+    u = np.sin(np.arange(100) * 0.07)
+    a = _system_run(plant, u)
+    cfg = FmuSystem.from_section({
+        "fmus": [{"name": "drive", "fmu": str(gain), "parameters": {"k": 2.0}},
+                 {"name": "body", "fmu": str(integ), "interface": interface,
+                  "parameters": {"x0": math.pi / 4}}],
+        "connections": [{"from": "drive.y", "to": "body.u", "gain": 3.0, "offset": 0.5}]})
+    b = _system_run(cfg, u)
+    np.testing.assert_array_equal(a, b)
+    tol = 1e-12 if interface == "cs" else 1e-8  # model exchange: CVode to its tolerance
+    np.testing.assert_array_equal(a[:, 0], 2.0 * u)
+    x = math.pi / 4 + H * np.cumsum(3.0 * 2.0 * u + 0.5)  # x' = 3 (2 u) + 0.5
+    np.testing.assert_allclose(a[:, 1], x, rtol=0, atol=tol)
