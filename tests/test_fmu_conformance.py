@@ -361,3 +361,45 @@ def test_ssp_with_fmi3_components(tmp_path, impl, interface):
     np.testing.assert_array_equal(a[:, 0], 2.0 * u)
     x = math.pi / 4 + H * np.cumsum(3.0 * 2.0 * u + 0.5)  # x' = 3 (2 u) + 0.5
     np.testing.assert_allclose(a[:, 1], x, rtol=0, atol=tol)
+
+
+# -- tunable parameters set in event mode (model exchange, FMI 3.0) -------------------------
+
+
+@pytest.mark.parametrize("solver", ["cvode", "rk4"])
+def test_fmi3_tunable_parameter_set_in_event_mode(solver):
+    """tunable3 counts a k that is set outside event mode or not taken over by an event
+    iteration; x' = k_used."""
+    plant = FmuPlant({"fmu": str(build_fmu("tunable3")), "solver": solver})
+    plant.configure([], ["x", "violations"])
+    plant.activate(0.0)
+    try:
+        _me_steps(plant, 10)
+        plant.set_value("k", 3.0)
+        assert plant.me_events[-1] == (pytest.approx(0.01), "set")
+        y = _me_steps(plant, 10, k0=10)
+        assert y[-1, 1] == 0  # no violation
+        assert y[-1, 0] == pytest.approx(0.01 * 1.0 + 0.01 * 3.0, rel=1e-9)
+        assert plant.get_value("k") == 3.0
+        # the FMU does catch a k set without event mode (the check above can fail)
+        plant._fmu.set_element(plant.table.resolve("k"), 5.0)
+        y = _me_steps(plant, 2, k0=20)
+        assert y[-1, 1] > 0
+        assert any("is not in use" in line for line in plant._fmu.log.lines)
+    finally:
+        plant.close()
+
+
+def test_fmi3_tunable_parameter_of_a_model_exchange_instance_in_a_system():
+    plant = FmuSystem.from_section({"fmus": [
+        {"name": "g", "fmu": str(build_fmu("sysgain3"))},
+        {"name": "body", "fmu": str(build_fmu("tunable3")), "solver": "rk4"}]})
+    plant.configure(["g.u"], ["body.x", "body.violations"])
+    plant.activate(0.0)
+    try:
+        _me_steps(plant, 10)
+        plant.set_value("body.k", -2.0)
+        y = _me_steps(plant, 10, k0=10)
+        assert y[-1, 1] == 0 and y[-1, 0] == pytest.approx(0.01 - 0.02, rel=1e-9)
+    finally:
+        plant.close()
