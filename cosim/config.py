@@ -10,6 +10,10 @@ Sections: ``[simulation]``, ``[plant]`` (with ``[plant.parameters]`` and
 ``[controller]`` with ``[controller.<axis>]`` and nested block tables (``[controller.elevation.
 tuner] eta = 0.025`` -> ``AxisParams.tuner_eta``), ``[command.<axis>]``, ``[[events]]``,
 ``[recording]`` and ``[metrics]``.
+
+Why this module is long: it is the schema, one short parser per section in the order
+docs/config.md documents them; the controller parameters (:mod:`cosim.axis_params`), the
+checks (:mod:`cosim.validation`) and the TOML I/O (:mod:`cosim.tomlio`) live apart already.
 """
 
 from __future__ import annotations

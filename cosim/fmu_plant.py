@@ -24,8 +24,11 @@ Float32/64) is offered and read as float64; String and Binary outputs are listed
 The ``[plant]`` keys (docs/config.md) are read and checked by :mod:`cosim.fmu_section`;
 structural parameters are set in configuration mode, the others after instantiation.
 
-The entry point ``cosim.fmu_plant:FmuPlant`` is the class itself: its constructor has the
+The ``fmu`` plant kind's factory (:mod:`cosim.fmu_kind`) builds it; its constructor has the
 factory signature ``FmuPlant(section, *, path, rate_hz, seed, out_dir)``.
+
+Why this module is long: it is the whole Plant and FastPlant protocol of one FMU, each method
+a few lines over :mod:`cosim.fmi`; the section's keys (:mod:`cosim.fmu_section`) live apart.
 """
 
 from __future__ import annotations

@@ -20,6 +20,9 @@ Sweep file (TOML)::
     [grid]                              # one or two (or more) swept keys
     "controller.elevation.tuner.eta" = [0.001, 0.01, 0.025, 0.05]
     "controller.elevation.tuner.alpha" = [0.0, 0.4, 0.9]
+
+Why this module is long: a sweep is one pipeline (file, grid, executors, incremental table,
+summary, figure) and each step is short; the runs themselves are ordinary ``cosim run`` runs.
 """
 
 from __future__ import annotations

@@ -32,6 +32,12 @@ from pathlib import Path
 from string import Template
 from xml.sax.saxutils import escape
 
+__all__ = [
+    "BuildError", "Variable", "variables", "source_hash", "model_description", "build_fmu",
+    "cache_dir", "fmu_filename", "ensure_built", "export", "MODEL_IDENTIFIER", "SRC_DIR",
+    "RESOURCES_DIR", "VERSIONS",
+]
+
 MODEL_IDENTIFIER = "TurretPlant"
 SRC_DIR = Path(__file__).parent / "src"
 RESOURCES_DIR = Path(__file__).parent / "resources"

@@ -22,7 +22,8 @@ Why one module of over 400 lines: it is one class, and all its methods keep the 
 things right, the safe state on every exit path and the buffers the per-period path reuses.
 Its factories (:mod:`hil.plant`), the timing report and files (:mod:`hil.timing`) and the
 safety rules with their messages (:mod:`hil.safety`) live apart already; splitting the class
-itself would spread the safe-state handling over several files.
+itself would spread the safe-state handling over several files. (Why this module is long:
+see above.)
 """
 
 from __future__ import annotations

@@ -18,6 +18,10 @@ Numerator and denominator of 3.27 both have r + 1 coefficients, so multiplying b
 
 Margins, sensitivity peak and bandwidth are evaluated at the controller period; frequencies are
 in rad/s (python-control's convention for discrete systems) unless a name says ``_hz``.
+
+Why this module is long: every analysis here works on the same two objects, the ARX model
+and the PID of eq. 3.1 as python-control systems; split apart, each part would import the
+other's conversions.
 """
 
 from __future__ import annotations

@@ -11,8 +11,8 @@ Statuses (FMI 2.0 section 2.1.3, FMI 3.0 section 2.2.3): ``Warning`` is returned
 to count; ``Discard``, ``Error`` and ``Fatal`` raise :class:`FmuCallError` with the FMU's last
 log lines, and after ``Error`` only freeing, after ``Fatal`` nothing more is called.
 
-(Over 400 lines because the instance and its per-period plans share the function table and
-the status handling; apart they would each need the other's internals.)
+Why this module is long: the instance and its per-period plans share the function table and
+the status handling; apart they would each need the other's internals.
 """
 
 from __future__ import annotations
