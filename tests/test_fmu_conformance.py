@@ -498,3 +498,36 @@ def test_fmi2_scenario_event_sets_an_enumeration_by_item_name(tmp_path):
     assert code == 0
     before, later = _y_around_the_event(out)
     assert np.all(before == 100.0) and np.all(later == 200.0)
+
+
+# -- co-simulation through the compiled per-period path (FMI 3.0) ---------------------------
+
+
+def test_fmi3_co_simulation_compiled_path_equals_the_protocol_path(tmp_path):
+    """status3 (FMI 3.0 co-simulation, scalar Float64 I/O) through the master's compiled
+    period and through the plant protocol: the same samples bit for bit, the same Warning
+    count, and an Error status stops both at the same step with the FMU's message."""
+    from cosim import config, scenario
+
+    fmu = build_fmu("status3")
+    for params, code in (("warn_at_s = 0.05", 0), ("warn_at_s = 0.05\nfail_at_s = 0.1", 3)):
+        cfg = _scenario(tmp_path / f"s{code}.toml", f'fmu = "{fmu}"\n[plant.parameters]\n{params}',
+                        CRASH_MAPPING, stop=0.2)
+        got = {}
+        for fast in (True, False):
+            out = scenario.run(config.load(cfg, [], None), tmp_path / f"r{code}{fast}",
+                               progress=False, fast_path=fast)
+            assert out.exit_code == code and out.summary["timing"]["fast_path"] == fast
+            got[fast] = (out.summary.get("error"), out.summary["plant"]["fmu_warnings"],
+                         load_run(out.run_dir).signals)
+        (e1, w1, s1), (e2, w2, s2) = got[True], got[False]
+        assert e1 == e2 and w1 == w2 and sorted(s1) == sorted(s2)
+        for name in s1:
+            np.testing.assert_array_equal(s1[name], s2[name], err_msg=name)
+        assert np.ptp(s1["plant.y"]) > 0
+        if code:
+            assert e1.startswith("t = 0.1 s: FMU doStep returned Error")
+            assert "solver diverged at t = 0.1 s (code 42)" in e1
+            assert len(s1["time"]) == 101 and w1 == 50
+        else:
+            assert e1 is None and w1 == 150 and len(s1["time"]) == 200
