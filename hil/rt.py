@@ -274,5 +274,18 @@ class TimingLog:
     def __len__(self) -> int:
         return len(self._chunks) * self.CHUNK + self._n
 
+    def tail(self, start: int, limit: int) -> np.ndarray:
+        """Rows ``start`` .. the newest, at most the last ``limit`` of them (a copy; cheap: at
+        most one chunk boundary is crossed for ``limit`` <= ``CHUNK``)."""
+        total = len(self)
+        start = max(start, total - limit, 0)
+        base = total - self._n
+        parts = []
+        if start < base:  # the end of the previous chunk
+            parts.append(self._chunks[-1][self.CHUNK - (base - start):])
+            start = base
+        parts.append(self._cur[start - base:self._n])
+        return np.concatenate(parts, axis=0) if len(parts) > 1 else parts[0].copy()
+
     def array(self) -> np.ndarray:
         return np.concatenate([*self._chunks, self._cur[: self._n]], axis=0)

@@ -422,3 +422,16 @@ def test_real_board_cannot_set_parameters(tmp_path):
         plant.set_value("speed_kmh", 10.0)
     plant.close()
     assert math.isfinite(plant.period)
+
+
+def test_timing_log_tail_crosses_a_chunk_boundary_and_keeps_the_limit():
+    from hil.rt import TimingLog
+
+    log = TimingLog()
+    n = TimingLog.CHUNK + 5
+    for i in range(n):
+        log.append(float(i), 0.0, float(i), 0.0, 0.0, float(i % 2))
+    rows = log.tail(TimingLog.CHUNK - 3, 10)
+    assert list(rows[:, 2]) == [float(i) for i in range(TimingLog.CHUNK - 3, n)]
+    assert list(log.tail(0, 4)[:, 2]) == [float(i) for i in range(n - 4, n)]  # the last 4
+    assert log.tail(n, 10).shape == (0, len(TimingLog.COLUMNS))

@@ -226,21 +226,11 @@ class LiveMonitor:
         log = self._log
         try:
             total = len(log)
-            start = max(self._log_n, total - m)
-            cur, nc = log._cur, log._n  # noqa: SLF001 - read-only look at the newest rows
-            base = total - nc
-            got = 0
-            if start < base:  # rows in the previous chunk
-                prev = log._chunks[-1]  # noqa: SLF001
-                part = prev[prev.shape[0] - (base - start):]
-                got = part.shape[0]
-                b[1:1 + got] = part[:, 2]
-                b[1 + m:1 + m + got] = part[:, 5]
-                start = base
-            rows = cur[start - base:nc]
-            b[1 + got:1 + got + rows.shape[0]] = rows[:, 2]
-            b[1 + m + got:1 + m + got + rows.shape[0]] = rows[:, 5]
-            b[0] = got + rows.shape[0]
+            rows = log.tail(self._log_n, m)  # the bench's TimingLog (duck-typed: no hil import)
+            n = rows.shape[0]
+            b[1:1 + n] = rows[:, 2]  # period_us
+            b[1 + m:1 + m + n] = rows[:, 5]  # overrun
+            b[0] = n
             self._log_n = total
         except (AttributeError, IndexError, TypeError, ValueError):
             b[0] = 0  # another timing log: the page shows the run's figures at its end
