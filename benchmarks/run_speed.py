@@ -67,8 +67,7 @@ def _master(prep, ctrl, with_recorder: bool, run_dir: Path | None):
 
 def _recording_cost_us(cfg, run_dir: Path, reps: int = 200000) -> float:
     """Per-period cost of recording: sample copy (record=True minus False) and flushes."""
-    from cosim import fastpath as F
-    from cosim import scenario
+    from cosim import fastpath, scenario
 
     prep = scenario.prepare(cfg)
     try:
@@ -84,7 +83,7 @@ def _recording_cost_us(cfg, run_dir: Path, reps: int = 200000) -> float:
         for flag in (False, True, False, True):
             t0 = time.perf_counter()
             for i in range(reps):
-                F.store_sample(frame, ts, ix, m.fs, u, buf, sig, 0, i % chunk, 0.0, flag)
+                fastpath.store_sample(frame, ts, ix, m.fs, u, buf, sig, 0, i % chunk, 0.0, flag)
             cost[flag] = min(cost.get(flag, 1e9), time.perf_counter() - t0)
         copy_us = max(0.0, cost[True] - cost[False]) / reps * 1e6
         nflush = 50

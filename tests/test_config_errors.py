@@ -6,7 +6,7 @@ import textwrap
 
 import pytest
 
-from cosim import config as C
+from cosim import config
 from cosim.cli import main
 from cosim.errors import ConfigError
 from cosim.tomlio import dumps_toml
@@ -98,7 +98,7 @@ def test_config_error_table(case, tmp_path):
     _, text, path, words = case
     cfg = _write(tmp_path, text)
     with pytest.raises(ConfigError) as exc:
-        C.load(cfg)
+        config.load(cfg)
     assert exc.value.path == path
     for w in words:
         assert w in str(exc.value)
@@ -137,18 +137,18 @@ def test_missing_config_file(tmp_path, capsys):
 def test_set_overrides_are_validated(tmp_path):
     cfg = _write(tmp_path, BASE)
     with pytest.raises(ConfigError) as exc:
-        C.load(cfg, ["simulation.rate_hz=-5"])
+        config.load(cfg, ["simulation.rate_hz=-5"])
     assert exc.value.path == "simulation.rate_hz"
-    r = C.load(cfg, ["controller.elevation.tuner.eta=0.01", "simulation.seed=7"])
+    r = config.load(cfg, ["controller.elevation.tuner.eta=0.01", "simulation.seed=7"])
     assert r.axis("elevation").overrides["tuner_eta"] == 0.01
     assert r.simulation.seed == 7
     with pytest.raises(ConfigError) as exc:
-        C.load(cfg, ["simulation.stop_time_s"])
+        config.load(cfg, ["simulation.stop_time_s"])
     assert exc.value.path == "--set"
 
 
 def test_resolved_defaults(tmp_path):
-    r = C.load(_write(tmp_path, BASE + "[controller.traverse]\nmode = 'nonstab'\n"))
+    r = config.load(_write(tmp_path, BASE + "[controller.traverse]\nmode = 'nonstab'\n"))
     assert r.simulation.rate_hz == 1000.0
     assert r.axis_names == ["elevation", "traverse"]
     m = r.resolved()["plant"]["mapping"]
@@ -161,7 +161,7 @@ def test_resolved_defaults(tmp_path):
 
 
 def test_freeze_gains_option_adds_events(tmp_path):
-    r = C.load(_write(tmp_path, BASE.replace("stop_time_s = 0.05", "stop_time_s = 5.0")
+    r = config.load(_write(tmp_path, BASE.replace("stop_time_s = 0.05", "stop_time_s = 5.0")
                       + "[controller]\nfreeze_gains_at_s = 2.0\n"))
     ev = r.events
     assert len(ev) == 1 and ev[0].time_s == 2.0

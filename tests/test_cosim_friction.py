@@ -11,8 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from cosim import config as C
-from cosim import scenario
+from cosim import config, scenario
 
 EXAMPLE = Path(__file__).parent.parent / "examples" / "elevation_apg_friction.toml"
 FAST = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
@@ -23,7 +22,7 @@ FAST = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
 def test_friction_compensator_beats_the_tuner_alone(tmp_path):
     acc = {}
     for name, extra in (("with", []), ("without", ["controller.elevation.friction.enabled=false"])):
-        cfg = C.load(EXAMPLE, FAST + extra)
+        cfg = config.load(EXAMPLE, FAST + extra)
         out = scenario.run(cfg, tmp_path / name, progress=False)
         assert out.exit_code == 0
         el = out.summary["axes"]["elevation"]

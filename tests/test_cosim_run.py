@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim import config as C
-from cosim import scenario
+from cosim import config, scenario
 from cosim.cli import main
 from cosim.recording import load_run
 from cosim.run_dir import default_run_dir
@@ -42,7 +41,7 @@ def test_example_short_run(example, tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "whole [mrad]" in printed and "run directory" in printed
     run = load_run(out)
-    cfg = C.load(example)
+    cfg = config.load(example)
     assert run.summary["status"] == "completed"
     assert run.time[-1] == pytest.approx(1.5 - run.sample_dt)
     for axis in cfg.axis_names:
@@ -89,7 +88,7 @@ def test_resolved_config_holds_every_controller_parameter_and_plant_defaults(tmp
 
 
 def test_controller_defaults_follow_plant_parameters(tmp_path):
-    cfg = C.load(_cfg(tmp_path, """
+    cfg = config.load(_cfg(tmp_path, """
         [simulation]
         stop_time_s = 0.1
         [plant.parameters]
@@ -127,7 +126,7 @@ mat = false
 
 
 def _run(tmp_path, name, text, **kw):
-    cfg = C.load(_cfg(tmp_path, text, f"{name}.toml"))
+    cfg = config.load(_cfg(tmp_path, text, f"{name}.toml"))
     return scenario.run(cfg, tmp_path / name, progress=False, **kw)
 
 
@@ -309,7 +308,7 @@ def test_out_dir_refuses_to_overwrite(tmp_path, capsys):
 
 
 def test_default_run_dir_name(tmp_path):
-    cfg = C.load(EXAMPLES[0])
+    cfg = config.load(EXAMPLES[0])
     d = default_run_dir(cfg, base=tmp_path)
     assert d.parent == tmp_path / "runs"
     assert d.name.startswith(EXAMPLES[0].stem + "-")
@@ -348,7 +347,7 @@ def test_third_party_fmu_path_relative_to_config(tmp_path):
 
 
 def test_recording_signal_selection_and_list_override(tmp_path):
-    cfg = C.load(_cfg(tmp_path, SHORT.format(stop=0.3, seed=1) + """
+    cfg = config.load(_cfg(tmp_path, SHORT.format(stop=0.3, seed=1) + """
 [[events]]
 time_s = 0.1
 plant = "speed_kmh"
@@ -373,7 +372,7 @@ plant = "speed_kmh"
 value = 20.0
 """
     a = _run(tmp_path, "first", text)
-    cfg = C.load(a.run_dir / "config.resolved.toml")
+    cfg = config.load(a.run_dir / "config.resolved.toml")
     b = scenario.run(cfg, tmp_path / "again", progress=False)
     assert len(b.summary["events"]) == len(a.summary["events"]) == 3
     assert (a.run_dir / "timeseries.f64").read_bytes() == \

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from cosim.errors import ConfigError
-from cosim.live import handoff as H
+from cosim.live import handoff
 from cosim.live.args import add_live_arguments, check_bind, monitor_from_args, parse_hostport
 from cosim.live.changes import RequestError, check_change, parse_message, token_matches
 from cosim.live.history import History, PeriodStats
@@ -108,10 +108,10 @@ def test_good_writes_become_changes():
 
 
 def test_handoff_ring_mailbox_and_acks():
-    lay = H.Layout(naxes=1, nframe=3, nsig=2, nbench=0, capacity=8)
-    loop = H.Handoff.create(lay)
+    lay = handoff.Layout(naxes=1, nframe=3, nsig=2, nbench=0, capacity=8)
+    loop = handoff.Handoff.create(lay)
     try:
-        server = H.Handoff.attach(loop.name, lay)
+        server = handoff.Handoff.attach(loop.name, lay)
         ts = np.arange(40.0).reshape(20, 2)
         lay_arr = np.array([lay.ts0, lay.nsum, lay.frame0, lay.sig0, lay.nsig], np.int64)
         for n in range(11):  # laps the ring of 8
@@ -130,7 +130,7 @@ def test_handoff_ring_mailbox_and_acks():
         loop.ack(seq, 12, 1.2)
         acks, _ = server.read_acks(0)
         assert acks == [(seq, 12, 1.2)]
-        for _ in range(H.MAIL_SLOTS):
+        for _ in range(handoff.MAIL_SLOTS):
             server.post_change({"kind": "x"})
         assert server.post_change({"kind": "x"}) is None  # full: refused, never blocks
         loop.write_status({"status": "completed"})

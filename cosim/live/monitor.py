@@ -19,8 +19,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from cosim.live import handoff as H
-from cosim.live import kernel
+from cosim.live import handoff, kernel
 from cosim.live.replay import write_live_events
 from cosim.master import Event
 
@@ -87,7 +86,7 @@ class LiveMonitor:
         self.every = 1
         self.token = secrets.token_urlsafe(24)
         self.bench = scenario.plant.kind != "fmu"
-        self.handoff: H.Handoff | None = None
+        self.handoff: handoff.Handoff | None = None
         self.run_dir: Path | None = None
         self.applied: list[Event] = []
         self.loop_cpu_s = 0.0
@@ -134,9 +133,9 @@ class LiveMonitor:
         self.every = max(1, int(round(master.rate_hz / self.frame_hz)))
         nsig = max(len(s) for s in master.signal_names)
         nbench = min(self.every, MAX_BENCH) if self.bench else 0
-        layout = H.Layout(naxes=naxes, nframe=len(master.column_names), nsig=nsig,
+        layout = handoff.Layout(naxes=naxes, nframe=len(master.column_names), nsig=nsig,
                           nbench=nbench)
-        self.handoff = h = H.Handoff.create(layout)
+        self.handoff = h = handoff.Handoff.create(layout)
         self._release = weakref.finalize(self, h.close)  # also if close() is never called
         rec = getattr(master, "recorder", None)
         self.run_dir = Path(rec.run_dir) if rec is not None else None
@@ -167,19 +166,19 @@ class LiveMonitor:
                        "params": _params_of(master.controller)},
                       "attached")
         if self.wait_start:
-            self._hdr[H.H_STATE] = H.STATE_WAITING
+            self._hdr[handoff.H_STATE] = handoff.STATE_WAITING
             print("live page: waiting for its start button (outputs safe; Ctrl-C aborts)",
                   file=self.stream, flush=True)
             stop = getattr(master, "_stop", [False])
-            while int(self._hdr[H.H_START]) == 0:
-                if int(self._hdr[H.H_STOP]) or stop[0]:  # never started: the plant stays off
+            while int(self._hdr[handoff.H_START]) == 0:
+                if int(self._hdr[handoff.H_STOP]) or stop[0]:  # never started: the plant stays off
                     if not stop[0]:
                         master.request_stop("stopped from the live page before the start")
                     raise KeyboardInterrupt
                 if self._proc.poll() is not None:
                     raise RuntimeError("the live page server ended before the start")
                 time.sleep(0.02)
-        self._hdr[H.H_STATE] = H.STATE_RUNNING
+        self._hdr[handoff.H_STATE] = handoff.STATE_RUNNING
         self.loop_cpu_s = -time.thread_time()  # the loop thread's CPU time, for benchmarks
 
     def exchange(self, k: int, t: float, frame: np.ndarray, signals: np.ndarray):
@@ -213,8 +212,8 @@ class LiveMonitor:
             out.append(ev)
             self.applied.append(ev)
             h.ack(seq, k, t)
-        self._mail_r = int(self._hdr[H.H_MAIL_R])
-        if self._hdr[H.H_STOP] and not self._stop_sent:
+        self._mail_r = int(self._hdr[handoff.H_MAIL_R])
+        if self._hdr[handoff.H_STOP] and not self._stop_sent:
             self._stop_sent = True
             out.append("stop")
         return out
@@ -247,9 +246,9 @@ class LiveMonitor:
                   "error": str(result.error) if result.error is not None else None,
                   "interrupted_by": result.interrupt, "live_events": len(live)}
         h.write_status(status)
-        self._hdr[H.H_STATE] = H.STATE_FINISHED
+        self._hdr[handoff.H_STATE] = handoff.STATE_FINISHED
         t_end = time.monotonic() + 1.0
-        while int(self._hdr[H.H_SEEN]) < self._n and time.monotonic() < t_end:
+        while int(self._hdr[handoff.H_SEEN]) < self._n and time.monotonic() < t_end:
             if self._proc.poll() is not None:
                 break
             time.sleep(0.01)

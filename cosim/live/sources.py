@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.live import handoff as H
+from cosim.live import handoff
 from cosim.live.display import DisplayModel, tap
 from cosim.live.history import History, PeriodStats, RateMeter
 from cosim.live.replay import read_live_events, write_live_events
@@ -24,8 +24,8 @@ from cosim.recording import CONFIG_FILE, DATA_FILE, HEADER_FILE, SUMMARY_FILE, r
 
 __all__ = ["Source", "LiveSource", "RunDirSource"]
 
-STATES = {H.STATE_PREPARING: "preparing", H.STATE_WAITING: "waiting for start",
-          H.STATE_RUNNING: "running", H.STATE_FINISHED: "finished"}
+STATES = {handoff.STATE_PREPARING: "preparing", handoff.STATE_WAITING: "waiting for start",
+          handoff.STATE_RUNNING: "running", handoff.STATE_FINISHED: "finished"}
 
 
 class Source:
@@ -146,7 +146,7 @@ class LiveSource(Source):
     def __init__(self, title: str = "", bench: bool = False, wait_start: bool = False):
         super().__init__(title, bench)
         self.wait_start = wait_start
-        self.handoff: H.Handoff | None = None
+        self.handoff: handoff.Handoff | None = None
         self.posted: dict[int, dict] = {}
         self._cursor = 0
         self._acks = 0
@@ -159,11 +159,11 @@ class LiveSource(Source):
     @property
     def finished(self) -> bool:
         h = self.handoff
-        return h is not None and int(h.header[H.H_STATE]) == H.STATE_FINISHED
+        return h is not None and int(h.header[handoff.H_STATE]) == handoff.STATE_FINISHED
 
     def attach(self, info: dict) -> None:
-        lay = H.Layout(**info["layout"])
-        self.handoff = H.Handoff.attach(info["attach"], lay)
+        lay = handoff.Layout(**info["layout"])
+        self.handoff = handoff.Handoff.attach(info["attach"], lay)
         self.lay = lay
         self.dt = 1.0 / float(info["rate_hz"])
         self.run_dir = Path(info["run_dir"]) if info.get("run_dir") else None
@@ -199,7 +199,7 @@ class LiveSource(Source):
         lost = n - self._cursor - rows.shape[0]
         self.dropped += max(0, lost)
         self._cursor = n
-        h.header[H.H_SEEN] = n
+        h.header[handoff.H_SEEN] = n
         if rows.shape[0]:
             block = rows[:, self._pos]
             na, lay = self.naxes, self.lay
@@ -227,7 +227,8 @@ class LiveSource(Source):
                   "id": seq}
             self.events.append(ev)
             new.append(ev)
-        if new and self.run_dir is not None and int(h.header[H.H_STATE]) != H.STATE_FINISHED:
+        finished = int(h.header[handoff.H_STATE]) == handoff.STATE_FINISHED
+        if new and self.run_dir is not None and not finished:
             write_live_events(self.run_dir, self.events)
         return new
 
@@ -235,24 +236,24 @@ class LiveSource(Source):
         h = self.handoff
         if h is None:
             return {"loop": "preparing", "wait_start": self.wait_start}
-        code = int(h.header[H.H_STATE])
+        code = int(h.header[handoff.H_STATE])
         t = self.t if self.t is not None else 0.0
         opts = self.options_now(t)
         out = {"loop": STATES.get(code, "?"), "t": t, "rtf": self.rate.value(),
                "frames": self._cursor, "dropped": self.dropped, "options": opts,
                "axes": self.readiness(self.last_values(), opts), "events": self.events,
                "wait_start": self.wait_start, "pending": len(self.posted),
-               "stop_requested": bool(h.header[H.H_STOP])}
+               "stop_requested": bool(h.header[handoff.H_STOP])}
         if self.stats is not None:
             out["bench"] = self.stats.as_dict()
-        if code == H.STATE_FINISHED:
+        if code == handoff.STATE_FINISHED:
             out["status"] = h.read_status()
         return out
 
     def submit(self, change: dict) -> int | None:
         if self.handoff is None:
             raise RuntimeError("the run has not started yet")
-        if int(self.handoff.header[H.H_STATE]) == H.STATE_FINISHED:
+        if int(self.handoff.header[handoff.H_STATE]) == handoff.STATE_FINISHED:
             raise RuntimeError("the run has ended")
         seq = self.handoff.post_change(change)
         if seq is not None:
@@ -262,7 +263,7 @@ class LiveSource(Source):
     def control(self, what: str) -> None:
         if self.handoff is None:
             raise RuntimeError("the run has not started yet")
-        self.handoff.header[H.H_START if what == "start" else H.H_STOP] = 1
+        self.handoff.header[handoff.H_START if what == "start" else handoff.H_STOP] = 1
 
     def close(self) -> None:
         if self.handoff is not None:
