@@ -39,7 +39,8 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 __all__ = ["gather", "actuate", "store_sample", "post_fmi2", "post_fmi3", "new_context",
-           "warm_up", "outputs_finite", "CALL_NAMES", "CTX_WARN", "CTX_SIZE", "NONFINITE"]
+           "warm_up", "outputs_finite", "call_getset2", "call_getset3", "call_step2",
+           "call_step3", "CALL_NAMES", "CTX_WARN", "CTX_SIZE", "NONFINITE"]
 
 (CTX_GET, CTX_SET, CTX_STEP, CTX_COMP, CTX_VR_OUT, CTX_N_OUT, CTX_VR_IN, CTX_N_IN,
  CTX_FRAME, CTX_WARN, CTX_FLAGS, CTX_FLAGBYTES, CTX_LASTTIME) = range(13)
@@ -52,7 +53,7 @@ NONFINITE = 40
 
 
 @intrinsic
-def _call_getset2(typingctx, fp, comp, vr, n, vals):
+def call_getset2(typingctx, fp, comp, vr, n, vals):
     """fmi2Status f(fmi2Component, const vr*, size_t, double*) through an address."""
     sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
 
@@ -68,7 +69,7 @@ def _call_getset2(typingctx, fp, comp, vr, n, vals):
 
 
 @intrinsic
-def _call_getset3(typingctx, fp, comp, vr, n, vals):
+def call_getset3(typingctx, fp, comp, vr, n, vals):
     """fmi3Status f(fmi3Instance, const vr*, size_t, double*, size_t) through an address."""
     sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
 
@@ -84,7 +85,7 @@ def _call_getset3(typingctx, fp, comp, vr, n, vals):
 
 
 @intrinsic
-def _call_step2(typingctx, fp, comp, t, h):
+def call_step2(typingctx, fp, comp, t, h):
     """fmi2Status fmi2DoStep(fmi2Component, double t, double h, fmi2Boolean noSetPrior=1)."""
     sig = types.int32(types.int64, types.int64, types.float64, types.float64)
 
@@ -101,7 +102,7 @@ def _call_step2(typingctx, fp, comp, t, h):
 
 
 @intrinsic
-def _call_step3(typingctx, fp, comp, t, h, flags):
+def call_step3(typingctx, fp, comp, t, h, flags):
     """fmi3DoStep(instance, t, h, noSetPrior=true, &event, &terminate, &early, &lastTime).
 
     ``flags`` is the address of 3 bytes (event, terminate, early) followed, 8-aligned, by the
@@ -211,18 +212,18 @@ def post_fmi2(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
     """Write u, record period k, doStep, read the outputs and gather period k+1 (FMI 2)."""
     store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record)
     fr = ctx[CTX_FRAME]
-    st = _call_getset2(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
+    st = call_getset2(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
                        fr + 8 * ix[3])
     if st > 1:
         return 8 + st
     if st == 1:
         ctx[CTX_WARN] += 1
-    st = _call_step2(ctx[CTX_STEP], ctx[CTX_COMP], t, h)
+    st = call_step2(ctx[CTX_STEP], ctx[CTX_COMP], t, h)
     if st > 1:
         return 16 + st
     if st == 1:
         ctx[CTX_WARN] += 1
-    st = _call_getset2(ctx[CTX_GET], ctx[CTX_COMP], ctx[CTX_VR_OUT], ctx[CTX_N_OUT],
+    st = call_getset2(ctx[CTX_GET], ctx[CTX_COMP], ctx[CTX_VR_OUT], ctx[CTX_N_OUT],
                        fr + 8 * ix[5])
     if st > 1:
         return 24 + st
@@ -240,21 +241,21 @@ def post_fmi3(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
     """As :func:`post_fmi2` for FMI 3.0 (``fmi3SetFloat64`` / ``fmi3DoStep`` / ...)."""
     store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record)
     fr = ctx[CTX_FRAME]
-    st = _call_getset3(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
+    st = call_getset3(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
                        fr + 8 * ix[3])
     if st > 1:
         return 8 + st
     if st == 1:
         ctx[CTX_WARN] += 1
     ctx[CTX_FLAGBYTES] = 0
-    st = _call_step3(ctx[CTX_STEP], ctx[CTX_COMP], t, h, ctx[CTX_FLAGS])
+    st = call_step3(ctx[CTX_STEP], ctx[CTX_COMP], t, h, ctx[CTX_FLAGS])
     if st > 1:
         return 16 + st
     if st == 1:
         ctx[CTX_WARN] += 1
     if (ctx[CTX_FLAGBYTES] >> 8) & 0xFF:
         return 32
-    st = _call_getset3(ctx[CTX_GET], ctx[CTX_COMP], ctx[CTX_VR_OUT], ctx[CTX_N_OUT],
+    st = call_getset3(ctx[CTX_GET], ctx[CTX_COMP], ctx[CTX_VR_OUT], ctx[CTX_N_OUT],
                        fr + 8 * ix[5])
     if st > 1:
         return 24 + st

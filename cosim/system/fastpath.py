@@ -22,11 +22,10 @@ FMI 3.0 termination request.
 from __future__ import annotations
 
 import numpy as np
-from llvmlite import ir
-from numba import njit, types
-from numba.extending import intrinsic
+from numba import njit
 
 from cosim import fastpath
+from cosim.fastpath import call_getset2, call_getset3, call_step2, call_step3
 
 __all__ = ["NCOL", "apply_links", "new_context", "post_system",
            "read_outputs", "step_all", "values_of", "warm_up", "ROW_FIELDS"]
@@ -41,76 +40,6 @@ ROW_FIELDS = ("version", "comp", "set", "step", "get", "vr_in", "n_in", "in_off"
 (R_VER, R_COMP, R_SET, R_STEP, R_GET, R_VRIN, R_NIN, R_INOFF, R_VROUT, R_NOUT, R_OUTOFF, R_LO,
  R_HI, R_INDEX, R_WARN) = range(len(ROW_FIELDS))
 NCOL = len(ROW_FIELDS)
-
-
-@intrinsic
-def _getset2(typingctx, fp, comp, vr, n, vals):
-    """fmi2Status f(fmi2Component, const vr*, size_t, double*) through an address."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        f_, c_, v_, n_, x_ = args
-        i8p = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.IntType(32), [i8p, i8p, ir.IntType(64), i8p])
-        f = builder.inttoptr(f_, fnty.as_pointer())
-        return builder.call(f, [builder.inttoptr(c_, i8p), builder.inttoptr(v_, i8p), n_,
-                                builder.inttoptr(x_, i8p)])
-
-    return sig, codegen
-
-
-@intrinsic
-def _getset3(typingctx, fp, comp, vr, n, vals):
-    """fmi3Status f(fmi3Instance, const vr*, size_t, double*, size_t) through an address."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        f_, c_, v_, n_, x_ = args
-        i8p = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.IntType(32), [i8p, i8p, ir.IntType(64), i8p, ir.IntType(64)])
-        f = builder.inttoptr(f_, fnty.as_pointer())
-        return builder.call(f, [builder.inttoptr(c_, i8p), builder.inttoptr(v_, i8p), n_,
-                                builder.inttoptr(x_, i8p), n_])
-
-    return sig, codegen
-
-
-@intrinsic
-def _step2(typingctx, fp, comp, t, h):
-    """fmi2DoStep(component, t, h, noSetFMUStatePriorToCurrentPoint = true)."""
-    sig = types.int32(types.int64, types.int64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        f_, c_, t_, h_ = args
-        i8p = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.IntType(32), [i8p, ir.DoubleType(), ir.DoubleType(),
-                                                ir.IntType(32)])
-        f = builder.inttoptr(f_, fnty.as_pointer())
-        return builder.call(f, [builder.inttoptr(c_, i8p), t_, h_,
-                                ir.Constant(ir.IntType(32), 1)])
-
-    return sig, codegen
-
-
-@intrinsic
-def _step3(typingctx, fp, comp, t, h, flags):
-    """fmi3DoStep(instance, t, h, true, &event, &terminate, &early, &lastTime); ``flags`` is
-    the address of the three bools, the double 8 bytes further."""
-    sig = types.int32(types.int64, types.int64, types.float64, types.float64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        f_, c_, t_, h_, fl_ = args
-        i8 = ir.IntType(8)
-        i8p = i8.as_pointer()
-        fnty = ir.FunctionType(ir.IntType(32), [i8p, ir.DoubleType(), ir.DoubleType(), i8, i8p,
-                                                i8p, i8p, i8p])
-        f = builder.inttoptr(f_, fnty.as_pointer())
-        base = builder.inttoptr(fl_, i8p)
-        at = [builder.gep(base, [ir.Constant(ir.IntType(64), k)]) for k in (1, 2, 8)]
-        return builder.call(f, [builder.inttoptr(c_, i8p), t_, h_, ir.Constant(i8, 1), base,
-                                *at])
-
-    return sig, codegen
 
 
 def new_context(n_inst: int, n_links: int, n_vals: int, n_sysin: int, n_out: int
@@ -179,18 +108,18 @@ def step_all(ctx, t, h):
         if n > 0:
             x = va + 8 * ctx[base + R_INOFF]
             if v3:
-                st = _getset3(ctx[base + R_SET], comp, ctx[base + R_VRIN], n, x)
+                st = call_getset3(ctx[base + R_SET], comp, ctx[base + R_VRIN], n, x)
             else:
-                st = _getset2(ctx[base + R_SET], comp, ctx[base + R_VRIN], n, x)
+                st = call_getset2(ctx[base + R_SET], comp, ctx[base + R_VRIN], n, x)
             if st > 1:
                 return code + 8 + st
             if st == 1:
                 ctx[base + R_WARN] += 1
         if v3:
             ctx[H_FLAGBYTES] = 0
-            st = _step3(ctx[base + R_STEP], comp, t, h, ctx[H_FLAGS])
+            st = call_step3(ctx[base + R_STEP], comp, t, h, ctx[H_FLAGS])
         else:
-            st = _step2(ctx[base + R_STEP], comp, t, h)
+            st = call_step2(ctx[base + R_STEP], comp, t, h)
         if st > 1:
             return code + 16 + st
         if st == 1:
@@ -201,9 +130,9 @@ def step_all(ctx, t, h):
         if n > 0:
             x = va + 8 * ctx[base + R_OUTOFF]
             if v3:
-                st = _getset3(ctx[base + R_GET], comp, ctx[base + R_VROUT], n, x)
+                st = call_getset3(ctx[base + R_GET], comp, ctx[base + R_VROUT], n, x)
             else:
-                st = _getset2(ctx[base + R_GET], comp, ctx[base + R_VROUT], n, x)
+                st = call_getset2(ctx[base + R_GET], comp, ctx[base + R_VROUT], n, x)
             if st > 1:
                 return code + 24 + st
             if st == 1:
