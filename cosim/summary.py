@@ -40,6 +40,13 @@ def accuracy_mrad(rate_error: np.ndarray, dt: float) -> float:
     return float(stabilization_accuracy_mrad(e, dt))
 
 
+def _value_text(v: Any) -> str:
+    """An event value as the segment label shows it (numbers compactly, others as written)."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return str(v)
+    return f"{v:g}"
+
+
 def _window(err: np.ndarray, dt: float, t0: float, start: float, stop: float) -> dict:
     i0 = max(0, int(round((start - t0) / dt)))
     i1 = min(err.shape[0], int(round((stop - t0) / dt)))
@@ -116,7 +123,7 @@ def axis_summary(axis: str, *, err: np.ndarray, dt: float, t0: float, stop: floa
         bounds = [t0, *cuts, end]
         segs = []
         for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-            lab = ", ".join(f"{e['target']}={e['value']:g}" for e in events
+            lab = ", ".join(f"{e['target']}={_value_text(e['value'])}" for e in events
                             if e.get("kind") == "plant" and abs(e["time_s"] - a) < dt / 2)
             s = _window(err, dt, t0, a, b)
             s["label"] = lab or "start"

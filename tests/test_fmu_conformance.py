@@ -490,9 +490,6 @@ def test_fmi2_scenario_events_set_every_type(tmp_path, target, value, after):
     assert np.all(before == 100.0) and np.all(later == after)
 
 
-@pytest.mark.xfail(strict=True, reason="cosim/summary.py formats every plant event's value "
-                   "with ':g', so an Enumeration item given by name ends the run with an "
-                   "internal error after it completed")
 def test_fmi2_scenario_event_sets_an_enumeration_by_item_name(tmp_path):
     code, out = _events2_run(tmp_path, "gear", '"High"')
     assert code == 0
