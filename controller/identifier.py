@@ -29,6 +29,9 @@ readings 6 to 9):
   re-synchronises when its output leaves ``emulator_y_limit``.
 - Health guard: an update producing non-finite weights or weights beyond ``wmax`` is refused
   (identifier frozen, flagged).
+- ``ident_algorithm``: besides eq. 3.31 (``"lms"``, the default), a normalized LMS and an RLS
+  with forgetting (:mod:`controller.estimators`, reading 16): on the traverse the LMS does not
+  converge within 350 s.
 """
 
 from __future__ import annotations
@@ -38,11 +41,14 @@ import math
 import numpy as np
 from numba import njit
 
+from .estimators import nlms_update, rls_update
 from .layout import (
     BLOCK_JIT,
     F_EU,
     F_EY,
     F_IDW,
+    F_IP,
+    F_IQ,
     F_IU,
     F_IW,
     F_IY,
@@ -50,13 +56,17 @@ from .layout import (
     FLAG_IDENT,
     P_DT,
     P_E_YLIM,
+    P_I_ALG,
     P_I_ALPHA,
     P_I_ETA,
     P_I_FTERM,
     P_I_LAM,
     P_I_LEAK,
     P_I_MINTRAIN,
+    P_I_NMU,
     P_I_R,
+    P_I_RLAM,
+    P_I_RTRMAX,
     P_I_THR,
     P_I_TRAIN,
     P_I_VACT,
@@ -182,8 +192,18 @@ def identifier_step(buf, off, p, sc, fb, rel, u, u_unb, k, flags):
     if (p[P_I_TRAIN] > 0.5 and sc[S_IFROZEN] < 0.5 and abs(rel) > p[P_I_VACT]
             and k > r):
         training = 1.0
-        ok = lms_update(iw, field(buf, off, F_IDW), iu, iy, r, err_n, p[P_I_ETA],
-                        p[P_I_ALPHA], p[P_WMAX], q_off, n_off, p[P_I_LEAK])
+        alg = p[P_I_ALG]
+        if alg < 0.5:  # "lms": eq. 3.31
+            ok = lms_update(iw, field(buf, off, F_IDW), iu, iy, r, err_n, p[P_I_ETA],
+                            p[P_I_ALPHA], p[P_WMAX], q_off, n_off, p[P_I_LEAK])
+        elif alg < 1.5:  # "nlms" (reading 16)
+            ok = nlms_update(iw, field(buf, off, F_IQ), iu, iy, r, err_n, p[P_I_NMU], 1e-6,
+                             p[P_WMAX], q_off, n_off, p[P_I_LEAK])
+        else:  # "rls" (reading 16)
+            iq = field(buf, off, F_IQ)
+            nq = 2 * r + 2
+            ok = rls_update(iw, field(buf, off, F_IP), iq[:nq], iq[nq:], iu, iy, r, err_n,
+                            p[P_I_RLAM], p[P_I_RTRMAX], p[P_WMAX], q_off, n_off)
         if ok:
             sc[S_ITRAINED] += 1.0
         else:

@@ -98,6 +98,19 @@ class AxisParams:
         0.1, "-", "ridge weight on the taps beyond first order (a_1..a_r, b_2..b_r) in the "
         "LMS (0 = plain eq. 3.31)"
     )
+    ident_algorithm: str = _f(
+        "lms", "-", "training rule of the ARX weights: 'lms' (eq. 3.31 with momentum, the "
+        "thesis), 'nlms' (normalized LMS, step ident_nlms_mu) or 'rls' (recursive least "
+        "squares with forgetting ident_rls_lambda)"
+    )
+    ident_nlms_mu: float = _f(0.05, "-", "normalized LMS step (0 < mu < 2), 'nlms' only")
+    ident_rls_lambda: float = _f(
+        0.9995, "-", "forgetting factor of the RLS covariance (memory dt/(1 - lambda)), 'rls'"
+    )
+    ident_rls_p0: float = _f(100.0, "-", "initial RLS covariance P = p0 * I, 'rls' only")
+    ident_rls_trace_max: float = _f(
+        1e4, "-", "bound on trace(P): forgetting paused at it (no covariance wind-up), 'rls'"
+    )
     ident_lambda: float = _f(0.99, "-", "forgetting term of the |identification error| sum")
     ident_ready_threshold: float = _f(
         1.0, "rad/s", "identifier ready when the forgetting sum of |error| falls below this"
@@ -130,6 +143,31 @@ class AxisParams:
     friction_input_clip: float = _f(
         1.0 * DEG, "rad/s", "relative rate at which the network inputs saturate (the edge of "
         "the training region: the network is not evaluated outside what it learns)"
+    )
+
+    friction_guard: bool = _f(
+        False, "-", "do-no-harm guard: scale the compensation in 0..1 by its effect on the "
+        "identified loop (a second emulator), gated on the identifier (False = thesis)"
+    )
+    friction_guard_tau_s: float = _f(
+        2.0, "s", "time constant of the guard's running error energies (with and without)"
+    )
+    friction_guard_down_s: float = _f(0.5, "s", "guard: time to back off from 1 to 0")
+    friction_guard_up_s: float = _f(20.0, "s", "guard: time to come back from 0 to 1")
+    friction_guard_margin: float = _f(
+        0.0, "-", "guard: backs off when the energy with exceeds (1 + margin) x without"
+    )
+
+    # --- disturbance observer (not in the thesis) -------------------------------------------
+    dob_enabled: bool = _f(False, "-", "subtract a disturbance observer's estimate (off)")
+    dob_bandwidth_hz: float = _f(5.0, "Hz", "bandwidth of the first-order Q filter")
+    dob_nominal_accel: float = _f(
+        2.94, "rad/s^2", "nominal model K/(J s + c): K/J = torque_max/J per unit command, "
+        "used until the identifier is ready"
+    )
+    dob_nominal_damping: float = _f(0.06, "1/s", "nominal model: c/J")
+    dob_use_identified: bool = _f(
+        True, "-", "switch to the identified model once the identifier is ready"
     )
 
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
@@ -182,6 +220,22 @@ class AxisParams:
         if not self.supervisor_model_pole_tol >= 0.0:
             raise ValueError("AxisParams.supervisor_model_pole_tol: expected >= 0, got "
                              f"{self.supervisor_model_pole_tol!r}")
+        from .estimators import ALGORITHMS
+
+        if self.ident_algorithm not in ALGORITHMS:
+            raise ValueError(f"AxisParams.ident_algorithm: expected one of {ALGORITHMS}, got "
+                             f"{self.ident_algorithm!r}")
+        if not 0.0 < self.ident_rls_lambda <= 1.0:
+            raise ValueError("AxisParams.ident_rls_lambda: expected in (0, 1], got "
+                             f"{self.ident_rls_lambda!r}")
+        if not 0.0 < self.ident_nlms_mu < 2.0:
+            raise ValueError(f"AxisParams.ident_nlms_mu: expected in (0, 2), got "
+                             f"{self.ident_nlms_mu!r}")
+        for name in ("ident_rls_p0", "ident_rls_trace_max", "friction_guard_tau_s",
+                     "friction_guard_down_s", "friction_guard_up_s", "dob_bandwidth_hz",
+                     "dob_nominal_accel"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
         if self.sign_dydu not in (1.0, -1.0):
             raise ValueError(f"AxisParams.sign_dydu: expected +1 or -1, got {self.sign_dydu!r}")
 
@@ -197,6 +251,7 @@ class AxisParams:
             torque_max_nm=40000.0,
             tuner_kp_max=10.0,
             friction_gain=0.6,
+            dob_nominal_accel=1.6,
             unbalance_enabled=False,
             unbalance_mass_kg=0.0,
             unbalance_cog_m=0.0,
