@@ -1,0 +1,344 @@
+"""Model-based design of the incremental PID (eq. 3.1) on a discrete plant model.
+
+:func:`design_pid` chooses ``Kp, Ki, Kd`` of the controller's own PID (:func:`pid_tf`, the
+loop the analysis and the gain supervisor use) for a discrete plant model -- the identified
+ARX model of eq. 3.27 (:func:`cosim.analysis.linear.arx_tf`) or any SISO LTI -- so that the
+hull's motion is rejected as well as possible while the loop keeps its margins on the model
+*and* on its uncertainty.
+
+Objective: the mean of ``log|S|`` over the hull-motion band (0.5-5 Hz by default, log-spaced),
+on the nominal model. The hull's motion reaches the gun as a torque at the plant input (friction
+and unbalance through the relative rate) and as the gyro's inertial reference; its effect on
+the rate is ``G S d`` or ``S d``, and ``log|G S| = log|G| + log|S|`` with ``G`` fixed, so both
+readings have the same optimum. Maximising ``Ki`` alone would only shape the lowest
+frequencies; the band also covers 5 Hz, where ``Kp`` matters as much.
+
+Constraints (all must hold on every corner of the uncertainty set, nominal included):
+closed loop stable (roots of the characteristic polynomial), upward gain margin >= ``gm_min_db``,
+phase margin (smallest over all gain crossovers) >= ``pm_min_deg``, ``Ms <= ms_max``.
+
+Uncertainty (:class:`Uncertainty`): the model's gain times ``1 - gain`` .. ``1 + gain`` and up
+to ``delay`` extra samples of transport delay; the corners (3 gains x 0..delay extra samples)
+are checked. Default: +-30 % gain (the identified elevation DC gain was 37 against the documented
+50 rad/s per unit command, docs/analysis.md) and one sample.
+
+Search: a deterministic coarse grid in log space over ``(Kp, Ki)`` (and ``Kd`` for ``"PID"``)
+with the margins from the grid's frequency response, then a Nelder-Mead refinement
+(scipy.optimize) of the best candidate with the constraints as penalties; the result is checked
+with python-control (``control.stability_margins`` through
+:func:`cosim.analysis.linear.margins`) on every corner. ``"PID"`` is kept only when it beats
+``"PI"`` by ``kd_min_gain_db`` in the objective (Kd amplifies gyro noise).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import asdict, dataclass, field
+
+import control
+import numpy as np
+from scipy.optimize import minimize
+
+from cosim.analysis.linear import closed_loop_poles, grid_margins, margins, pid_polynomials
+
+__all__ = ["Uncertainty", "LoopFigures", "Design", "design_pid", "loop_figures"]
+
+#: back-off of the search's constraints, so that python-control's check on a denser grid passes
+_SEARCH_TOL = {"gm_db": 0.1, "pm_deg": 0.5, "ms": 0.02}
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Model uncertainty the constraints must hold for.
+
+    Parameters
+    ----------
+    gain : float
+        Relative gain error: the model's gain in ``[1 - gain, 1 + gain]`` (0.3 = +-30 %).
+    delay : int
+        Extra samples of transport delay the plant may have beyond the model (0..delay).
+    """
+
+    gain: float = 0.3
+    delay: int = 1
+
+    def corners(self) -> list[tuple[float, int]]:
+        """``(gain factor, extra delay)`` of every checked corner, nominal first."""
+        gains = [1.0] + ([1.0 - self.gain, 1.0 + self.gain] if self.gain > 0 else [])
+        return [(g, d) for d in range(self.delay + 1) for g in gains]
+
+
+@dataclass
+class LoopFigures:
+    """Margins of one loop (python-control): stable, upward GM (dB), smallest PM (deg), Ms."""
+
+    stable: bool
+    spectral_radius: float
+    gm_db: float
+    pm_deg: float
+    ms: float
+    gain: float = 1.0
+    extra_delay: int = 0
+
+    def meets(self, gm_min_db: float, pm_min_deg: float, ms_max: float) -> bool:
+        return bool(self.stable and self.gm_db >= gm_min_db and self.pm_deg >= pm_min_deg
+                    and self.ms <= ms_max)
+
+
+@dataclass
+class Design:
+    """The result of :func:`design_pid`.
+
+    ``kp, ki, kd`` are the gains as the PID applies them (times ``gain_scale *
+    pid_gain_unit``); ``met`` says whether every corner meets the constraints (when False the
+    gains are the design closest to feasibility, ``reason`` says why); ``nominal`` and
+    ``worst`` are python-control's figures on the model and the worst corner (smallest
+    margin to the constraints); ``objective_db`` the mean of ``20 log10|S|`` over the band.
+    """
+
+    kind: str
+    kp: float
+    ki: float
+    kd: float
+    met: bool
+    objective_db: float
+    nominal: LoopFigures
+    worst: LoopFigures
+    corners: list[LoopFigures] = field(repr=False)
+    spec: dict = field(default_factory=dict)
+    reason: str = ""
+    evaluations: int = 0
+
+    @property
+    def gains(self) -> tuple[float, float, float]:
+        return self.kp, self.ki, self.kd
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        d.pop("corners")
+        return d
+
+
+def _tf_nd(G) -> tuple[np.ndarray, np.ndarray, float]:
+    G = control.tf(G) if not isinstance(G, control.TransferFunction) else G
+    if G.ninputs != 1 or G.noutputs != 1 or not G.dt or G.dt is True:
+        raise ValueError("design_pid: needs a SISO discrete-time model with a sample time")
+    num = np.atleast_1d(np.asarray(G.num[0][0], dtype=float))
+    den = np.atleast_1d(np.asarray(G.den[0][0], dtype=float))
+    return num, den, float(G.dt)
+
+
+class _Problem:
+    """Frequency responses of every corner, computed once; candidate gains evaluated on them.
+
+    The search keeps ``Ki > 0`` (its lower bound), so the PID is the incremental form
+    ``C = Kp + Ki / (1 - z^-1) + Kd (1 - z^-1)`` and the characteristic polynomial is linear in
+    the gains: ``P0 + Kp Pp + Ki Pi + Kd Pd``, precomputed per corner.
+    """
+
+    def __init__(self, model, dt, unc, band_hz, n_omega, spec):
+        num, den, mdt = _tf_nd(model)
+        if abs(mdt - dt) > 1e-12 * dt:
+            raise ValueError(f"design_pid: model sample time {mdt} differs from dt {dt}")
+        self.dt, self.spec = dt, spec
+        w_nyq = math.pi / dt
+        w = np.logspace(math.log10(w_nyq * 1e-5), math.log10(w_nyq), n_omega)
+        self.w = np.append(w[:-1], w_nyq)  # Nyquist exactly (L real there)
+        wb = 2 * math.pi * np.logspace(math.log10(band_hz[0]), math.log10(band_hz[1]), 24)
+        G = control.tf(num, den, dt)
+        g_w = np.asarray(control.frequency_response(G, self.w).complex).ravel()
+        g_b = np.asarray(control.frequency_response(G, wb).complex).ravel()
+        zi, zbi = np.exp(-1j * self.w * dt), np.exp(-1j * wb * dt)
+        # C's basis on both grids: Kp, Ki, Kd terms
+        self.cw = np.stack([np.ones_like(zi), 1.0 / (1.0 - zi), 1.0 - zi])
+        self.cb = np.stack([np.ones_like(zbi), 1.0 / (1.0 - zbi), 1.0 - zbi]) * g_b
+        self.corners = []  # (G(w) of the corner, characteristic polynomial basis)
+        dc = np.array([1.0, -1.0, 0.0])
+        basis = (np.array([1.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0]),
+                 np.array([1.0, -2.0, 1.0]))
+        for g, d in unc.corners():
+            dd = np.append(den, np.zeros(d))
+            polys = [np.polymul(dc, dd)] + [np.polymul(bb, num * g) for bb in basis]
+            n = max(len(q) for q in polys)
+            P = np.stack([np.pad(q, (n - len(q), 0)) for q in polys])
+            self.corners.append((g * g_w * zi ** d, P))
+        self.n = 0
+
+    def objective(self, gains) -> float:
+        s = 1.0 / (1.0 + np.asarray(gains) @ self.cb)
+        return float(np.mean(20.0 * np.log10(np.abs(s) + 1e-300)))
+
+    def violation(self, gains) -> float:
+        """0 when every corner meets the (backed-off) constraints, else a positive measure."""
+        self.n += 1
+        sp = self.spec
+        gm_min = sp["gm_min_db"] + _SEARCH_TOL["gm_db"]
+        pm_min = sp["pm_min_deg"] + _SEARCH_TOL["pm_deg"]
+        ms_max = sp["ms_max"] - _SEARCH_TOL["ms"]
+        k = np.asarray(gains, dtype=float)
+        c_w = k @ self.cw
+        kk = np.concatenate(([1.0], k))
+        v = 0.0
+        for g_w, P in self.corners:
+            char = np.trim_zeros(kk @ P, "f")
+            rho = float(np.max(np.abs(np.roots(char)))) if len(char) > 1 else 0.0
+            if rho >= 1.0 - 1e-9:
+                v += 10.0 + 100.0 * (rho - 1.0 + 1e-9)
+                continue
+            lw = c_w * g_w
+            ms = float(np.max(np.abs(1.0 / (1.0 + lw))))
+            gm, _, pm, _ = grid_margins(lw, self.w)
+            gm_db = 20 * math.log10(gm) if math.isfinite(gm) else math.inf
+            pm_deg = math.degrees(pm) if math.isfinite(pm) else math.inf
+            v += max(0.0, gm_min - gm_db) / 6.0 + max(0.0, pm_min - pm_deg) / 45.0 \
+                + max(0.0, ms - ms_max) / 2.0
+        return v
+
+
+def loop_figures(G, gains, dt, *, gain: float = 1.0, extra_delay: int = 0) -> LoopFigures:
+    """python-control's figures of the PID loop on ``G`` (times ``gain``, ``extra_delay``)."""
+    num, den, _ = _tf_nd(G)
+    Gc = control.tf(num * gain, np.append(den, np.zeros(extra_delay)), dt)
+    nc, dc = pid_polynomials(*gains)
+    C = control.tf(nc, dc, dt)
+    cl = closed_loop_poles(C, Gc)
+    rho = float(np.max(np.abs(cl))) if len(cl) else 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = margins(C * Gc)
+    return LoopFigures(stable=rho < 1.0 - 1e-9, spectral_radius=rho, gm_db=m.gm_up_db,
+                       pm_deg=m.pm_min_deg, ms=m.ms, gain=gain, extra_delay=extra_delay)
+
+
+def _search(prob: _Problem, kind: str, bounds: dict, n_grid: int, start=None):
+    """Coarse grid (feasible best, else least violation), then penalised Nelder-Mead.
+
+    With ``start`` (gains of an earlier design) the grid is skipped unless the refinement from
+    there ends infeasible.
+    """
+    names = ("kp", "ki") if kind == "PI" else ("kp", "ki", "kd")
+    lo = np.array([math.log10(bounds[n][0]) for n in names])
+    hi = np.array([math.log10(bounds[n][1]) for n in names])
+
+    def gains(x):
+        x = np.clip(x, lo, hi)
+        g = [10.0 ** v for v in x]
+        return (g[0], g[1], g[2] if kind == "PID" else 0.0)
+
+    axes = [np.linspace(lo[i], hi[i], n_grid if i < 2 else max(3, n_grid // 2))
+            for i in range(len(names))]
+
+    def cost(x):
+        g = gains(x)
+        out = float(np.sum(np.maximum(x - hi, 0) + np.maximum(lo - x, 0))) * 100.0
+        return prob.objective(g) + 1e3 * prob.violation(g) + out
+
+    def refine(x0):
+        step = (hi[0] - lo[0]) / max(1, n_grid - 1)
+        simplex = np.vstack([x0] + [x0 + step * 0.5 * np.eye(len(names))[i]
+                                    for i in range(len(names))])
+        res = minimize(cost, x0, method="Nelder-Mead",
+                       options={"initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-3,
+                                "maxfev": 300})
+        return res.x if res.fun <= cost(x0) else x0
+
+    if start is not None:
+        x0 = np.clip(np.log10(np.maximum(np.asarray(start[:len(names)], float), 1e-300)),
+                     lo, hi)
+        g = gains(refine(x0))
+        if prob.violation(g) == 0.0:
+            return g
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, len(names))
+    best_f, best_v, x0 = math.inf, math.inf, pts[0]
+    for x in pts:
+        g = gains(x)
+        f = prob.objective(g)
+        if best_v == 0.0 and f >= best_f:
+            continue  # cannot improve on a feasible point: skip the costly check
+        v = prob.violation(g)
+        if (v == 0.0 and (best_v > 0.0 or f < best_f)) or (best_v > 0.0 and v < best_v):
+            best_f, best_v, x0 = f, v, x
+    return gains(refine(x0))
+
+
+def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 45.0,
+               ms_max: float = 2.0, uncertainty: Uncertainty | None = None,
+               kinds: tuple[str, ...] = ("PI", "PID"), band_hz: tuple[float, float] = (0.5, 5.0),
+               bounds: dict | None = None, n_grid: int = 13, n_omega: int = 400,
+               kd_min_gain_db: float = 0.5, start=None) -> Design:
+    """Design the incremental PID (eq. 3.1) for ``model`` with robust margins.
+
+    Parameters
+    ----------
+    model : control.TransferFunction or LTI
+        Discrete plant (rad/s per unit of the command the PID writes), sample time ``dt``;
+        e.g. ``arx_tf(a, b, dt, delay=1, gain=ident_y_scale)``.
+    dt : float
+        Controller period (s).
+    gm_min_db, pm_min_deg, ms_max : float
+        Upward gain margin, phase margin (smallest over crossovers) and sensitivity peak the
+        loop must meet on every corner of ``uncertainty``.
+    uncertainty : Uncertainty, optional
+        Gain and extra-delay uncertainty; default ``Uncertainty()`` (+-30 %, one sample).
+    kinds : tuple of str
+        Structures to try, ``"PI"`` (Kd = 0) and/or ``"PID"``.
+    band_hz : (float, float)
+        Band of the hull's motion over which the mean ``log|S|`` is minimised.
+    bounds : dict, optional
+        ``{"kp": (lo, hi), "ki": ..., "kd": ...}`` of the search (effective gains); default
+        ``kp`` 1e-2..1e3, ``ki`` 1e-4..1e2, ``kd`` 1e-2..1e2.
+    n_grid, n_omega : int
+        Points per axis of the coarse grid (Kd gets half) and of the frequency grid.
+    kd_min_gain_db : float
+        ``"PID"`` is chosen only when its objective is this much better than ``"PI"``'s.
+    start : (float, float, float), optional
+        Gains of an earlier design: refine from there, and search the grid only when that
+        ends infeasible (the redesign during a run).
+
+    Returns
+    -------
+    Design
+        Gains, python-control's figures on the nominal and worst corner, ``met``.
+    """
+    unc = uncertainty if uncertainty is not None else Uncertainty()
+    if not (gm_min_db >= 0 and pm_min_deg >= 0 and ms_max >= 1):
+        raise ValueError("design_pid: needs gm_min_db >= 0, pm_min_deg >= 0, ms_max >= 1")
+    if not kinds or any(k not in ("PI", "PID") for k in kinds):
+        raise ValueError(f"design_pid: kinds must be 'PI' and/or 'PID', got {kinds!r}")
+    b = {"kp": (1e-2, 1e3), "ki": (1e-4, 1e2), "kd": (1e-2, 1e2)}
+    b.update(bounds or {})
+    spec = {"gm_min_db": float(gm_min_db), "pm_min_deg": float(pm_min_deg),
+            "ms_max": float(ms_max), "gain_uncertainty": unc.gain, "extra_delay": unc.delay,
+            "band_hz": list(band_hz)}
+    prob = _Problem(model, dt, unc, band_hz, n_omega, spec)
+    cands = []
+    for kind in kinds:
+        g = _search(prob, kind, b, n_grid, start)
+        cands.append((kind, g, prob.violation(g), prob.objective(g)))
+    pi = [c for c in cands if c[0] == "PI"]
+    pid = [c for c in cands if c[0] == "PID"]
+    choice = cands[0]
+    if pi and pid:
+        (_, _, v_pi, f_pi), (_, _, v_pid, f_pid) = pi[0], pid[0]
+        use_pid = (v_pid == 0 and (v_pi > 0 or f_pid < f_pi - kd_min_gain_db)) or \
+            (v_pi > 0 and v_pid < v_pi)
+        choice = pid[0] if use_pid else pi[0]
+    kind, g, _, f = choice
+    figs = [loop_figures(model, g, dt, gain=cg, extra_delay=cd) for cg, cd in unc.corners()]
+
+    def slack(x: LoopFigures) -> float:
+        if not x.stable:
+            return -math.inf
+        return min(x.gm_db - gm_min_db, (x.pm_deg - pm_min_deg) / 7.5,
+                   (ms_max - x.ms) * 6.0)
+
+    worst = min(figs, key=slack)
+    met = all(x.meets(gm_min_db, pm_min_deg, ms_max) for x in figs)
+    reason = "" if met else (
+        f"no gains meet the constraints on every corner; closest: gain x{worst.gain:g}, "
+        f"+{worst.extra_delay} sample(s): stable={worst.stable}, GM {worst.gm_db:.2f} dB, "
+        f"PM {worst.pm_deg:.1f} deg, Ms {worst.ms:.2f}")
+    return Design(kind=kind, kp=float(g[0]), ki=float(g[1]), kd=float(g[2]), met=met,
+                  objective_db=f, nominal=figs[0], worst=worst, corners=figs, spec=spec,
+                  reason=reason, evaluations=prob.n)

@@ -1,0 +1,245 @@
+"""Redesign of the PID from the identified model during a run, as a master monitor.
+
+:class:`LoopDesigner` implements :class:`cosim.master.Monitor`: every ``period_s`` of simulated
+time it takes a copy of each designed axis' controller signals at a period boundary; when the
+identifier is ready (``ident_ready``) it builds the ARX model from the recorded ``arx_a*`` /
+``arx_b*`` signals (:func:`cosim.analysis.linear.arx_tf`, one sample of delay, output scale
+``ident_y_scale``) and runs :func:`cosim.loop_design.design_pid` in a worker thread. The loop
+never waits: the result is handed back at the first boundary after the worker has finished, as
+controller events (``origin = "design"``) for ``pid_kp``, ``pid_ki``, ``pid_kd`` and
+``tuner_enabled = False`` -- only when the design meets its constraints and differs from the
+gains in force by more than ``min_change``. With ``supervisor_enabled`` the controller's gain
+supervisor still scales the handed-over gains.
+
+:class:`MonitorGroup` forwards the protocol to several monitors (the live page and the
+designer), each at its own ``every``.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from cosim.analysis.linear import arx_tf, dc_gain
+from cosim.events import Event
+from cosim.loop_design import Design, Uncertainty, design_pid
+
+__all__ = ["DesignSettings", "LoopDesigner", "MonitorGroup"]
+
+
+@dataclass(frozen=True)
+class DesignSettings:
+    """One axis' design settings (the scenario's ``[controller.<axis>.design]`` table)."""
+
+    rate_hz: float = 0.5
+    gm_min_db: float = 6.0
+    pm_min_deg: float = 45.0
+    ms_max: float = 2.0
+    gain_uncertainty: float = 0.3
+    extra_delay: int = 1
+    kinds: tuple[str, ...] = ("PI", "PID")
+    min_change: float = 0.1
+    model_pole_tol: float = 1e-3
+    n_grid: int = 9
+    n_omega: int = 300
+
+
+class LoopDesigner:
+    """Monitor that redesigns the PID of some axes from their identified models.
+
+    Parameters
+    ----------
+    axes : dict[str, DesignSettings]
+        Axis name -> settings; axes of the run not named here are left alone.
+    check_s : float
+        Simulated time between two looks for a finished design (the monitor's ``every``).
+    latency_s : float, optional
+        None (default): a design is handed over at the first check after it finished, which
+        depends on the wall clock (a simulation far faster than real time sees a lag of many
+        simulated seconds). A number: exactly at the first check ``latency_s`` after the
+        design started, waiting there for the worker if it is still running -- reproducible
+        runs offline; it blocks, so not for real-time plants.
+    """
+
+    def __init__(self, axes: dict[str, DesignSettings], *, check_s: float = 0.05,
+                 latency_s: float | None = None):
+        if not axes:
+            raise ValueError("LoopDesigner: no axis to design")
+        for a, s in axes.items():
+            if not s.rate_hz > 0:
+                raise ValueError(f"LoopDesigner: {a}: rate_hz must be > 0, got {s.rate_hz!r}")
+        self.settings = dict(axes)
+        self.check_s = float(check_s)
+        self.latency_s = latency_s
+        self.every = 1
+        self.designs: list[tuple[float, str, Design]] = []  # (time started, axis, design)
+        self.skipped: list[tuple[float, str, str]] = []  # (time, axis, why)
+        self.handed: list[Event] = []
+        self._thread: threading.Thread | None = None
+        self._result: tuple | None = None
+        self._lock = threading.Lock()
+
+    # -- Monitor protocol -----------------------------------------------------------------
+
+    def start(self, master) -> None:
+        """Signal indices and parameters of the designed axes; the period in master steps."""
+        self.every = max(1, int(round(self.check_s * master.rate_hz)))
+        self.dt = master.h
+        self._axes = []
+        for a, s in self.settings.items():
+            if a not in master.axes:
+                raise ValueError(f"LoopDesigner: unknown axis {a!r}; axes are {master.axes}")
+            ai = master.axes.index(a)
+            names = master.signal_names[ai]
+            p = master.controller.params[a]
+            r = p.ident_order
+            ia = [names.index(f"arx_a{i}") for i in range(r + 1)]
+            ib = [names.index(f"arx_b{i}") for i in range(1, r + 1)]
+            self._axes.append({
+                "axis": a, "ai": ai, "s": s, "ia": ia, "ib": ib,
+                "ready": names.index("ident_ready"),
+                "gains": [names.index(g) for g in ("kp", "ki", "kd")],
+                "y_scale": p.ident_y_scale, "unit": p.pid_gain_unit,
+                "period": max(1, int(round(1.0 / (s.rate_hz * master.h)))), "next": 0,
+                "current": None, "last": None})
+        self._queue: list[dict] = []
+
+    def exchange(self, k: int, t: float, frame: np.ndarray, signals: np.ndarray) -> Sequence:
+        """Hand over a finished design; start the next due one (copies only, never waits)."""
+        out: list[Event] = []
+        if self.latency_s is not None and self._thread is not None:
+            if t < self._started + self.latency_s:
+                return out
+            self._thread.join()
+        with self._lock:
+            res, self._result = self._result, None
+        if res is not None:
+            out = self._handover(k, t, *res)
+        for ax in self._axes:
+            if k >= ax["next"]:
+                ax["next"] = k + ax["period"]
+                row = signals[ax["ai"]]
+                if row[ax["ready"]] > 0.5:  # the newest model replaces a waiting one
+                    self._queue = [q for q in self._queue if q["ax"] is not ax]
+                    self._queue.append({"ax": ax, "t": t, "a": row[ax["ia"]].copy(),
+                                        "b": row[ax["ib"]].copy()})
+        if self._queue and (self._thread is None or not self._thread.is_alive()):
+            job = self._queue.pop(0)
+            self._thread = threading.Thread(target=self._work, args=(job,), daemon=True,
+                                            name=f"loop-design-{job['ax']['axis']}")
+            self._started = t
+            self._thread.start()
+        return out
+
+    def finish(self, result) -> None:
+        """Let a running design end (it is not handed over: the run is over)."""
+        if self._thread is not None:
+            self._thread.join(timeout=30.0)
+
+    def close(self) -> None:
+        self.finish(None)
+
+    # -- work -----------------------------------------------------------------------------
+
+    def _work(self, job: dict) -> None:
+        ax, s = job["ax"], job["ax"]["s"]
+        try:
+            G = arx_tf(job["a"], job["b"], self.dt, delay=1, gain=ax["y_scale"])
+            why = _model_problem(G, s.model_pole_tol)
+            d = None
+            if why is None:
+                last = ax["last"]
+                d = design_pid(G, self.dt, gm_min_db=s.gm_min_db, pm_min_deg=s.pm_min_deg,
+                               ms_max=s.ms_max, kinds=s.kinds, n_grid=s.n_grid,
+                               n_omega=s.n_omega,
+                               uncertainty=Uncertainty(s.gain_uncertainty, s.extra_delay),
+                               start=last.gains if last is not None else None)
+        except Exception as exc:  # noqa: BLE001 - a failed design is skipped, the run goes on
+            d, why = None, f"design failed: {exc}"
+        with self._lock:
+            self._result = (job, d, why)
+
+    def _handover(self, k: int, t: float, job: dict, d: Design | None, why) -> list[Event]:
+        ax = job["ax"]
+        a = ax["axis"]
+        if d is not None:
+            self.designs.append((job["t"], a, d))
+            if d.met:
+                ax["last"] = d
+            if not d.met:
+                why = d.reason
+        if why is not None:
+            self.skipped.append((t, a, why))
+            return []
+        unit = ax["unit"]
+        new = (d.kp / unit, d.ki / unit, d.kd / unit)
+        cur = ax["current"]
+        tol = ax["s"].min_change
+        if cur is not None and all(abs(n - c) <= tol * max(abs(c), 1e-12)
+                                   for n, c in zip(new, cur, strict=True)):
+            self.skipped.append((t, a, "no meaningful change"))
+            return []
+        ax["current"] = new
+        evs = [Event(step=k, time_s=t, kind="controller", target=f"{a}.{o}", value=float(v),
+                     name="design", axis=a, option=o, origin="design")
+               for o, v in zip(("pid_kp", "pid_ki", "pid_kd"), new, strict=True)]
+        evs.append(Event(step=k, time_s=t, kind="controller", target=f"{a}.tuner_enabled",
+                         value=False, name="design", axis=a, option="tuner_enabled",
+                         origin="design"))
+        self.handed.extend(evs)
+        return evs
+
+
+def _model_problem(G, pole_tol: float) -> str | None:
+    """Why an identified model is not used (as the gain supervisor's model test), or None."""
+    p = G.poles()
+    if len(p) and float(np.max(np.abs(p))) > 1.0 + pole_tol:
+        return f"identified model has a pole at radius {float(np.max(np.abs(p))):.4f}"
+    g0 = dc_gain(G)
+    if not (g0 > 0 or g0 == math.inf):
+        return f"identified model has a DC gain of {g0:.3g} (wrong sign or none)"
+    return None
+
+
+class MonitorGroup:
+    """Several monitors behind the one :class:`cosim.master.Monitor` slot of the master.
+
+    ``every`` is the smallest of the members'; each member is called only when its own
+    ``every`` has passed. A ``"stop"`` from any member is passed on.
+    """
+
+    def __init__(self, *monitors):
+        self.monitors = [m for m in monitors if m is not None]
+        if not self.monitors:
+            raise ValueError("MonitorGroup: no monitor")
+        self._next = [0] * len(self.monitors)
+
+    @property
+    def every(self) -> int:
+        return max(1, min(int(m.every) for m in self.monitors))
+
+    def start(self, master) -> None:
+        for m in self.monitors:
+            m.start(master)
+        self._next = [0] * len(self.monitors)
+
+    def exchange(self, k: int, t: float, frame: np.ndarray, signals: np.ndarray) -> Sequence:
+        out: list = []
+        for i, m in enumerate(self.monitors):
+            if k >= self._next[i]:
+                self._next[i] = k + max(1, int(m.every))
+                out.extend(m.exchange(k, t, frame, signals))
+        return out
+
+    def finish(self, result) -> None:
+        for m in self.monitors:
+            m.finish(result)
+
+    def close(self) -> None:
+        for m in self.monitors:
+            if hasattr(m, "close"):
+                m.close()

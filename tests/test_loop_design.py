@@ -1,0 +1,184 @@
+"""Model-based loop design: margins checked independently with python-control, the designer live.
+
+The loops are rebuilt here from eq. 3.1 with ``control.tf`` / ``control.feedback``; only the
+gains come from :mod:`cosim.loop_design`.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import control
+import numpy as np
+import pytest
+
+from cosim import config, scenario
+from cosim.analysis.linear import arx_tf
+from cosim.loop_design import Uncertainty, design_pid
+from cosim.loop_designer import DesignSettings, LoopDesigner, MonitorGroup
+
+DT = 1e-3
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+Z1 = control.tf([1.0], [1.0, 0.0], DT)  # one sample of delay
+
+
+def pid(kp, ki, kd):
+    """Eq. 3.1 written out: u(k) = u(k-1) + Kp de + Ki e + Kd d2e."""
+    return control.tf([kp + ki + kd, -(kp + 2 * kd), kd], [1.0, -1.0, 0.0], DT)
+
+
+def rate_plant():
+    """The elevation axis Tmax/(J s + c), ZOH at 1 ms, plus one sample of delay."""
+    return control.c2d(control.tf([10000.0], [3400.0, 200.0]), DT, "zoh") * Z1
+
+
+def resonant_plant():
+    """A rate plant with a lightly damped 25 Hz mode (structural resonance)."""
+    wn, zeta = 2 * math.pi * 25.0, 0.1
+    g = control.tf([10000.0], [3400.0, 200.0]) * control.tf([wn**2], [1.0, 2 * zeta * wn, wn**2])
+    return control.c2d(g, DT, "zoh")
+
+
+def arx_plant():
+    """An order-10 ARX model as the identifier holds it: a rate plant with a 5 ms lag."""
+    g = control.c2d(control.tf([10000.0], [3400.0, 200.0]) * control.tf([1.0], [0.005, 1.0]),
+                    DT, "zoh")
+    num = np.asarray(g.num[0][0], float) / 0.05
+    den = np.asarray(g.den[0][0], float)
+    a = np.zeros(11)
+    a[: len(num)] = num  # y(k) from u(k-1), u(k-2): a0, a1
+    b = np.zeros(10)
+    b[: len(den) - 1] = den[1:]
+    b[2:] = 1e-6 * np.arange(1, 9)  # tiny taps beyond the true order, as the LMS leaves them
+    return arx_tf(a, b, DT, delay=1, gain=0.05)
+
+
+def figures(G, gains):
+    """Stability, upward gain margin (dB), smallest phase margin (deg), Ms -- python-control."""
+    L = pid(*gains) * G
+    stable = bool(np.all(np.abs(control.feedback(L, 1).poles()) < 1.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # python-control's note when it falls back to 'frd'
+        gm, pm, _, _, _, _ = control.stability_margins(L, returnall=True)
+    gm_up = min([g for g in np.atleast_1d(gm) if g > 1.0], default=math.inf)
+    pm_min = float(np.min(pm)) if np.size(pm) else math.inf
+    w = np.logspace(-3, math.log10(math.pi / DT), 6000)
+    S = control.feedback(control.tf([1.0], [1.0], DT), L)
+    ms = float(np.max(np.abs(control.frequency_response(S, w).complex)))
+    return stable, 20 * math.log10(gm_up), pm_min, ms
+
+
+def assert_meets(G, gains, gm_db=6.0, pm_deg=45.0, ms_max=2.0, tol=(0.05, 0.3, 0.01)):
+    stable, gm, pm, ms = figures(G, gains)
+    assert stable
+    assert gm >= gm_db - tol[0], gm
+    assert pm >= pm_deg - tol[1], pm
+    assert ms <= ms_max + tol[2], ms
+    # the upward gain margin read directly: the loop stays stable up to the margin
+    L = pid(*gains) * G
+    for f in np.linspace(1.0, 10 ** ((gm_db - tol[0]) / 20), 6):
+        assert np.all(np.abs(control.feedback(f * L, 1).poles()) < 1.0)
+
+
+def s_at(G, gains, f_hz):
+    L = pid(*gains) * G
+    S = control.feedback(control.tf([1.0], [1.0], DT), L)
+    return float(abs(control.frequency_response(S, [2 * math.pi * f_hz]).complex.ravel()[0]))
+
+
+@pytest.mark.parametrize("plant", [rate_plant, resonant_plant, arx_plant])
+def test_design_meets_its_margins_on_the_model_and_its_uncertainty(plant):
+    G = plant()
+    d = design_pid(G, DT)
+    assert d.met, d.reason
+    assert d.nominal.meets(6, 45, 2) and d.worst.meets(6, 45, 2)
+    assert_meets(G, d.gains)
+    for g, dly in Uncertainty().corners():  # +-30 % gain, up to one more sample
+        assert_meets(g * G * Z1 ** dly if dly else g * G, d.gains)
+
+
+def test_design_beats_the_reference_gains_at_one_hertz():
+    G = rate_plant()
+    d = design_pid(G, DT)
+    thesis = (3.88, 0.5, 0.0)  # the tuner's final gains on this plant (docs/analysis.md)
+    hand = (20.0, 0.05, 0.0)  # the fixed PI of examples/supervisor_on.toml
+    assert figures(G, thesis)[2] < 45.0  # the tuner's loop misses the phase margin
+    assert_meets(G, hand)  # the hand-tuned PI is a fair reference: it meets the margins
+    s = s_at(G, d.gains, 1.0)
+    assert s < 0.1 * s_at(G, hand, 1.0)
+    assert s < 0.2 * s_at(G, thesis, 1.0)  # 7.7x lower
+
+
+def test_pid_is_chosen_only_where_it_pays():
+    G = rate_plant()
+    d_pi = design_pid(G, DT, kinds=("PI",))
+    d = design_pid(G, DT)
+    assert d_pi.kind == "PI" and d_pi.kd == 0.0
+    assert d.objective_db <= d_pi.objective_db + 1e-9
+    if d.kind == "PID":
+        assert d.objective_db < d_pi.objective_db - 0.5
+
+
+def test_infeasible_spec_is_flagged():
+    G = rate_plant()
+    d = design_pid(G, DT, ms_max=1.0, kinds=("PI",))  # Ms >= 1 for any loop with gain
+    assert not d.met
+    assert "no gains meet" in d.reason
+    assert d.worst.ms > 1.0
+    # an unstable pole at 50 rad/s behind 20 ms of delay: no PI stabilises it robustly
+    unstable = control.tf([0.05], [1.0, -math.exp(50 * DT)], DT) * Z1**20
+    d = design_pid(unstable, DT, kinds=("PI",))
+    assert not d.met and d.reason
+    assert not all(c.meets(6, 45, 2) for c in d.corners)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError):
+        design_pid(control.tf([1.0], [1.0, 1.0]), DT)  # continuous
+    with pytest.raises(ValueError):
+        design_pid(rate_plant(), DT, ms_max=0.5)
+    with pytest.raises(ValueError):
+        design_pid(rate_plant(), DT, kinds=("lead",))
+
+
+class Counter:
+    every = 7
+
+    def __init__(self):
+        self.calls, self.started, self.finished = [], False, False
+
+    def start(self, master):
+        self.started = True
+
+    def exchange(self, k, t, frame, signals):
+        self.calls.append(k)
+        return ()
+
+    def finish(self, result):
+        self.finished = True
+
+
+def test_designer_hands_over_gains_in_a_closed_loop_run(tmp_path):
+    cfg = config.load(EXAMPLES / "elevation_apg_tuner.toml", stop_time=60.0)
+    designer = LoopDesigner({"elevation": DesignSettings(rate_hz=0.5, kinds=("PI",))})
+    counter = Counter()
+    out = scenario.run(cfg, tmp_path / "run", progress=False, plots=False,
+                       monitor=MonitorGroup(counter, designer))
+    res = out.result
+    assert res.status == "completed" and res.steps == 60000  # the loop never waited
+    ev = [e for e in res.events if e.origin == "design"]
+    assert ev, designer.skipped
+    assert {e.option for e in ev} == {"pid_kp", "pid_ki", "pid_kd", "tuner_enabled"}
+    assert all(e.fired_at_s is not None and 10.0 < e.fired_at_s <= 60.0 for e in ev)
+    kp = [e.value for e in ev if e.option == "pid_kp"][-1]
+    p = designer.designs[-1][2]
+    assert p.met and p.worst.pm_deg >= 45.0
+    # the controller runs the handed-over gains (tuner off)
+    final = out.summary["axes"]["elevation"]["final_gains"]
+    assert final["kp"] == pytest.approx(kp)
+    assert [e["origin"] for e in out.summary["events"]].count("design") == len(ev)
+    # the group called the other member at its own rate
+    assert counter.started and counter.finished
+    assert len(counter.calls) > 1 and min(np.diff(counter.calls)) >= counter.every
