@@ -19,7 +19,6 @@ from .layout import (
     FIELD_NAMES,
     G_SUPN,
     INPUT_NAMES,
-    S_GSCALE,
     S_IREADY,
     S_KD,
     S_KI,
@@ -110,7 +109,6 @@ class MultiAxisController:
             if p.ident_algorithm == "rls":
                 rls_init(st["i_p"], 2 * p.ident_order + 2, p.ident_rls_p0)
             sc = st["scalars"]
-            sc[S_GSCALE] = 0.0 if p.friction_guard else 1.0
             sc[S_KP], sc[S_KI], sc[S_KD] = (p.tuner_kp_min, p.tuner_ki_min, p.tuner_kd_min) \
                 if p.tuner_enabled else (p.pid_kp, p.pid_ki, p.pid_kd)
 

@@ -145,31 +145,6 @@ class AxisParams:
         "the training region: the network is not evaluated outside what it learns)"
     )
 
-    friction_guard: bool = _f(
-        False, "-", "do-no-harm guard: scale the compensation in 0..1 by its effect on the "
-        "identified loop (a second emulator), gated on the identifier (False = thesis)"
-    )
-    friction_guard_tau_s: float = _f(
-        2.0, "s", "time constant of the guard's running error energies (with and without)"
-    )
-    friction_guard_down_s: float = _f(0.5, "s", "guard: time to back off from 1 to 0")
-    friction_guard_up_s: float = _f(20.0, "s", "guard: time to come back from 0 to 1")
-    friction_guard_margin: float = _f(
-        0.0, "-", "guard: backs off when the energy with exceeds (1 + margin) x without"
-    )
-
-    # --- disturbance observer (not in the thesis) -------------------------------------------
-    dob_enabled: bool = _f(False, "-", "subtract a disturbance observer's estimate (off)")
-    dob_bandwidth_hz: float = _f(5.0, "Hz", "bandwidth of the first-order Q filter")
-    dob_nominal_accel: float = _f(
-        2.94, "rad/s^2", "nominal model K/(J s + c): K/J = torque_max/J per unit command, "
-        "used until the identifier is ready"
-    )
-    dob_nominal_damping: float = _f(0.06, "1/s", "nominal model: c/J")
-    dob_use_identified: bool = _f(
-        True, "-", "switch to the identified model once the identifier is ready"
-    )
-
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
     ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
     ff_gain: float = _f(1.0, "1/(rad/s)", "u_ff = -ff_gain * hull_rate")
@@ -231,9 +206,7 @@ class AxisParams:
         if not 0.0 < self.ident_nlms_mu < 2.0:
             raise ValueError(f"AxisParams.ident_nlms_mu: expected in (0, 2), got "
                              f"{self.ident_nlms_mu!r}")
-        for name in ("ident_rls_p0", "ident_rls_trace_max", "friction_guard_tau_s",
-                     "friction_guard_down_s", "friction_guard_up_s", "dob_bandwidth_hz",
-                     "dob_nominal_accel"):
+        for name in ("ident_rls_p0", "ident_rls_trace_max"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
         if self.sign_dydu not in (1.0, -1.0):
@@ -251,7 +224,6 @@ class AxisParams:
             torque_max_nm=40000.0,
             tuner_kp_max=10.0,
             friction_gain=0.6,
-            dob_nominal_accel=1.6,
             unbalance_enabled=False,
             unbalance_mass_kg=0.0,
             unbalance_cog_m=0.0,
