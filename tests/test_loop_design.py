@@ -162,7 +162,9 @@ class Counter:
 
 def test_designer_hands_over_gains_in_a_closed_loop_run(tmp_path):
     cfg = config.load(EXAMPLES / "elevation_apg_tuner.toml", stop_time=60.0)
-    designer = LoopDesigner({"elevation": DesignSettings(rate_hz=0.5, kinds=("PI",))})
+    # latency_s: the hand-over time does not depend on the machine's load (reproducible)
+    designer = LoopDesigner({"elevation": DesignSettings(rate_hz=0.5, kinds=("PI",))},
+                            latency_s=2.0)
     counter = Counter()
     out = scenario.run(cfg, tmp_path / "run", progress=False, plots=False,
                        monitor=MonitorGroup(counter, designer))
@@ -172,6 +174,8 @@ def test_designer_hands_over_gains_in_a_closed_loop_run(tmp_path):
     assert ev, designer.skipped
     assert {e.option for e in ev} == {"pid_kp", "pid_ki", "pid_kd", "tuner_enabled"}
     assert all(e.fired_at_s is not None and 10.0 < e.fired_at_s <= 60.0 for e in ev)
+    started = {round(t0 + 2.0, 1) for t0, _, d in designer.designs if d.met}
+    assert {round(e.fired_at_s, 1) for e in ev} <= started
     kp = [e.value for e in ev if e.option == "pid_kp"][-1]
     p = designer.designs[-1][2]
     assert p.met and p.worst.pm_deg >= 45.0
@@ -182,3 +186,58 @@ def test_designer_hands_over_gains_in_a_closed_loop_run(tmp_path):
     # the group called the other member at its own rate
     assert counter.started and counter.finished
     assert len(counter.calls) > 1 and min(np.diff(counter.calls)) >= counter.every
+
+
+class FakeMaster:
+    """What LoopDesigner.start reads from the master: one axis with an identified model."""
+
+    def __init__(self):
+        import controller
+
+        p = controller.AxisParams.elevation(ident_order=1)
+        self.axes, self.rate_hz, self.h = ["elevation"], 1000.0, 1e-3
+        self.controller = type("C", (), {"params": {"elevation": p}})()
+        names = ("kp", "ki", "kd", "ident_ready", "arx_a0", "arx_a1", "arx_b1")
+        self.signal_names = [names]
+        g = control.c2d(control.tf([10000.0], [3400.0, 200.0]), DT, "zoh")
+        self.sig = np.array([[1.0, 0.1, 0.0, 1.0, g.num[0][0][0] / 0.05, 0.0, g.den[0][0][1]]])
+
+
+def test_designer_never_waits_for_a_slow_design(monkeypatch):
+    import time
+
+    import cosim.loop_designer as ld
+
+    real = ld.design_pid
+
+    def slow(*args, **kw):
+        time.sleep(0.4)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(ld, "design_pid", slow)
+    m = FakeMaster()
+    des = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",))})
+    des.start(m)
+    assert des.every == 50
+    got, worst, k = [], 0.0, 0
+    t_end = time.perf_counter() + 5.0
+    while not got and time.perf_counter() < t_end:
+        t0 = time.perf_counter()
+        got = list(des.exchange(k, k * DT, np.zeros(3), m.sig))
+        worst = max(worst, time.perf_counter() - t0)
+        k += des.every
+        time.sleep(0.01)
+    assert got and k > 5 * des.every  # handed over at a later boundary, not the first
+    assert worst < 0.05  # no call waited for the 0.4 s design
+    assert [e.option for e in got] == ["pid_kp", "pid_ki", "pid_kd", "tuner_enabled"]
+    assert all(e.origin == "design" and e.kind == "controller" for e in got)
+    assert got[-1].value is False
+    assert_meets(control.c2d(control.tf([10000.0], [3400.0, 200.0]), DT, "zoh"),
+                 tuple(e.value for e in got[:3]))
+    # the same model again: no meaningful change, nothing handed over
+    des._thread.join()
+    k += 1000
+    assert list(des.exchange(k, k * DT, np.zeros(3), m.sig)) == []
+    des._thread.join()
+    assert list(des.exchange(k + 50, (k + 50) * DT, np.zeros(3), m.sig)) == []
+    assert des.skipped[-1][2] == "no meaningful change"
