@@ -212,9 +212,9 @@ def test_a_stalled_client_does_not_slow_the_loop(tmp_path):
     the loop's wall times stay within a generous ratio (the server runs in its own process
     and skips what a slow page cannot take)."""
     walls: dict[str, list[float]] = {"without": [], "with": []}
-    for i in range(2):
+    for i in range(3):  # interleaved, the fastest of each kept: load only ever adds time
         for mode in ("without", "with"):
-            mon, th, out = _start(tmp_path / f"{mode}{i}", 90.0, wait_start=True)
+            mon, th, out = _start(tmp_path / f"{mode}{i}", 200.0, wait_start=True)
             _wait(lambda m=mon: _state(m).get("loop") == "waiting for start",
                   what="the loop to wait")
             sock = probe.stalled_client(mon.url) if mode == "with" else None
