@@ -199,26 +199,67 @@ def _check_finite_values(table: dict, path: str) -> None:
                 raise ConfigError(where, f"expected a finite value, found {x}")
 
 
-def _controller(cfg: dict) -> tuple[list[AxisSpec], list[AxisSpec], float | None]:
+def _controller(cfg: dict) -> tuple[list[AxisSpec], list[AxisSpec], float | None,
+                                    float | None]:
     t = get_table(cfg, "controller", "")
-    check_keys(t, list(AXES) + ["freeze_gains_at_s"], "controller")
-    freeze = None
+    check_keys(t, list(AXES) + ["freeze_gains_at_s", "design_latency_s"], "controller")
+    freeze = latency = None
     if "freeze_gains_at_s" in t:
         freeze = get_number(t, "freeze_gains_at_s", "controller", minimum=0)
+    if "design_latency_s" in t:
+        latency = get_number(t, "design_latency_s", "controller", minimum=0)
     on, off = [], []
     for axis in AXES:
         if axis not in t:
             continue
-        a = get_table(t, axis, "controller")
+        a = dict(get_table(t, axis, "controller"))
         p = f"controller.{axis}"
+        design = _design(a.pop("design", None), f"{p}.design")
         spec = AxisSpec(name=axis, mode=get_str(a, "mode", p, "stab", choices=MODES),
                         enabled=get_bool(a, "enabled", p, True),
-                        overrides=parse_axis_params(a, axis, p), path=p)
+                        overrides=parse_axis_params(a, axis, p), path=p, design=design)
         (on if spec.enabled else off).append(spec)
     if not on:
         raise ConfigError("controller", "no axis enabled: expected a [controller.elevation] "
                           "and/or [controller.traverse] table")
-    return on, off, freeze
+    return on, off, freeze, latency
+
+
+#: ``[controller.<axis>.design]`` keys: (minimum, exclusive) of each number
+_DESIGN_BOUNDS = {"rate_hz": (0.0, True), "gm_min_db": (0.0, False), "pm_min_deg": (0.0, False),
+                  "ms_max": (1.0, False), "gain_uncertainty": (0.0, False),
+                  "extra_delay": (0, False), "min_change": (0.0, False),
+                  "model_pole_tol": (0.0, False), "n_grid": (2, False), "n_omega": (50, False)}
+
+
+def _design(table: Any, path: str) -> dict | None:
+    """The model-based loop design of one axis (docs/analysis.md), or None when it is off."""
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise ConfigError(path, f"expected a table, found {type_name(table)}")
+    check_keys(table, ["enabled", "kinds", *_DESIGN_BOUNDS], path)
+    if not get_bool(table, "enabled", path, False):
+        return None
+    from cosim.loop_designer import DesignSettings
+
+    defaults = DesignSettings()
+    out: dict[str, Any] = {}
+    for key, (lo, excl) in _DESIGN_BOUNDS.items():
+        if key in table:
+            integer = isinstance(getattr(defaults, key), int)
+            out[key] = get_number(table, key, path, minimum=lo, exclusive_min=excl,
+                                  integer=integer)
+    if "gain_uncertainty" in out and not out["gain_uncertainty"] < 1:
+        raise ConfigError(f"{path}.gain_uncertainty",
+                          f"expected a number < 1, found {out['gain_uncertainty']:g}")
+    if "kinds" in table:
+        kinds = table["kinds"]
+        if not (isinstance(kinds, list) and kinds and set(kinds) <= {"PI", "PID"}):
+            raise ConfigError(f"{path}.kinds", "expected a non-empty array of 'PI' and/or "
+                              f"'PID', found {type_name(kinds)}")
+        out["kinds"] = list(kinds)
+    return out
 
 
 _COMMAND_KEYS = ("shape", "amplitude_dps", "offset_dps", "frequency_hz", "phase_deg",
@@ -438,7 +479,7 @@ def validate(cfg: dict, base_dir: str | Path | None = None, source: Source | Non
     check_keys(cfg, TOP_KEYS + RESOLVED_KEYS, "")
     base = Path(base_dir) if base_dir is not None else None
     sim = _simulation(cfg)
-    axes, disabled, freeze = _controller(cfg)
+    axes, disabled, freeze, latency = _controller(cfg)
     names = [a.name for a in axes]
     plant = _plant(cfg, axes, base)
     events = _events(cfg, names)
@@ -456,7 +497,7 @@ def validate(cfg: dict, base_dir: str | Path | None = None, source: Source | Non
         metrics=_metrics(cfg, sim.stop_time_s),
         title=get_str(cfg, "title", "", None), description=get_str(cfg, "description", "", None),
         bench=dict(cfg["hil"]) if "hil" in cfg else None,
-        source=source or Source(base_dir=base),
+        source=source or Source(base_dir=base), design_latency_s=latency,
     )
 
 

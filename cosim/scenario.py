@@ -285,9 +285,28 @@ def make_controller(prep: Prepared):
                                           dt=sim.h, seed=sim.seed)
 
 
+def with_designer(prep: Prepared, monitor=None):
+    """``monitor`` plus the model-based loop designer of the axes that ask for one."""
+    sc = prep.scenario
+    axes = {a.name: a.design for a in sc.axes if a.design is not None}
+    if not axes:
+        return monitor
+    from cosim.loop_designer import DesignSettings, LoopDesigner, MonitorGroup
+
+    for name in axes:
+        if not prep.params[name].ident_enabled:
+            raise ConfigError(f"controller.{name}.design.enabled", "the loop design needs the "
+                              "identifier's model: expected ident.enabled = true")
+    settings = {a: DesignSettings(**{k: tuple(v) if k == "kinds" else v for k, v in d.items()})
+                for a, d in axes.items()}
+    designer = LoopDesigner(settings, latency_s=sc.design_latency_s)
+    return designer if monitor is None else MonitorGroup(monitor, designer)
+
+
 def make_master(prep: Prepared, ctrl, monitor=None) -> Master:
     sc = prep.scenario
     sim = sc.simulation
+    monitor = with_designer(prep, monitor)
     return Master(prep.plant, ctrl, prep.wiring, prep.commands, rate_hz=sim.rate_hz,
                   start_time=sim.start_time_s, events=prep.events,
                   record_every=sc.recording.every, monitor=monitor,

@@ -120,6 +120,8 @@ class AxisSpec:
     enabled: bool = True
     overrides: dict = field(default_factory=dict)  # AxisParams field -> value, as set
     path: str = ""
+    #: ``[controller.<axis>.design]``: model-based loop design (cosim.loop_designer), or None
+    design: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -230,6 +232,8 @@ class Scenario:
     bench: dict | None = None  # the [hil] table when the plant is a board
     disabled_axes: tuple[AxisSpec, ...] = ()
     source: Source = Source()
+    #: ``[controller] design_latency_s``: hand designs over exactly this long after they start
+    design_latency_s: float | None = None
 
     @property
     def axis_names(self) -> list[str]:
@@ -263,6 +267,10 @@ class Scenario:
         ctrl: dict[str, Any] = {}
         for a in (*self.axes, *self.disabled_axes):
             ctrl[a.name] = {"enabled": a.enabled, "mode": a.mode}
+            if a.design is not None:
+                ctrl[a.name]["design"] = {"enabled": True, **a.design}
+        if self.design_latency_s is not None:
+            ctrl["design_latency_s"] = self.design_latency_s
         out["controller"] = ctrl
         out["command"] = {axis: c.resolved() for axis, c in self.commands.items()}
         out["events"] = [e.resolved() for e in self.events]

@@ -61,6 +61,13 @@ CASES = [
      "plant.mapping.elevation.feedbak", ["did you mean 'feedback'"]),
     ("missing_fmu_file", BASE + "[plant]\nfmu = 'no_such_plant.fmu'\n", "plant.fmu",
      ["no such file"]),
+    ("design_unknown_key", BASE + "[controller.elevation.design]\nenabled = true\n"
+     "pm_min_dg = 45.0\n", "controller.elevation.design.pm_min_dg",
+     ["did you mean 'pm_min_deg'"]),
+    ("design_ms_below_one", BASE + "[controller.elevation.design]\nenabled = true\n"
+     "ms_max = 0.5\n", "controller.elevation.design.ms_max", ["expected a number >= 1"]),
+    ("design_kinds", BASE + "[controller.elevation.design]\nenabled = true\n"
+     "kinds = ['PD']\n", "controller.elevation.design.kinds", ["'PI' and/or 'PID'"]),
 ]
 
 # checks that need the FMU (reported before the run starts, with the closest names)
@@ -174,3 +181,20 @@ def test_toml_round_trip():
     data = {"a": 1, "b": {"c": [1.5, 2.0], "d": {"e": "x\"y", "f": True}},
             "events": [{"time_s": 1.0, "plant": "speed_kmh", "value": 30.0}]}
     assert tomllib.loads(dumps_toml(data)) == data
+
+
+def test_loop_design_needs_the_identifier(tmp_path, capsys):
+    cfg = _write(tmp_path, BASE + "[controller.elevation.ident]\nenabled = false\n"
+                 "[controller.elevation.design]\nenabled = true\n")
+    assert main(["validate", str(cfg)]) == 2
+    err = capsys.readouterr().err
+    assert "controller.elevation.design.enabled" in err and "ident.enabled = true" in err
+
+
+def test_loop_design_table_is_in_the_resolved_config(tmp_path):
+    sc = config.load(_write(tmp_path, BASE + "[controller]\ndesign_latency_s = 1.0\n"
+                            "[controller.elevation.design]\nenabled = true\nrate_hz = 0.2\n"))
+    assert sc.axis("elevation").design == {"rate_hz": 0.2}
+    r = sc.resolved()["controller"]
+    assert r["elevation"]["design"] == {"enabled": True, "rate_hz": 0.2}
+    assert r["design_latency_s"] == 1.0
