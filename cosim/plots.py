@@ -153,7 +153,7 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                 for e in run.summary.get("events", []):
                     if e.get("kind") == "plant" and e.get("time_s") is not None:
                         ax.axvline(e["time_s"], color="r", ls=":", lw=0.8)
-                ax.set_title(f"{lab}: stabilization error (eq 3.26)\n" + "; ".join(txt),
+                ax.set_title(f"{lab}: stabilization error (eq. 3.26)\n" + "; ".join(txt),
                              fontsize=9)
                 ax.set_xlabel("time [s]")
                 ax.set_ylabel("pointing error [mrad]")

@@ -1,7 +1,9 @@
-"""Shared fixtures: the built-in plant FMUs, built once per session (cached across sessions)."""
+"""Shared fixtures: the built-in plant FMUs, built once per session (cached across sessions),
+and a fault-latch directory of the test session's own."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -19,3 +21,12 @@ def turret_fmu2() -> Path:
 def turret_fmu3() -> Path:
     """Path of the TurretPlant FMI 3.0 co-simulation FMU."""
     return ensure_built(3)
+
+
+@pytest.fixture(autouse=True)
+def _own_fault_latches(tmp_path_factory, monkeypatch):
+    """Bench fault latches of each test in a directory of its own: a test whose board trips
+    (on purpose, or a fuzzed config) latches nothing for the others, nor for the user's
+    bench (``hil.safety.state_dir``). Tests that set their own keep it."""
+    if "TURRET_COSIM_STATE" not in os.environ:
+        monkeypatch.setenv("TURRET_COSIM_STATE", str(tmp_path_factory.mktemp("hil-state")))

@@ -23,7 +23,8 @@ stiff mechanical models; relative tolerance ``rel_tol``, absolute tolerance ``ab
 each state's nominal value; it never steps past the communication point), ``"euler"`` and
 ``"rk4"`` (explicit fixed steps of ``max_step`` or less, a whole number per period).
 
-(Just over 400 lines: the CVode wrapper calls the integrator's FMU accessors directly.)
+Why this module is long: the CVode wrapper calls the integrator's FMU accessors directly, and
+the event handling (time, state and step events) is one loop with the integration.
 """
 
 from __future__ import annotations
