@@ -258,6 +258,7 @@ class Recorder:
 
 
 def read_header(run_dir: Path) -> dict:
+    """``timeseries.json`` of a run directory: columns, dtype, sample period, chunk rows."""
     p = Path(run_dir) / HEADER_FILE
     return json.loads(p.read_text())
 

@@ -317,3 +317,72 @@ def test_a_kill_between_any_two_file_writes_keeps_the_promise(tmp_path, monkeypa
     summary = json.loads((out / SUMMARY_FILE).read_text())
     assert summary["exports"] == {"csv": True, "mat": True, "plots": True}
     assert len(summary["plots"]) >= 3
+
+
+def _tiny_run(run_dir: Path, rows: int = 50) -> None:
+    """A run directory written by the recorder alone (one axis, its gyro mapped)."""
+    from cosim.recording import Recorder, write_text_atomic
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(run_dir / CONFIG_FILE, 'axes = ["elevation"]\n'
+                      '[plant.mapping.elevation]\ngyro = "gyro_el"\n')
+    rec = Recorder(run_dir, ["time", "plant.gyro_el", "elevation.command"], chunk_rows=16,
+                   sample_dt=1e-3)
+    for k in range(rows):
+        rec.append(np.array([k * 1e-3, np.sin(k), 0.0]))
+    rec.close()
+
+
+def test_atomic_open_leaves_the_old_file_on_an_error(tmp_path):
+    from cosim.recording import atomic_open, write_text_atomic
+
+    path = write_text_atomic(tmp_path / "a.txt", "old")
+    with pytest.raises(RuntimeError), atomic_open(path) as f:
+        f.write("half of the new")
+        assert temporary_files(tmp_path) == [Path(f.name)] and is_temporary(f.name)
+        raise RuntimeError
+    assert path.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
+
+
+def test_export_all_marks_each_export_and_survives_a_failing_one(tmp_path, monkeypatch):
+    import cosim.recording as recording
+
+    _tiny_run(tmp_path)
+    written = []
+    real = recording.write_summary
+    monkeypatch.setattr(recording, "write_summary",
+                        lambda d, s: (written.append(json.loads(json.dumps(s))), real(d, s))[1])
+
+    def full_disk(run_dir):
+        with recording.atomic_open(Path(run_dir) / MAT_FILE, "wb") as f:
+            f.write(b"MATLAB 5.0 half")
+            raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(recording, "export_mat", full_disk)
+    summary = recording.export_all(tmp_path, {"status": "completed", "samples_recorded": 50},
+                                   csv=True, mat=True, plots=True)
+    assert [w["status"] for w in written] == ["exporting"] * 3 + ["failed"]
+    assert [w["exports"] for w in written[:3]] == [
+        {"csv": False, "mat": False, "plots": False},
+        {"csv": True, "mat": False, "plots": False},
+        {"csv": True, "mat": False, "plots": True}]
+    assert summary["status"] == "failed" and summary["run_status"] == "completed"
+    assert "No space left" in summary["export_errors"]["mat"]
+    assert "mat" in summary["error"]
+    assert not (tmp_path / MAT_FILE).exists() and temporary_files(tmp_path) == []
+    assert summary["plots"] == ["elevation_gyro.png", "elevation_stab_error.png"]
+    assert check_promise(tmp_path, os.getpid()) == summary
+
+
+def test_export_all_of_a_run_without_exports_writes_its_status_once(tmp_path):
+    from cosim.recording import export_all
+
+    _tiny_run(tmp_path)
+    summary = export_all(tmp_path, {"status": "interrupted", "samples_recorded": 50},
+                         csv=False, mat=False, plots=False)
+    assert summary["status"] == summary["run_status"] == "interrupted"
+    assert summary["exports"] == {}
+    assert json.loads((tmp_path / SUMMARY_FILE).read_text())["status"] == "interrupted"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([CONFIG_FILE, HEADER_FILE,
+                                                                 SUMMARY_FILE, DATA_FILE])
