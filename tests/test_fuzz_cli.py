@@ -7,7 +7,8 @@ text as the file, ``--set`` items, ``--stop-time`` values, unknown flags. Each c
 ``cosim validate`` and, when it validates, ``cosim validate`` and ``cosim run --stop-time 0.01``
 with the same ``--set`` items. Asserted for every call:
 
-- the exit code is 0, 2 or 3 (1 is an internal error, a signal a crash);
+- the exit code is 0, 2 or 3, or 4 for a safety fault in a bench run (1 is an internal
+  error, a signal a crash);
 - no traceback on stderr;
 - nothing is written anywhere but the run directory (the case's own directory tree, the
   examples and the working directory are compared before and after) and no temporary
@@ -61,6 +62,8 @@ PARSED = {name: tomllib.loads(text) for name, text in EXAMPLES.items()}
 POOL = sorted(n for n in EXAMPLES if not n.startswith("bench_")) * 3 + sorted(
     n for n in EXAMPLES if n.startswith("bench_"))
 ALLOWED = {0, 2, 3}
+#: ``cosim run`` on a bench config may also end in a safety fault (exit 4, documented)
+ALLOWED_RUN = ALLOWED | {4}
 #: a call that has not answered after this long is stopped and reported (a bench validate,
 #: the slowest call, takes about a second)
 HANG_S = 120
@@ -425,7 +428,7 @@ def check_call(ws: Workspace, argv: list[str], code: int, output: str, before: t
                call: Callable) -> list[str]:
     """The promises for one call; the broken ones."""
     problems = []
-    if code not in ALLOWED:
+    if code not in (ALLOWED_RUN if argv[0] == "run" else ALLOWED):
         # an internal error: the traceback, for the report
         detail = call([*argv, "--debug"])[1] if code == 1 else ""
         problems.append(f"{show(argv)}: exit {code}\n{output}{detail}")
