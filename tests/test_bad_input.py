@@ -180,8 +180,8 @@ def test_force_keeps_the_previous_run_when_the_new_config_is_bad(tmp_path, capsy
     ('speed_kmh = "fast"', "plant.parameters.speed_kmh", ["expected a number", "'fast'"]),
     ("terrain = 1.5", "plant.parameters.terrain", ["expected an integer", "1.5"]),
     ("terrain = true", "plant.parameters.terrain", ["expected an integer", "boolean"]),
-    ("speed_kmh = 1e300", "plant.parameters.speed_kmh", ["outside its range"]),
-    ("gun_mass_kg = -5.0", "plant.parameters.gun_mass_kg", ["outside its range"]),
+    ("speed_kmh = 1e300", "plant.parameters.speed_kmh", ["range the FMU declares", "1e+300"]),
+    ("gun_mass_kg = -5.0", "plant.parameters.gun_mass_kg", ["[0, 100000] kg", "-5"]),
 ])
 def test_plant_parameters_of_the_wrong_type_or_range_exit_2_with_their_key(
         tmp_path, capsys, line, key, words):
@@ -196,3 +196,19 @@ def test_plant_parameters_of_the_wrong_type_or_range_exit_2_with_their_key(
         for w in words:
             assert w in msg
     assert not (tmp_path / "run").exists()
+
+
+def test_a_third_party_fmus_declared_range_is_checked_before_the_run(tmp_path, capsys):
+    """The units2 test FMU declares tau_s in [0.001, 10] s but does not check it itself."""
+    from support_fmu import build_fmu
+
+    fmu = build_fmu("units2")
+    text = (BASE + f'[plant]\nfmu = "{fmu}"\n[plant.parameters]\ntau_s = 100.0\n'
+            '[plant.mapping.elevation]\nu = "u"\ngyro = "rate_dps"\nrel_rate = "rate_dps"\n'
+            'accel = 0.0\nhull_rate = 0.0\n')
+    code, err = _run(["validate", str(_cfg(tmp_path, text))], capsys)
+    assert code == 2
+    line = _one_error_line(err, "validate")
+    assert "plant.parameters.tau_s:" in line and "[0.001, 10] s" in line and "100" in line
+    ok = text.replace("tau_s = 100.0", "tau_s = 0.5")
+    assert main(["validate", str(_cfg(tmp_path, ok, "ok.toml"))]) == 0

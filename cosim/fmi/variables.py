@@ -56,6 +56,8 @@ class Variable:
     unit: str | None
     items: tuple[tuple[str, int], ...]  # enumeration items (name, value)
     description: str | None
+    minimum: float | None = None  # the declared range (min/max attributes or declared type)
+    maximum: float | None = None
 
     @property
     def is_array(self) -> bool:
@@ -104,7 +106,21 @@ def _variable(v: Any) -> Variable:
     unit = v.unit or (declared.unit if declared is not None else None)
     return Variable(name=v.name, vr=int(v.valueReference), type=v.type, causality=v.causality,
                     variability=v.variability, start=v.start, dims=dims, unit=unit,
-                    items=items, description=v.description)
+                    items=items, description=v.description,
+                    minimum=_bound(v, declared, "min"), maximum=_bound(v, declared, "max"))
+
+
+def _bound(v: Any, declared: Any, which: str) -> float | None:
+    """A declared ``min`` or ``max`` of a numeric variable (its own, else its type's)."""
+    if v.type not in NUMERIC_TYPES or v.type == "Enumeration":
+        return None
+    raw = getattr(v, which, None)
+    if raw is None and declared is not None:
+        raw = getattr(declared, which, None)
+    try:
+        return float(raw) if raw is not None else None
+    except (TypeError, ValueError):
+        return None
 
 
 class VariableTable:
@@ -243,12 +259,14 @@ class VariableTable:
         if t in FLOAT_TYPES:
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise VariableProblem(f"expected a number ({t}), found {describe(value)}")
+            self._in_declared_range(var, float(value))
             return float(value)
         if t in INT_RANGES:
             lo, hi = INT_RANGES[t]
             iv = self._integer(value, lenient, f"an integer ({t})")
             if not lo <= iv <= hi:
                 raise VariableProblem(f"expected an integer in {lo}..{hi} ({t}), found {iv}")
+            self._in_declared_range(var, iv)
             return iv
         if t == "Boolean":
             if isinstance(value, bool):
@@ -285,6 +303,17 @@ class VariableTable:
             raise VariableProblem(f"expected hexadecimal bytes (Binary), found "
                                   f"{describe(value)}")
         raise VariableProblem(f"variables of type {t} cannot be set")
+
+    @staticmethod
+    def _in_declared_range(var: Variable, v: float) -> None:
+        """The FMU's declared ``min`` / ``max``: checked before the FMU sees the value (an FMU
+        need not check them itself)."""
+        lo, hi = var.minimum, var.maximum
+        if (lo is not None and v < lo) or (hi is not None and v > hi) or v != v:
+            rng = f"[{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
+            unit = f" {var.unit}" if var.unit and var.unit != "1" else ""
+            raise VariableProblem(f"expected a value in {rng}{unit} (the range the FMU declares "
+                                  f"for {var.name!r}), found {v:g}")
 
     @staticmethod
     def _integer(value: Any, lenient: bool, expected: str) -> int:

@@ -14,7 +14,7 @@
     <ScalarVariable name="rate_dps" valueReference="1" causality="output" variability="continuous" initial="calculated"><Real unit="deg/s"/></ScalarVariable>
     <ScalarVariable name="angle_deg" valueReference="2" causality="output" variability="continuous" initial="calculated"><Real unit="deg"/></ScalarVariable>
     <ScalarVariable name="motor_temp" valueReference="3" causality="output" variability="continuous" initial="calculated"><Real unit="degC"/></ScalarVariable>
-    <ScalarVariable name="tau_s" valueReference="4" causality="parameter" variability="fixed"><Real unit="s" start="0.05"/></ScalarVariable>
+    <ScalarVariable name="tau_s" valueReference="4" causality="parameter" variability="fixed"><Real unit="s" start="0.05" min="0.001" max="10"/></ScalarVariable>
     <ScalarVariable name="gain_dps" valueReference="5" causality="parameter" variability="fixed"><Real unit="deg/s" start="60"/></ScalarVariable>
   </ModelVariables>
   <ModelStructure>
