@@ -24,9 +24,5 @@ void model_outputs(Inst *m) {
     for (int i = 0; i < 2; i++) for (int j = 0; j < 2; j++) m->v[4].f[2 * i + j] = 10 * i + j + m->t;
     m->v[6].f[0] = m->v[5].f[0] + 2 * m->v[5].f[1];
 }
-fmi3Status model_step(Inst *m, double t, double h) { (void)m; (void)t; (void)h; return fmi3OK; }
-size_t model_nx(Inst *m) { (void)m; return 0; }
-size_t model_nz(Inst *m) { (void)m; return 0; }
-void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; }
-void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+MODEL_NO_DYNAMICS
 void model_event(Inst *m) { (void)m; }

@@ -9,9 +9,5 @@ void model_setup(Inst *m) { slot(m, 2, T_I32, 1); slot(m, 3, T_F64, 1); slot(m, 
 void model_configure(Inst *m) { (void)m; }
 fmi3Status model_init(Inst *m) { (void)m; return fmi3OK; }
 void model_outputs(Inst *m) { m->v[4].f[0] = m->v[3].f[0]; }
-fmi3Status model_step(Inst *m, double t, double h) { (void)m; (void)t; (void)h; return fmi3OK; }
-size_t model_nx(Inst *m) { (void)m; return 0; }
-size_t model_nz(Inst *m) { (void)m; return 0; }
-void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; }
-void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+MODEL_NO_DYNAMICS
 void model_event(Inst *m) { m->v[2].i[0]++; }

@@ -14,9 +14,5 @@ void model_outputs(Inst *m) {
     m->r[2] = m->r[0] * m->r[1] + m->i[0] + 10.0 * (m->b[0] ? 1 : 0) + 100.0 * m->i[3]
         + 1000.0 * m->i[1];
 }
-fmi2Status model_step(Inst *m, double t, double h) { (void)m; (void)t; (void)h; return fmi2OK; }
-int model_nx(void) { return 0; }
-int model_nz(void) { return 0; }
-void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; }
-void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+MODEL_NO_DYNAMICS
 void model_event(Inst *m) { (void)m; }

@@ -15,9 +15,5 @@ void model_outputs(Inst *m) {
     m->i[1] = m->i[0] + 1; m->i[3] = m->i[2]; m->b[1] = !m->b[0];
     snprintf(m->s[1], sizeof m->s[1], "%s", m->s[0]);
 }
-fmi2Status model_step(Inst *m, double t, double h) { (void)m; (void)t; (void)h; return fmi2OK; }
-int model_nx(void) { return 0; }
-int model_nz(void) { return 0; }
-void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; }
-void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+MODEL_NO_DYNAMICS
 void model_event(Inst *m) { (void)m; }

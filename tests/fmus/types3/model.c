@@ -26,9 +26,5 @@ void model_outputs(Inst *m) {
     m->v[22].b[0] = !m->v[21].b[0];
     m->v[30].f[0] = m->v[1].f[0] * m->v[29].f[0] + m->t;
 }
-fmi3Status model_step(Inst *m, double t, double h) { (void)m; (void)t; (void)h; return fmi3OK; }
-size_t model_nx(Inst *m) { (void)m; return 0; }
-size_t model_nz(Inst *m) { (void)m; return 0; }
-void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; }
-void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+MODEL_NO_DYNAMICS
 void model_event(Inst *m) { (void)m; }

@@ -9,9 +9,5 @@ const char *MODEL_GUID = "{unloadable2-test}";
 void model_setup(Inst *m) { m->r[0] = turret_cosim_missing_function(1.0); }
 fmi2Status model_init(Inst *m) { (void)m; return fmi2OK; }
 void model_outputs(Inst *m) { (void)m; }
-fmi2Status model_step(Inst *m, double t, double h) { (void)m; (void)t; (void)h; return fmi2OK; }
-int model_nx(void) { return 0; }
-int model_nz(void) { return 0; }
-void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; }
-void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+MODEL_NO_DYNAMICS
 void model_event(Inst *m) { (void)m; }
