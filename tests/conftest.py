@@ -4,6 +4,7 @@ and a fault-latch directory of the test session's own."""
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -30,3 +31,14 @@ def _own_fault_latches(tmp_path_factory, monkeypatch):
     bench (``hil.safety.state_dir``). Tests that set their own keep it."""
     if "TURRET_COSIM_STATE" not in os.environ:
         monkeypatch.setenv("TURRET_COSIM_STATE", str(tmp_path_factory.mktemp("hil-state")))
+
+
+@pytest.fixture
+def no_leftovers():
+    """The test leaves no extracted FMU of this process in the temporary directory (a module
+    asks for it in every test with ``pytestmark = pytest.mark.usefixtures("no_leftovers")``)."""
+    tmp = Path(tempfile.gettempdir())
+    mine = f"cosim-fmu-{os.getpid()}-*"
+    before = set(tmp.glob(mine))
+    yield
+    assert set(tmp.glob(mine)) - before == set()

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -31,14 +29,7 @@ H = 1e-3
 DEG = math.pi / 180.0
 
 
-@pytest.fixture(autouse=True)
-def no_leftovers():
-    """No test leaves an extracted FMU of this process in the temporary directory."""
-    tmp = Path(tempfile.gettempdir())
-    mine = f"cosim-fmu-{os.getpid()}-*"
-    before = set(tmp.glob(mine))
-    yield
-    assert set(tmp.glob(mine)) - before == set()
+pytestmark = pytest.mark.usefixtures("no_leftovers")
 
 
 def _scenario(path: Path, plant: str, mapping: str, stop: float = 0.2) -> Path:

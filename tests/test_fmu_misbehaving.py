@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -14,15 +12,7 @@ from support_fmu import build_fmu, rezip
 from cosim.errors import ConfigError, PlantError
 from cosim.fmu_plant import FmuPlant
 
-
-@pytest.fixture(autouse=True)
-def no_leftovers():
-    """Every test here leaves no extracted FMU (of this process) in the temporary directory."""
-    tmp = Path(tempfile.gettempdir())
-    mine = f"cosim-fmu-{os.getpid()}-*"
-    before = set(tmp.glob(mine))
-    yield
-    assert set(tmp.glob(mine)) - before == set()
+pytestmark = pytest.mark.usefixtures("no_leftovers")
 
 
 def _refused(path: Path) -> str:
