@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support_live import wait_for
 
 from cosim.errors import PlantConfigError
 from cosim.plant import load_plant
@@ -37,16 +38,6 @@ def events(path: Path) -> list[dict]:
     if not path.exists():
         return []
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
-
-
-def wait_for(pred, timeout_s: float, what: str):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 @pytest.fixture(autouse=True)
@@ -211,8 +202,8 @@ def test_watchdog_zeroes_torque_when_the_controller_dies(tmp_path):
             proc.kill()
         proc.stdout.close()
     ev_file = tmp_path / "virtual_board_events.jsonl"
-    ev = wait_for(lambda: (e := events(ev_file)) and e[-1]["event"] == "exit" and e, 30,
-                  "the orphaned virtual board to exit")
+    ev = wait_for(lambda: (e := events(ev_file)) and e[-1]["event"] == "exit" and e,
+                  "the orphaned virtual board to exit", 30)
     kinds = [e["event"] for e in ev]
     assert "orphaned" in kinds and "watchdog" in kinds
     wd = next(e for e in ev if e["event"] == "watchdog")
@@ -236,8 +227,8 @@ def test_signal_leaves_outputs_safe_and_data_on_disk(tmp_path, sig):
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env(tmp_path))
     ev_file = out / "virtual_board_events.jsonl"
     try:
-        wait_for(lambda: any(e["event"] == "enable" for e in events(ev_file)), 120,
-                 "the bench to start")
+        wait_for(lambda: any(e["event"] == "enable" for e in events(ev_file)),
+                 "the bench to start", 120)
         time.sleep(2.0)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)

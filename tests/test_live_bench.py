@@ -3,40 +3,21 @@
 from __future__ import annotations
 
 import io
-import json
 import threading
-import time
-import urllib.request
+from functools import partial
 from pathlib import Path
 
 import pytest
+from support_live import wait_for
 
 from cosim import config, scenario
 from cosim.live.monitor import LiveMonitor
+from cosim.live.probe import api_call as _call
 
 ROOT = Path(__file__).resolve().parents[1]
+_wait = partial(wait_for, timeout=120.0, poll=0.1)
 SETS = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
         "hil.realtime.sched_fifo_priority=0", "hil.virtual.sched_fifo_priority=0"]
-
-
-def _call(mon: LiveMonitor, path: str, msg: dict | None = None) -> dict:
-    url = f"http://127.0.0.1:{mon.port}{path}"
-    data = None if msg is None else json.dumps({**msg, "token": mon.token}).encode()
-    req = urllib.request.Request(url if msg else f"{url}?token={mon.token}", data=data,
-                                 headers={"X-Cosim-Token": mon.token},
-                                 method="POST" if msg else "GET")
-    with urllib.request.urlopen(req, timeout=10) as r:
-        return json.loads(r.read())
-
-
-def _wait(pred, what: str, timeout: float = 120.0):
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.1)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 @pytest.mark.slow

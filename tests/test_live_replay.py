@@ -3,41 +3,22 @@
 from __future__ import annotations
 
 import io
-import json
 import threading
-import time
 import tomllib
-import urllib.request
+from functools import partial
 from pathlib import Path
+
+from support_live import wait_for
 
 from cosim import config, scenario
 from cosim.live.monitor import LiveMonitor
+from cosim.live.probe import api_call as _call
 from cosim.live.replay import REPLAY_FILE
 from cosim.recording import read_data
 
 ROOT = Path(__file__).resolve().parents[1]
+_wait = partial(wait_for, timeout=60.0, poll=0.02)
 QUIET = ["recording.plots=false", "recording.csv=false", "recording.mat=false"]
-
-
-def _call(mon: LiveMonitor, path: str, msg: dict | None = None) -> dict:
-    url = f"http://127.0.0.1:{mon.port}{path}"
-    if msg is None:
-        req = urllib.request.Request(f"{url}?token={mon.token}")
-    else:
-        req = urllib.request.Request(url, data=json.dumps({**msg, "token": mon.token}).encode(),
-                                     headers={"X-Cosim-Token": mon.token}, method="POST")
-    with urllib.request.urlopen(req, timeout=10) as r:
-        return json.loads(r.read())
-
-
-def _wait(pred, what: str, timeout: float = 60.0):
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.02)
-    raise AssertionError(f"timed out waiting for {what}")
 
 
 def test_live_changes_replay_bit_for_bit(tmp_path):

@@ -10,11 +10,11 @@ import http.client
 import io
 import json
 import threading
-import time
 import tomllib
 from pathlib import Path
 
 import pytest
+from support_live import wait_for
 
 from cosim import config, scenario
 from cosim.live import probe
@@ -58,21 +58,11 @@ def _state(mon: LiveMonitor) -> dict:
     return json.loads(data)
 
 
-def _wait(pred, timeout: float = 30.0, what: str = "condition"):
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.05)
-    raise AssertionError(f"timed out waiting for {what}")
-
-
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("live")
     mon, th, out = _start(tmp, 3000.0)
-    _wait(lambda: _state(mon).get("loop") == "running", what="the run to start")
+    wait_for(lambda: _state(mon).get("loop") == "running", what="the run to start")
     yield mon, tmp / "run", th, out
     _get(mon, "/api/change", {"X-Cosim-Token": mon.token}, "POST",
          json.dumps({"type": "stop", "token": mon.token}).encode())
@@ -168,7 +158,7 @@ def test_a_good_write_is_applied_and_recorded(live):
     reply = _ws_request(mon, {"type": "set", "target": "elevation.tuner_eta", "value": 0.02,
                               "token": mon.token}, ("ack", "error"))
     assert reply["type"] == "ack", reply
-    ev = _wait(lambda: _state(mon)["events"], what="the change to be applied")[0]
+    ev = wait_for(lambda: _state(mon)["events"], what="the change to be applied")[0]
     assert ev["target"] == "elevation.tuner_eta" and ev["value"] == 0.02
     assert _state(mon)["options"]["elevation"]["tuner_eta"] == 0.02
     tables = tomllib.loads((run_dir / "events.live.toml").read_text())["events"]
@@ -189,13 +179,13 @@ def test_z_stop_ends_the_run_with_the_changes_in_its_summary(live):
     assert [e["target"] for e in live_events] == ["elevation.tuner_eta"]
     replay = tomllib.loads((run_dir / "config.replay.toml").read_text())
     assert replay["events"][-1]["controller"] == "elevation.tuner_eta"
-    _wait(lambda: _state(mon).get("status"), what="the final status")
+    wait_for(lambda: _state(mon).get("status"), what="the final status")
 
 
 def test_stop_before_the_start_never_starts_the_plant(tmp_path):
     mon, th, out = _start(tmp_path, 60.0, wait_start=True)
     try:
-        _wait(lambda: _state(mon).get("loop") == "waiting for start", what="the loop to wait")
+        wait_for(lambda: _state(mon).get("loop") == "waiting for start", what="the loop to wait")
         _get(mon, "/api/change", {"X-Cosim-Token": mon.token}, "POST",
              json.dumps({"type": "stop", "token": mon.token}).encode())
         th.join(60)
@@ -215,14 +205,14 @@ def test_a_stalled_client_does_not_slow_the_loop(tmp_path):
     for i in range(3):  # interleaved, the fastest of each kept: load only ever adds time
         for mode in ("without", "with"):
             mon, th, out = _start(tmp_path / f"{mode}{i}", 200.0, wait_start=True)
-            _wait(lambda m=mon: _state(m).get("loop") == "waiting for start",
+            wait_for(lambda m=mon: _state(m).get("loop") == "waiting for start",
                   what="the loop to wait")
             sock = probe.stalled_client(mon.url) if mode == "with" else None
             _get(mon, "/api/change", {"X-Cosim-Token": mon.token}, "POST",
                  json.dumps({"type": "start", "token": mon.token}).encode())
             th.join(120)
             if sock is not None:  # the server holds it as behind, skipping its updates
-                st = _wait(lambda m=mon: (s := _state(m))["slow_clients"] == 1
+                st = wait_for(lambda m=mon: (s := _state(m))["slow_clients"] == 1
                            and s["skipped_updates"] > 0 and s, what="the page to fall behind")
                 assert st["clients"] == 1
                 sock.close()

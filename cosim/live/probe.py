@@ -19,7 +19,8 @@ import sys
 import time
 from urllib.parse import parse_qs, urlsplit
 
-__all__ = ["connect", "send_text", "read_message", "stalled_client", "run_with_page", "main"]
+__all__ = ["connect", "send_text", "read_message", "stalled_client", "api_call", "run_with_page",
+           "main"]
 
 
 def connect(url: str, origin: str | None = None, token: str | None = None,
@@ -123,7 +124,9 @@ def stalled_client(url: str, timeout: float = 30.0) -> socket.socket:
     return s
 
 
-def _api(mon, path: str, msg: dict | None = None) -> dict:
+def api_call(mon, path: str, msg: dict | None = None) -> dict:
+    """The JSON answer of the live API at ``path`` of the monitor ``mon``: a GET with the token
+    in the query, or with ``msg`` a POST of ``msg`` and the token (body and header)."""
     import urllib.request
 
     url = f"http://127.0.0.1:{mon.port}{path}"
@@ -161,18 +164,18 @@ def run_with_page(sc, run_dir, *, page: bool = True, stream=None):
     th.start()
     client = None
     try:
-        while _api(mon, "/api/state").get("loop") != "waiting for start":
+        while api_call(mon, "/api/state").get("loop") != "waiting for start":
             time.sleep(0.05)
         if page:
             client = subprocess.Popen([sys.executable, "-m", "cosim.live.probe", mon.url,
                                        "--seconds", "1e6"], stdout=subprocess.PIPE, text=True)
-            while _api(mon, "/api/state").get("clients", 0) < 1:
+            while api_call(mon, "/api/state").get("clients", 0) < 1:
                 time.sleep(0.05)
-        _api(mon, "/api/change", {"type": "start"})
+        api_call(mon, "/api/change", {"type": "start"})
         th.join()
     finally:
         if th.is_alive():
-            _api(mon, "/api/change", {"type": "stop"})
+            api_call(mon, "/api/change", {"type": "stop"})
             th.join()
         mon.close(0.5)
     counts: dict = {}
