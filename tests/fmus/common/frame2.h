@@ -39,13 +39,16 @@ void model_event(Inst *m);                 /* ME event: may change m->x, m->term
 /* optional hooks (the frame's weak defaults: no step event, nothing to do) */
 int model_step_event(Inst *m);             /* ME completedIntegratorStep: nonzero = event */
 void model_enter_event(Inst *m);           /* ME enterEventMode */
-/* A co-simulation model with no states, no event indicators and nothing to do in
-   doStep writes MODEL_NO_DYNAMICS in place of these five definitions. */
-#define MODEL_NO_DYNAMICS \
-    fmi2Status model_step(Inst *m, double t, double h) { (void)m; (void)t; (void)h; return fmi2OK; } \
+
+/* A model with no continuous states and no event indicators writes MODEL_NO_STATES in place
+   of these four definitions; one that does nothing in doStep either, MODEL_NO_DYNAMICS. */
+#define MODEL_NO_STATES \
     int model_nx(void) { return 0; } \
     int model_nz(void) { return 0; } \
     void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; } \
     void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+#define MODEL_NO_DYNAMICS \
+    fmi2Status model_step(Inst *m, double t, double h) { (void)m; (void)t; (void)h; return fmi2OK; } \
+    MODEL_NO_STATES
 
 #endif

@@ -31,8 +31,5 @@ fmi2Status model_step(Inst *m, double t, double h) {
     m->r[1] += h * m->r[0];
     return fmi2OK;
 }
-int model_nx(void) { return 0; }
-int model_nz(void) { return 0; }
-void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; }
-void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+MODEL_NO_STATES
 void model_event(Inst *m) { (void)m; }

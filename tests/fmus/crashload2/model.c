@@ -13,8 +13,5 @@ fmi2Status model_init(Inst *m) { (void)m; return fmi2OK; }
 void model_outputs(Inst *m) { (void)m; }
 fmi2Status model_step(Inst *m, double t, double h) { (void)t; m->r[1] += h * m->r[0];
     return fmi2OK; }
-int model_nx(void) { return 0; }
-int model_nz(void) { return 0; }
-void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; }
-void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+MODEL_NO_STATES
 void model_event(Inst *m) { (void)m; }

@@ -30,8 +30,5 @@ fmi3Status model_step(Inst *m, double t, double h) {
     }
     return fmi3OK;
 }
-size_t model_nx(Inst *m) { (void)m; return 0; }
-size_t model_nz(Inst *m) { (void)m; return 0; }
-void model_derivs(Inst *m, double *dx) { (void)m; (void)dx; }
-void model_indicators(Inst *m, double *z) { (void)m; (void)z; }
+MODEL_NO_STATES
 void model_event(Inst *m) { (void)m; }
