@@ -179,15 +179,19 @@ class _Server:
     def _parent_alive(self) -> bool:
         return os.getppid() == self.ppid
 
+    def _take(self) -> bool:
+        """Receive one message on the pipe and handle it: True when serving ends (the pipe is
+        closed, or the message ends it)."""
+        try:
+            msg = self.conn.recv()
+        except (EOFError, OSError):
+            return True
+        return bool(self.handle(msg))
+
     def serve(self, spin_s: float) -> None:
-        conn = self.conn
         while True:
             if self.block is None:
-                try:
-                    msg = conn.recv()
-                except (EOFError, OSError):
-                    return
-                if self.handle(msg):
+                if self._take():
                     return
                 continue
             if self.bell.wait(self._ready, spin_s, None, self._parent_alive) == GONE:
@@ -197,11 +201,7 @@ class _Server:
                 self.step()
             while hdr[_CTRL] != self.ctrl:
                 self.ctrl += 1.0
-                try:
-                    msg = conn.recv()
-                except (EOFError, OSError):
-                    return
-                if self.handle(msg):
+                if self._take():
                     return
 
     def run(self) -> int:
