@@ -164,16 +164,14 @@ def fmpy_loop(runner: PlantRunner, steps: int, trials: int) -> tuple[float, floa
     return statistics.median(bare), statistics.median(io)
 
 
-def plant_period(section: dict, inputs: list[str], outputs: list[str], steps: int,
-                 trials: int) -> float:
-    """Median µs per period of FmuPlant.write + advance + read (the master's protocol path)."""
+def _protocol_periods(make, inputs: list[str], outputs: list[str], steps: int, trials: int):
+    """Median µs per period of write + advance + read on a plant ``make()`` builds afresh each
+    trial (configured, activated at 0, closed after), and the last plant."""
     import numpy as np
-
-    from cosim.fmu_plant import FmuPlant
 
     per = []
     for _ in range(trials):
-        plant = FmuPlant(section)
+        plant = make()
         try:
             plant.configure(inputs, outputs)
             plant.activate(0.0)
@@ -186,7 +184,15 @@ def plant_period(section: dict, inputs: list[str], outputs: list[str], steps: in
             per.append((time.perf_counter() - t0) / steps * 1e6)
         finally:
             plant.close()
-    return statistics.median(per)
+    return statistics.median(per), plant
+
+
+def plant_period(section: dict, inputs: list[str], outputs: list[str], steps: int,
+                 trials: int) -> float:
+    """Median µs per period of FmuPlant.write + advance + read (the master's protocol path)."""
+    from cosim.fmu_plant import FmuPlant
+
+    return _protocol_periods(lambda: FmuPlant(section), inputs, outputs, steps, trials)[0]
 
 
 def isolated_period(section: dict, inputs: list[str], outputs: list[str], steps: int,
@@ -249,26 +255,11 @@ def gain_fmu() -> Path:
 def system_period(section: dict, inputs: list[str], outputs: list[str], steps: int,
                   trials: int) -> tuple[float, bool]:
     """Median µs per period of FmuSystem.write + advance + read, and whether it was compiled."""
-    import numpy as np
-
     from cosim.system.plant import FmuSystem
 
-    per = []
-    for _ in range(trials):
-        plant = FmuSystem.from_section(section)
-        try:
-            plant.configure(inputs, outputs)
-            plant.activate(0.0)
-            u, y = np.zeros(len(inputs)), np.zeros(len(outputs))
-            t0 = time.perf_counter()
-            for k in range(steps):
-                plant.write(u)
-                plant.advance(k * 1e-3, 1e-3)
-                plant.read(y)
-            per.append((time.perf_counter() - t0) / steps * 1e6)
-        finally:
-            plant.close()
-    return statistics.median(per), plant.compiled
+    per, plant = _protocol_periods(lambda: FmuSystem.from_section(section), inputs, outputs,
+                                   steps, trials)
+    return per, plant.compiled
 
 
 def main() -> None:
