@@ -239,7 +239,7 @@ def build_fmu(name: str, cache: Path | None = None) -> Path:
     version, ident = _header(xml)
     common = FMUS_DIR / "common"
     inputs = [src / "modelDescription.xml", src / "model.c", common / f"frame{version}.c",
-              common / f"frame{version}.h", *sorted(FMI_HEADERS.glob(f"fmi{version}*.h"))]
+              *sorted(common.glob("*.h")), *sorted(FMI_HEADERS.glob(f"fmi{version}*.h"))]
     h = hashlib.sha256()
     for p in inputs:
         h.update(p.name.encode() + p.read_bytes())

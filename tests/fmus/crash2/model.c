@@ -3,31 +3,17 @@
  * (SIGSEGV), 2 calls abort() (SIGABRT), 3 hangs (sleeps forever), 4 calls _exit(7), 5 sends
  * itself SIGKILL. */
 #define _POSIX_C_SOURCE 200809L
-#include <signal.h>
-#include <stdlib.h>
-#include <unistd.h>
+#include "crash.h"
 #include "frame2.h"
 
 const char *MODEL_GUID = "{crash2-test}";
-
-/* volatile, so the compiler cannot prove the store faults and replace it with a trap */
-static volatile int *volatile nowhere = 0;
 
 void model_setup(Inst *m) { m->r[0] = 0.0; m->r[1] = 0.0; m->r[2] = -1.0; m->i[0] = 1; }
 fmi2Status model_init(Inst *m) { (void)m; return fmi2OK; }
 void model_outputs(Inst *m) { (void)m; }
 
 fmi2Status model_step(Inst *m, double t, double h) {
-    if (m->r[2] >= 0 && t >= m->r[2] - 1e-9) {
-        switch (m->i[0]) {
-        case 1: *nowhere = 42; break;
-        case 2: abort();
-        case 3: for (;;) sleep(1);
-        case 4: _exit(7);
-        case 5: raise(SIGKILL); break;
-        default: break;
-        }
-    }
+    if (m->r[2] >= 0 && t >= m->r[2] - 1e-9) crash_now(m->i[0]);
     m->r[1] += h * m->r[0];
     return fmi2OK;
 }

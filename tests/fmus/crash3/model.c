@@ -3,25 +3,14 @@
  * crash_mode says: 1 dereferences a null pointer (SIGSEGV), 2 calls abort() (SIGABRT),
  * 3 hangs, 4 calls _exit(7), 5 sends itself SIGKILL. */
 #define _POSIX_C_SOURCE 200809L
-#include <signal.h>
-#include <stdlib.h>
-#include <unistd.h>
+#include "crash.h"
 #include "frame3.h"
 
 const char *MODEL_TOKEN = "{crash3-test}";
 
-static volatile int *volatile nowhere = 0;
-
 static void crash(Inst *m, double t) {
     if (m->v[3].f[0] < 0 || t < m->v[3].f[0] - 1e-9) return;
-    switch (m->v[4].i[0]) {
-    case 1: *nowhere = 42; break;
-    case 2: abort();
-    case 3: for (;;) sleep(1);
-    case 4: _exit(7);
-    case 5: raise(SIGKILL); break;
-    default: break;
-    }
+    crash_now(m->v[4].i[0]);
 }
 
 void model_setup(Inst *m) {
