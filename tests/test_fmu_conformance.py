@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support_fmu import build_fmu, rezip
+from support_ssp import drivetrain_ssd
 
 from cosim.cli import main
 from cosim.errors import ConfigError, PlantError
@@ -263,46 +264,17 @@ def test_fmi3_binary_that_fails_to_load():
 
 # -- SSP with FMI 3.0 components ----------------------------------------------------------
 
-SSD3 = """<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription version="1.0" name="drivetrain3"
-  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
-  <ssd:System name="root">
-    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+SSD3 = drivetrain_ssd(
+    "drivetrain3",
+    """    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
       <ssv:ParameterSet version="1.0" name="system"><ssv:Parameters>
         <ssv:Parameter name="body.x0"><ssv:Real value="45" unit="deg"/></ssv:Parameter>
       </ssv:Parameters></ssv:ParameterSet>
-    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
-    <ssd:Elements>
-      <ssd:Component name="drive" source="resources/gain3.fmu" implementation="CoSimulation">
-        <ssd:Connectors>
-          <ssd:Connector name="u" kind="input"><ssc:Real unit="rad/s"/></ssd:Connector>
-          <ssd:Connector name="y" kind="output"><ssc:Real unit="rad/s"/></ssd:Connector>
-        </ssd:Connectors>
-        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
-          <ssv:ParameterSet version="1.0" name="drive"><ssv:Parameters>
-            <ssv:Parameter name="k"><ssv:Real value="2"/></ssv:Parameter>
-          </ssv:Parameters></ssv:ParameterSet>
-        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
-      </ssd:Component>
-      <ssd:Component name="body" source="resources/int3.fmu" implementation="%(impl)s">
-        <ssd:Connectors>
-          <ssd:Connector name="u" kind="input"><ssc:Real unit="rad/s"/></ssd:Connector>
-          <ssd:Connector name="x" kind="output"><ssc:Real unit="rad"/></ssd:Connector>
-        </ssd:Connectors>
-      </ssd:Component>
-    </ssd:Elements>
-    <ssd:Connections>
-      <ssd:Connection startElement="drive" startConnector="y" endElement="body"
-          endConnector="u"><ssc:LinearTransformation factor="3" offset="0.5"/></ssd:Connection>
-    </ssd:Connections>
-  </ssd:System>
-  <ssd:Units>
-    <ssc:Unit name="deg"><ssc:BaseUnit rad="1" factor="0.017453292519943295"/></ssc:Unit>
-  </ssd:Units>
-</ssd:SystemStructureDescription>
-"""
+    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>""",
+    'source="resources/gain3.fmu" implementation="CoSimulation"',
+    'source="resources/int3.fmu" implementation="%(impl)s"',
+    """      <ssd:Connection startElement="drive" startConnector="y" endElement="body"
+          endConnector="u"><ssc:LinearTransformation factor="3" offset="0.5"/></ssd:Connection>""")
 
 
 def _system_run(plant, u):

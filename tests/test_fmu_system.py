@@ -8,6 +8,7 @@ import zipfile
 import numpy as np
 import pytest
 from support_fmu import build_fmu
+from support_ssp import drivetrain_ssd
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError
 from cosim.system.plant import FmuSystem
@@ -253,44 +254,14 @@ def test_status_errors_and_warnings_name_the_instance(fmus, fast):
 
 # -- SSP ---------------------------------------------------------------------------------
 
-SSD = """<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription version="1.0" name="drivetrain"
-  xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
-  xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
-  xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues">
-  <ssd:System name="root">
-    <ssd:ParameterBindings><ssd:ParameterBinding source="resources/body.ssv"/>
-    </ssd:ParameterBindings>
-    <ssd:Elements>
-      <ssd:Component name="drive" type="application/x-fmu-sharedlibrary"
-          source="resources/gain.fmu">
-        <ssd:Connectors>
-          <ssd:Connector name="u" kind="input"><ssc:Real unit="rad/s"/></ssd:Connector>
-          <ssd:Connector name="y" kind="output"><ssc:Real unit="rad/s"/></ssd:Connector>
-        </ssd:Connectors>
-        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
-          <ssv:ParameterSet version="1.0" name="drive"><ssv:Parameters>
-            <ssv:Parameter name="k"><ssv:Real value="2"/></ssv:Parameter>
-          </ssv:Parameters></ssv:ParameterSet>
-        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
-      </ssd:Component>
-      <ssd:Component name="body" source="resources/int.fmu" implementation="CoSimulation">
-        <ssd:Connectors>
-          <ssd:Connector name="u" kind="input"><ssc:Real unit="rad/s"/></ssd:Connector>
-          <ssd:Connector name="x" kind="output"><ssc:Real unit="rad"/></ssd:Connector>
-        </ssd:Connectors>
-      </ssd:Component>
-    </ssd:Elements>
-    <ssd:Connections>
-      <ssd:Connection startElement="body" startConnector="u" endElement="drive"
-          endConnector="y">%(transform)s</ssd:Connection>
-    </ssd:Connections>
-  </ssd:System>
-  <ssd:Units>
-    <ssc:Unit name="deg"><ssc:BaseUnit rad="1" factor="0.017453292519943295"/></ssc:Unit>
-  </ssd:Units>
-</ssd:SystemStructureDescription>
-"""
+SSD = drivetrain_ssd(
+    "drivetrain",
+    """    <ssd:ParameterBindings><ssd:ParameterBinding source="resources/body.ssv"/>
+    </ssd:ParameterBindings>""",
+    'type="application/x-fmu-sharedlibrary"\n          source="resources/gain.fmu"',
+    'source="resources/int.fmu" implementation="CoSimulation"',
+    """      <ssd:Connection startElement="body" startConnector="u" endElement="drive"
+          endConnector="y">%(transform)s</ssd:Connection>""")
 
 SSV = """<?xml version="1.0" encoding="UTF-8"?>
 <ssv:ParameterSet version="1.0" name="system"
