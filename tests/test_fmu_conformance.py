@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support_fmu import build_fmu, rezip
+from support_runs import run_plant
+from support_runs import write_scenario as _scenario
 from support_ssp import drivetrain_ssd
 
 from cosim.cli import main
@@ -31,35 +33,6 @@ DEG = math.pi / 180.0
 
 
 pytestmark = pytest.mark.usefixtures("no_leftovers")
-
-
-def _scenario(path: Path, plant: str, mapping: str, stop: float = 0.2) -> Path:
-    """A one-axis (elevation) P-loop scenario on the plant table ``plant``."""
-    path.write_text(f"""
-[simulation]
-stop_time_s = {stop}
-[plant]
-{plant}
-[plant.mapping.elevation]
-{mapping}
-accel = 0.0
-hull_rate = 0.0
-[controller.elevation]
-tuner.enabled = false
-ident.enabled = false
-friction.enabled = false
-unbalance.enabled = false
-[command.elevation]
-shape = "constant"
-amplitude_dps = 20.0
-rate_limit_dps2 = 0.0
-[recording]
-every = 1
-plots = false
-csv = false
-mat = false
-""")
-    return path
 
 
 def _me_steps(plant, n: int, k0: int = 0, names=("x", "violations")) -> np.ndarray:
@@ -278,19 +251,8 @@ SSD3 = drivetrain_ssd(
 
 
 def _system_run(plant, u):
-    plant.configure(["drive.u"], ["drive.y", "body.x"])
-    plant.activate(0.0)
-    y, rows = np.zeros(2), []
-    try:
-        for k, uk in enumerate(u):
-            plant.write(np.array([uk]))
-            plant.advance(k * H, H)
-            plant.read(y)
-            rows.append(y.copy())
-    finally:
-        plant.deactivate()
-        plant.close()
-    return np.array(rows)
+    r = run_plant(plant, ["drive.u"], u, ["drive.y", "body.x"])
+    return np.column_stack([r["drive.y"], r["body.x"]])
 
 
 @pytest.mark.parametrize("impl,interface", [("CoSimulation", "cs"), ("ModelExchange", "me")])

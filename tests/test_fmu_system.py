@@ -8,6 +8,7 @@ import zipfile
 import numpy as np
 import pytest
 from support_fmu import build_fmu
+from support_runs import run_plant as _run
 from support_ssp import drivetrain_ssd
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError
@@ -27,25 +28,6 @@ def _section(fmus, instances, connections=(), **extra):
     """``instances``: (name, fmu key, {keys}); ``connections``: (from, to, {keys})."""
     return {"fmus": [{"name": n, "fmu": fmus[f], **kw} for n, f, kw in instances],
             "connections": [{"from": a, "to": b, **kw} for a, b, kw in connections], **extra}
-
-
-def _run(plant, inputs, u, outputs=None):
-    """Configure, activate, and step ``len(u)`` periods; the outputs after every step."""
-    outputs = list(outputs or plant.output_names)
-    plant.configure(inputs, outputs)
-    plant.activate(0.0)
-    y = np.zeros(len(outputs))
-    rows = []
-    try:
-        for k, uk in enumerate(u):
-            plant.write(np.atleast_1d(np.asarray(uk, dtype=float)))
-            plant.advance(k * H, H)
-            plant.read(y)
-            rows.append(y.copy())
-    finally:
-        plant.deactivate()
-        plant.close()
-    return {n: np.array(rows)[:, i] for i, n in enumerate(outputs)}
 
 
 def test_gain_feeding_an_integrator_gives_the_analytic_result(fmus):

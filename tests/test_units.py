@@ -67,37 +67,14 @@ def test_wrong_dimension_names_the_mapping_key():
 def _units_run(tmp_path, gyro: str):
     import numpy as np
     from support_fmu import build_fmu
+    from support_runs import write_scenario
 
     from cosim.cli import main
     from cosim.recording import load_run
 
     fmu = build_fmu("units2")
-    cfg = tmp_path / "units.toml"
-    cfg.write_text(f"""
-[simulation]
-stop_time_s = 0.2
-[plant]
-fmu = "{fmu}"
-[plant.mapping.elevation]
-u = "u"
-gyro = {gyro}
-rel_rate = "rate_dps"
-accel = 0.0
-hull_rate = 0.0
-[controller.elevation]
-tuner.enabled = false
-ident.enabled = false
-friction.enabled = false
-unbalance.enabled = false
-[command.elevation]
-shape = "constant"
-amplitude_dps = 20.0
-rate_limit_dps2 = 0.0
-[recording]
-plots = false
-csv = false
-mat = false
-""")
+    cfg = write_scenario(tmp_path / "units.toml", f'fmu = "{fmu}"',
+                         f'u = "u"\ngyro = {gyro}\nrel_rate = "rate_dps"')
     out = tmp_path / gyro.replace('"', "").replace(" ", "")[:12]
     assert main(["run", str(cfg), "--out", str(out), "-q"]) == 0
     run = load_run(out)
