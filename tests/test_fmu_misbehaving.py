@@ -151,22 +151,15 @@ def test_nan_output_is_caught_in_its_period(version):
     plant.close()
 
 
-def test_fmi3_terminate_simulation():
-    plant = _status_plant(3, terminate_at_s=0.03)
+@pytest.mark.parametrize("version, how", [
+    (3, "the FMU requested termination (terminateSimulation)"),
+    (2, "the FMU terminated the simulation (fmi2Terminated)")], ids=["fmi3", "fmi2"])
+def test_fmu_ends_the_simulation(version, how):
+    plant = _status_plant(version, terminate_at_s=0.03)
     with pytest.raises(PlantError) as exc:
         _steps(plant, 100)
     msg = str(exc.value)
-    assert msg.startswith("t = 0.03 s: the FMU requested termination (terminateSimulation)")
-    assert "end of the test track reached at t = 0.03 s" in msg
-    plant.close()
-
-
-def test_fmi2_terminated():
-    plant = _status_plant(2, terminate_at_s=0.03)
-    with pytest.raises(PlantError) as exc:
-        _steps(plant, 100)
-    msg = str(exc.value)
-    assert msg.startswith("t = 0.03 s: the FMU terminated the simulation (fmi2Terminated)")
+    assert msg.startswith(f"t = 0.03 s: {how}")
     assert "end of the test track reached at t = 0.03 s" in msg
     plant.close()
 
