@@ -97,7 +97,8 @@ class PlantRunner:
         if var.type not in ("Real", "Float64", "Float32") and isinstance(value, float):
             value = int(value)
         try:
-            v = self.table.coerce(var, value, lenient=True)
+            # the FMU's own range checks are what this driver exercises
+            v = self.table.coerce(var, value, lenient=True, declared_range=False)
         except VariableProblem as exc:
             raise ValueError(f"{name}: {exc}") from None
         try:

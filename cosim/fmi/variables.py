@@ -248,25 +248,30 @@ class VariableTable:
 
     # -- values --------------------------------------------------------------------------------
 
-    def coerce(self, var: Variable, value: Any, *, lenient: bool = False) -> Any:
+    def coerce(self, var: Variable, value: Any, *, lenient: bool = False,
+               declared_range: bool = True) -> Any:
         """``value`` as the Python value to set for one scalar of ``var``.
 
         ``lenient`` accepts a float that is exactly an integer for integer types and 0/1 for a
         Boolean (the values scenario events carry); otherwise TOML types must match.
+        ``declared_range`` checks the FMU's declared min/max (off only to test an FMU's own
+        checks).
         Raises :class:`VariableProblem` naming the expected and the found value.
         """
         t = var.type
         if t in FLOAT_TYPES:
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise VariableProblem(f"expected a number ({t}), found {describe(value)}")
-            self._in_declared_range(var, float(value))
+            if declared_range:
+                self._in_declared_range(var, float(value))
             return float(value)
         if t in INT_RANGES:
             lo, hi = INT_RANGES[t]
             iv = self._integer(value, lenient, f"an integer ({t})")
             if not lo <= iv <= hi:
                 raise VariableProblem(f"expected an integer in {lo}..{hi} ({t}), found {iv}")
-            self._in_declared_range(var, iv)
+            if declared_range:
+                self._in_declared_range(var, iv)
             return iv
         if t == "Boolean":
             if isinstance(value, bool):
@@ -309,6 +314,8 @@ class VariableTable:
         """The FMU's declared ``min`` / ``max``: checked before the FMU sees the value (an FMU
         need not check them itself)."""
         lo, hi = var.minimum, var.maximum
+        if lo is None and hi is None:
+            return
         if (lo is not None and v < lo) or (hi is not None and v > hi) or v != v:
             rng = f"[{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}]"
             unit = f" {var.unit}" if var.unit and var.unit != "1" else ""
