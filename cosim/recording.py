@@ -23,6 +23,9 @@ Every other file (header, resolved config, exports, summary, figures) is written
 and renamed into place, so a kill at any moment leaves either the complete file or none under
 the final name. :func:`export_all` writes the exports of a finished run and keeps
 ``summary.json`` saying which of them are complete.
+
+Why this module is long: the run directory's files are one contract (what is written when,
+what a killed run leaves, what :func:`load_run` reads back), and each part of it is short.
 """
 
 from __future__ import annotations
