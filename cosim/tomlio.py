@@ -17,7 +17,8 @@ from typing import Any
 from cosim.errors import ConfigError
 from cosim.validation import join_path, type_name
 
-__all__ = ["load_toml", "parse_override", "apply_overrides", "toml_value", "dumps_toml"]
+__all__ = ["load_toml", "parse_override", "apply_overrides", "toml_str", "toml_key", "toml_value",
+           "dumps_toml"]
 
 
 def load_toml(path: str | Path) -> dict:
@@ -98,8 +99,21 @@ def apply_overrides(cfg: dict, overrides: Iterable[str]) -> dict:
     return cfg
 
 
-def _toml_key(k: str) -> str:
-    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else '"' + k.replace('"', '\\"') + '"'
+def toml_str(s: str) -> str:
+    """A TOML basic string: quotes, backslashes and control characters escaped."""
+    out = []
+    for ch in s:
+        o = ord(ch)
+        if ch in '"\\' or (o < 0x20 and ch != "\t") or o == 0x7F:
+            out.append(f"\\u{o:04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
+def toml_key(k: str) -> str:
+    """A key, bare where TOML allows it, else quoted."""
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else toml_str(k)
 
 
 def toml_value(v: Any) -> str:
@@ -115,11 +129,11 @@ def toml_value(v: Any) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+        return toml_str(v)
     if isinstance(v, list | tuple):
         return "[" + ", ".join(toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_key(k)} = {toml_value(x)}" for k, x in v.items()
+        return "{" + ", ".join(f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()
                                if x is not None) + "}"
     raise TypeError(f"cannot write {type(v).__name__} to TOML")
 
@@ -137,16 +151,16 @@ def dumps_toml(data: dict) -> str:
         if prefix and (scalars or not (subs or arrays)):
             lines.append(f"\n[{prefix}]")
         for k, v in scalars:
-            lines.append(f"{_toml_key(k)} = {toml_value(v)}")
+            lines.append(f"{toml_key(k)} = {toml_value(v)}")
         for k, v in subs:
-            table(v, f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k))
+            table(v, f"{prefix}.{toml_key(k)}" if prefix else toml_key(k))
         for k, v in arrays:
-            name = f"{prefix}.{_toml_key(k)}" if prefix else _toml_key(k)
+            name = f"{prefix}.{toml_key(k)}" if prefix else toml_key(k)
             for item in v:
                 lines.append(f"\n[[{name}]]")
                 for ik, iv in item.items():
                     if iv is not None:
-                        lines.append(f"{_toml_key(ik)} = {toml_value(iv)}")
+                        lines.append(f"{toml_key(ik)} = {toml_value(iv)}")
 
     table(data, "")
     return "\n".join(lines).lstrip("\n") + "\n"

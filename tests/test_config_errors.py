@@ -198,3 +198,10 @@ def test_loop_design_table_is_in_the_resolved_config(tmp_path):
     r = sc.resolved()["controller"]
     assert r["elevation"]["design"] == {"enabled": True, "rate_hz": 0.2}
     assert r["design_latency_s"] == 1.0
+
+
+def test_toml_writer_escapes_control_characters():
+    import tomllib
+
+    data = {"title": "tab\there, bell\x07, quote \" and back\\slash, del\x7f", "k": ["\x00"]}
+    assert tomllib.loads(dumps_toml(data)) == data

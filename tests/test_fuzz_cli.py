@@ -52,6 +52,7 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from cosim.recording import SUMMARY_FILE, temporary_files
+from cosim.tomlio import toml_key, toml_value
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES_DIR = ROOT / "examples"
@@ -82,46 +83,7 @@ settings.register_profile("cosim-subprocess", COMMON, max_examples=8)
 
 
 # --------------------------------------------------------------------------------------------
-# a TOML writer for any value the strategies make (inline tables, so one line per top key)
-
-_BARE = re.compile(r"[A-Za-z0-9_-]+")
-
-
-def toml_str(s: str) -> str:
-    out = []
-    for ch in s:
-        o = ord(ch)
-        if ch in '"\\' or (o < 0x20 and ch != "\t") or o == 0x7F:
-            out.append(f"\\u{o:04x}")
-        else:
-            out.append(ch)
-    return '"' + "".join(out) + '"'
-
-
-def toml_key(k: str) -> str:
-    return k if _BARE.fullmatch(k) else toml_str(k)
-
-
-def toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return toml_str(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{toml_key(str(k))} = {toml_value(x)}"
-                               for k, x in v.items()) + "}"
-    raise TypeError(type(v))
-
+# TOML out through the project's own writer (inline tables, so one line per top key)
 
 def dumps(doc: dict) -> str:
     return "".join(f"{toml_key(k)} = {toml_value(v)}\n" for k, v in doc.items())

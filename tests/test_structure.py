@@ -111,10 +111,14 @@ def test_one_equation_tag_format():
     assert not bad, "\n".join(bad[:40])
 
 
+#: files outside the repository that docs must not cite (spelled apart so this file does not)
+OUTSIDE = ("DESIGN" + ".md", "../" + "shared")
+
+
 def test_docs_cite_only_the_project():
     bad = []
     for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
         text = path.read_text(encoding="utf-8")
-        if "DESIGN.md" in text or "../shared" in text:
+        if any(name in text for name in OUTSIDE):
             bad.append(path.name)
     assert not bad, f"cite docs/architecture.md instead of outside files: {bad}"
