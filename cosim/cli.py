@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 import traceback
 
 from cosim import __version__
 from cosim.errors import CosimError
+from cosim.interrupts import StopSignals
 
 __all__ = ["EXIT_INTERRUPTED", "build_parser", "main"]
 
@@ -63,8 +65,13 @@ def main(argv: list[str] | None = None) -> int:
         importlib.import_module(VERBS[verb][0]).add_arguments(subparsers.choices[verb])
     args = parser.parse_args(argv)
     module = importlib.import_module(args._module)
+
+    def terminate(signum, _frame):  # SIGTERM outside a run's loop ends the verb like Ctrl-C
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
     try:
-        return int(module.main(args) or 0)
+        with StopSignals(terminate):
+            return int(module.main(args) or 0)
     except CosimError as exc:
         print(f"cosim {args.verb}: error: {exc}", file=sys.stderr)
         return exc.exit_code

@@ -8,38 +8,14 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
-import textwrap
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from test_cosim_kill import EXPORTS, check_promise, start, temp_of, wait_for
+from test_cosim_kill import EXPORTS, MID_RUN, check_promise, start, temp_of, wait_for
 
 from cosim.recording import CSV_FILE, DATA_FILE, HEADER_FILE, load_run, temporary_files
-
-LONG = """
-[simulation]
-stop_time_s = 600.0
-[plant.parameters]
-terrain = 1
-[controller.elevation]
-[controller.traverse]
-[recording]
-every = 1
-flush_interval_s = 0.5
-"""
-
-
-def _start(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
-    cfg = tmp_path / "long.toml"
-    cfg.write_text(textwrap.dedent(LONG))
-    out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "cosim.cli", "run", str(cfg), "--out", str(out), "--no-plots"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    return proc, out
 
 
 def _wait_for_rows(proc, out: Path, chunks: int, timeout: float = 400.0) -> None:
@@ -60,7 +36,7 @@ def _wait_for_rows(proc, out: Path, chunks: int, timeout: float = 400.0) -> None
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupt_ends_cleanly_with_a_summary(tmp_path, sig):
-    proc, out = _start(tmp_path)
+    proc, out = start(tmp_path, MID_RUN, "--no-plots", quiet=False)
     _wait_for_rows(proc, out, 2)
     os.kill(proc.pid, sig)
     stdout, stderr = proc.communicate(timeout=300)

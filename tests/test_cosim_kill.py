@@ -70,20 +70,11 @@ flush_interval_s = 600.0
 """
 
 #: runs to its end quickly and has large exports (every period of both axes recorded)
-EXPORTS = """
-[simulation]
-stop_time_s = 40.0
-[plant.parameters]
-terrain = 1
-[controller.elevation]
-[controller.traverse]
-[recording]
-every = 1
-flush_interval_s = 0.5
-"""
+EXPORTS = MID_RUN.replace("stop_time_s = 600.0", "stop_time_s = 40.0")
 
 
-def start(tmp_path: Path, text: str, *extra: str) -> tuple[subprocess.Popen, Path]:
+def start(tmp_path: Path, text: str, *extra: str, quiet: bool = True
+          ) -> tuple[subprocess.Popen, Path]:
     """Start ``cosim run`` on ``text`` into ``tmp_path/run`` (temporary files kept inside)."""
     cfg = tmp_path / "scenario.toml"
     cfg.write_text(textwrap.dedent(text))
@@ -91,7 +82,8 @@ def start(tmp_path: Path, text: str, *extra: str) -> tuple[subprocess.Popen, Pat
     scratch = tmp_path / "tmp"
     scratch.mkdir(exist_ok=True)
     env = {**os.environ, "TMPDIR": str(scratch)}
-    cmd = [sys.executable, "-m", "cosim.cli", "run", str(cfg), "--out", str(out), "-q", *extra]
+    cmd = [sys.executable, "-m", "cosim.cli", "run", str(cfg), "--out", str(out),
+           *(["-q"] if quiet else []), *extra]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env, cwd=tmp_path)
     return proc, out
