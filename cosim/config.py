@@ -87,7 +87,7 @@ def _simulation(cfg: dict) -> Simulation:
     return Simulation(
         stop_time_s=get_number(t, "stop_time_s", p, exclusive_min=True, minimum=0),
         rate_hz=get_number(t, "rate_hz", p, 1000.0, minimum=0, exclusive_min=True),
-        seed=get_number(t, "seed", p, 0, minimum=0, integer=True),
+        seed=get_number(t, "seed", p, 0, minimum=0, maximum=2**31 - 1, integer=True),
         out_dir=get_str(t, "out_dir", p, None),
         start_time_s=get_number(t, "start_time_s", p, 0.0),
     )
@@ -340,7 +340,8 @@ def _events(cfg: dict, axes: list[str]) -> list[EventSpec]:
                 raise ConfigError(f"{p}.value", f"expected a value of the plant variable's "
                                   f"type, found {type_name(v)}")
             out.append(EventSpec(time_s, "plant", target, v, p, name,
-                                 ramp_s=get_number(e, "ramp_s", p, 0.0, minimum=0)))
+                                 ramp_s=get_number(e, "ramp_s", p, 0.0, minimum=0,
+                                                   maximum=1e9)))
             continue
         target = get_str(e, kind, p)
         if kind == "command":

@@ -187,6 +187,9 @@ def _events(sc: Scenario, plant: Plant, inputs: list[str]) -> tuple[list[Event],
     events: list[Event] = []
     skipped: list[str] = []
     for e in sc.events:
+        if e.time_s - sim.start_time_s >= sim.stop_time_s:  # also a time too large to count
+            skipped.append(e.name or e.target)
+            continue
         step = sim.step_of(e.time_s)
         if step >= sim.n_steps:
             skipped.append(e.name or e.target)

@@ -114,14 +114,19 @@ def get_number(t: dict, key: str, path: str, default: Any = MISSING, *, minimum=
             raise ConfigError(p, f"expected a finite number, found {v}")
     if minimum is not None:
         if exclusive_min and not v > minimum:
-            raise ConfigError(p, f"expected {kind} > {minimum:g}, found {v:g}")
+            raise ConfigError(p, f"expected {kind} > {_num(minimum)}, found {_num(v)}")
         if not exclusive_min and not v >= minimum:
-            raise ConfigError(p, f"expected {kind} >= {minimum:g}, found {v:g}")
+            raise ConfigError(p, f"expected {kind} >= {_num(minimum)}, found {_num(v)}")
     if maximum is not None and v > maximum:
-        raise ConfigError(p, f"expected {kind} <= {maximum:g}, found {v:g}")
+        raise ConfigError(p, f"expected {kind} <= {_num(maximum)}, found {_num(v)}")
     if nonzero and v == 0:
         raise ConfigError(p, f"expected a non-zero {kind[2:].lstrip()}, found 0")
     return v
+
+
+def _num(x: float) -> str:
+    """A bound or a value in a message: integers exactly, other numbers compactly."""
+    return str(x) if isinstance(x, int) and not isinstance(x, bool) else f"{x:g}"
 
 
 def get_bool(t: dict, key: str, path: str, default: Any = MISSING) -> bool:
