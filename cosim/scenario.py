@@ -36,8 +36,7 @@ from cosim.tomlio import dumps_toml
 from cosim.units import conversion, describe
 
 __all__ = ["Prepared", "RunOutcome", "prepare", "make_controller", "run", "validate_only",
-           "block_report", "mapping_report",
-           "in_controller_units", "probe_in_child", "PlantError"]
+           "block_report", "mapping_report", "in_controller_units", "probe_in_child"]
 
 
 @dataclass
@@ -187,13 +186,11 @@ def _events(sc: Scenario, plant: Plant, inputs: list[str]) -> tuple[list[Event],
     events: list[Event] = []
     skipped: list[str] = []
     for e in sc.events:
-        if e.time_s - sim.start_time_s >= sim.stop_time_s:  # also a time too large to count
+        # after the stop time (also a time too large to count in periods): never fires
+        if e.time_s - sim.start_time_s >= sim.stop_time_s or sim.step_of(e.time_s) >= sim.n_steps:
             skipped.append(e.name or e.target)
             continue
         step = sim.step_of(e.time_s)
-        if step >= sim.n_steps:
-            skipped.append(e.name or e.target)
-            continue  # after the stop time: never fires
         if e.kind == "plant":
             if e.target in inputs:
                 raise ConfigError(f"{e.path}.plant", f"{e.target!r} is the controller's actuator "
