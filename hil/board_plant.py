@@ -316,7 +316,7 @@ class BoardPlant(PlantBase):
                              f"no such parameter; only the virtual board forwards plant "
                              f"inputs and parameters)", self.t)
 
-    def check_settable(self, name: str, value=None) -> str | None:
+    def check_settable(self, name: str) -> str | None:
         """Why an event cannot set ``name`` on this board (None: it can)."""
         return self.board.check_settable(name)
 
