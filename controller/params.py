@@ -16,9 +16,18 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["DEG", "AxisParams"]
+__all__ = ["DEG", "AxisParams", "ParamError"]
 
 DEG = math.pi / 180.0
+
+
+class ParamError(ValueError):
+    """A parameter outside its range; ``field`` names the :class:`AxisParams` field."""
+
+    def __init__(self, field_name: str, message: str):
+        self.field = field_name
+        self.message = message
+        super().__init__(f"AxisParams.{field_name}: {message}")
 
 
 def _f(default, unit: str, doc: str):
@@ -177,40 +186,46 @@ class AxisParams:
                          ("friction_inputs", 1), ("friction_hidden", 1)):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-                raise ValueError(f"AxisParams.{name}: expected an integer >= {lo}, got {v!r}")
+                raise ParamError(name, f"expected an integer >= {lo}, got {v!r}")
         for lo_name, hi_name in (("tuner_kp_min", "tuner_kp_max"), ("tuner_ki_min", "tuner_ki_max"),
                                  ("tuner_kd_min", "tuner_kd_max"), ("pid_u_min", "pid_u_max")):
             if not getattr(self, lo_name) <= getattr(self, hi_name):
-                raise ValueError(f"AxisParams.{lo_name} must not exceed {hi_name}")
+                raise ParamError(lo_name, f"must not exceed {hi_name}")
         for name in ("torque_max_nm", "tuner_error_limit", "ident_y_scale",
                      "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
+                raise ParamError(name, f"expected > 0, got {getattr(self, name)!r}")
         if not 0.0 < self.supervisor_min_scale < 1.0:
-            raise ValueError("AxisParams.supervisor_min_scale: expected in (0, 1), got "
+            raise ParamError("supervisor_min_scale", "expected in (0, 1), got "
                              f"{self.supervisor_min_scale!r}")
         if not self.supervisor_max_ms >= 1.0:
-            raise ValueError("AxisParams.supervisor_max_ms: expected >= 1 (a sensitivity peak "
+            raise ParamError("supervisor_max_ms", "expected >= 1 (a sensitivity peak "
                              f"is at least 1) or inf, got {self.supervisor_max_ms!r}")
         if not self.supervisor_model_pole_tol >= 0.0:
-            raise ValueError("AxisParams.supervisor_model_pole_tol: expected >= 0, got "
+            raise ParamError("supervisor_model_pole_tol", "expected >= 0, got "
                              f"{self.supervisor_model_pole_tol!r}")
         from .estimators import ALGORITHMS
 
         if self.ident_algorithm not in ALGORITHMS:
-            raise ValueError(f"AxisParams.ident_algorithm: expected one of {ALGORITHMS}, got "
+            raise ParamError("ident_algorithm", f"expected one of {ALGORITHMS}, got "
                              f"{self.ident_algorithm!r}")
         if not 0.0 < self.ident_rls_lambda <= 1.0:
-            raise ValueError("AxisParams.ident_rls_lambda: expected in (0, 1], got "
+            raise ParamError("ident_rls_lambda", "expected in (0, 1], got "
                              f"{self.ident_rls_lambda!r}")
         if not 0.0 < self.ident_nlms_mu < 2.0:
-            raise ValueError(f"AxisParams.ident_nlms_mu: expected in (0, 2), got "
+            raise ParamError("ident_nlms_mu", "expected in (0, 2), got "
                              f"{self.ident_nlms_mu!r}")
         for name in ("ident_rls_p0", "ident_rls_trace_max"):
             if not getattr(self, name) > 0:
-                raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
+                raise ParamError(name, f"expected > 0, got {getattr(self, name)!r}")
+        if not 0.0 <= self.supervisor_gain_margin_db <= 60.0:
+            raise ParamError("supervisor_gain_margin_db", "expected in [0, 60] dB, got "
+                             f"{self.supervisor_gain_margin_db!r}")
+        if not 0.0 <= self.supervisor_phase_margin_deg < 180.0:
+            raise ParamError("supervisor_phase_margin_deg", "expected in [0, 180) deg, got "
+                             f"{self.supervisor_phase_margin_deg!r}")
         if self.sign_dydu not in (1.0, -1.0):
-            raise ValueError(f"AxisParams.sign_dydu: expected +1 or -1, got {self.sign_dydu!r}")
+            raise ParamError("sign_dydu", f"expected +1 or -1, got {self.sign_dydu!r}")
 
     @classmethod
     def elevation(cls, **overrides) -> AxisParams:

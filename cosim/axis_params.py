@@ -17,7 +17,7 @@ from cosim.validation import check_keys, check_like, did_you_mean, join_path, ty
 
 __all__ = ["BLOCKS", "FREEZE_GAINS", "PLANT_DEFAULTS", "controller_options",
            "axis_param_fields", "base_axis_params", "parse_axis_params", "nest_axis_params",
-           "check_controller_option"]
+           "check_controller_option", "axis_params"]
 
 #: AxisParams field prefixes that become nested tables
 BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "supervisor",
@@ -50,6 +50,19 @@ def base_axis_params(axis: str):
     from controller.params import AxisParams
 
     return AxisParams.elevation() if axis == "elevation" else AxisParams.traverse()
+
+
+def axis_params(axis: str, overrides: dict[str, Any], path: str):
+    """The axis' :class:`controller.AxisParams` with ``overrides``; a value out of its range is
+    a :class:`ConfigError` at its key (``controller.elevation.supervisor.min_scale``)."""
+    from controller.params import ParamError
+
+    try:
+        return dataclasses.replace(base_axis_params(axis), **overrides)
+    except ParamError as exc:
+        block, rest = _split_field(exc.field)
+        raise ConfigError(join_path(join_path(path, block) if block else path, rest),
+                          exc.message) from None
 
 
 def _split_field(name: str) -> tuple[str | None, str]:

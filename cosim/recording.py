@@ -54,10 +54,16 @@ PLOTS_DIR = "plots"
 TEMP_MARK = ".tmp-"
 #: the exports :func:`export_all` can write, in the order it writes them
 EXPORTS = ("csv", "mat", "plots")
+#: every file a run writes into its directory (docs/config.md, "The run directory"); the
+#: plant's own files (a bench's timing log, the virtual board's events) included
+RUN_FILES = ("timeseries.*", SUMMARY_FILE, CONFIG_FILE, "config.replay.toml",
+             "events.live.toml", "timing.npz", "timing.json", "virtual_board_events.jsonl",
+             f"{PLOTS_DIR}/*.png")
 
 __all__ = ["DATA_FILE", "HEADER_FILE", "CSV_FILE", "MAT_FILE", "SUMMARY_FILE", "CONFIG_FILE",
            "PLOTS_DIR", "TEMP_MARK", "EXPORTS", "Recorder", "Run", "atomic_open",
-           "write_text_atomic", "temporary_name", "is_temporary", "temporary_files",
+           "write_text_atomic", "temporary_name", "is_temporary", "temporary_files", "RUN_FILES",
+           "clear_run",
            "read_header", "read_data", "load_run", "export_csv", "export_mat", "export_all",
            "jsonable", "write_summary"]
 
@@ -84,6 +90,14 @@ def temporary_files(run_dir: str | Path) -> list[Path]:
     found = [p for d in (run_dir, run_dir / PLOTS_DIR) if d.is_dir()
              for p in d.iterdir() if is_temporary(p)]
     return sorted(found)
+
+
+def clear_run(run_dir: str | Path) -> None:
+    """Remove a previous run's files (and what a killed one left half-written) from
+    ``run_dir``; anything else in it stays."""
+    run_dir = Path(run_dir)
+    for f in [*temporary_files(run_dir), *(f for p in RUN_FILES for f in run_dir.glob(p))]:
+        f.unlink(missing_ok=True)
 
 
 def _fsync_dir(directory: Path) -> None:

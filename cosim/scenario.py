@@ -29,7 +29,7 @@ from cosim.frame import Wiring
 from cosim.interrupts import StopSignals
 from cosim.master import Master, MasterResult
 from cosim.plant import Plant, load_plant
-from cosim.recording import CONFIG_FILE, Recorder, export_all, write_text_atomic
+from cosim.recording import CONFIG_FILE, Recorder, clear_run, export_all, write_text_atomic
 from cosim.run_dir import select_columns
 from cosim.scenario_spec import MappedSignal, Scenario
 from cosim.tomlio import dumps_toml
@@ -222,10 +222,7 @@ def _params(sc: Scenario, plant: Plant) -> tuple[dict[str, Any], dict[str, dict]
                 ov[field_name] = float(v)
                 used[field_name] = var
         ov.update(ax.overrides)
-        try:
-            params[ax.name] = dataclasses.replace(axis_params.base_axis_params(ax.name), **ov)
-        except (ValueError, TypeError) as exc:
-            raise ConfigError(ax.path, str(exc)) from None
+        params[ax.name] = axis_params.axis_params(ax.name, ov, ax.path)
         if used:
             from_plant[ax.name] = used
     return params, from_plant
@@ -344,10 +341,7 @@ def run(sc: Scenario, run_dir: Path, *, progress: bool = True, plots: bool | Non
         master.use_fast_path = fast_path
         master.select(select_columns(master.column_names, rec_spec.signals))
         if replace:
-            for pattern in ("timeseries.*", "summary.json", "config.resolved.toml",
-                            "plots/*.png", "events.live.toml", "config.replay.toml"):
-                for f in run_dir.glob(pattern):
-                    f.unlink()
+            clear_run(run_dir)
         run_dir.mkdir(parents=True, exist_ok=True)
         write_text_atomic(run_dir / CONFIG_FILE, dumps_toml(prep.resolved))
         chunk = max(1, int(round(rec_spec.flush_interval_s * sim.rate_hz / rec_spec.every)))

@@ -326,7 +326,8 @@ def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 100
         fault_check=get_bool(sf, "fault_check", sp, True),
         fault_threshold=get_number(sf, "fault_threshold", sp, 0.9, minimum=0.0,
                                    exclusive_min=True),
-        fault_time_s=get_number(sf, "fault_time_s", sp, 2.0, minimum=0.0, exclusive_min=True),
+        fault_time_s=get_number(sf, "fault_time_s", sp, 2.0, minimum=0.0, exclusive_min=True,
+                                maximum=3600.0),
     )
 
     ch = section.get("channels")

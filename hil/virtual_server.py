@@ -67,13 +67,20 @@ class FmuModel:
 
     def __init__(self, path: str, parameters: dict, inputs: dict, ao_vars: list[str],
                  ai_vars: list[str], rate_hz: float, fmu_seed: int = 0):
+        from cosim.errors import ConfigError
         from cosim.plant import load_plant
 
         self.torque_vars = [n for n in ("motor_torque_el", "motor_torque_tr")]
         section = {"fmu": path, "instance_name": "virtual_board",
                    "parameters": {**parameters, **inputs}}
-        self.plant = load_plant("fmu", section, path="hil.virtual", rate_hz=rate_hz,
-                                seed=fmu_seed, out_dir=None)
+        try:
+            self.plant = load_plant("fmu", section, path="hil.virtual", rate_hz=rate_hz,
+                                    seed=fmu_seed, out_dir=None)
+        except ConfigError as exc:  # one table for the FMU layer: name the one the user wrote
+            name = exc.path.removeprefix("hil.virtual.parameters.")
+            if name in inputs and name not in parameters:
+                raise type(exc)(f"hil.virtual.inputs.{name}", exc.message) from None
+            raise
         try:
             have = set(self.plant.output_names)
             self.torque_vars = [n for n in self.torque_vars if n in have]

@@ -212,3 +212,62 @@ def test_a_third_party_fmus_declared_range_is_checked_before_the_run(tmp_path, c
     assert "plant.parameters.tau_s:" in line and "[0.001, 10] s" in line and "100" in line
     ok = text.replace("tau_s = 100.0", "tau_s = 0.5")
     assert main(["validate", str(_cfg(tmp_path, ok, "ok.toml"))]) == 0
+
+
+def test_force_also_removes_what_a_killed_run_left_half_written(tmp_path, capsys):
+    from cosim.recording import temporary_name
+
+    out = tmp_path / "run"
+    cfg = _cfg(tmp_path)
+    assert main(["run", str(cfg), "--out", str(out), "-q", "--no-plots"]) == 0
+    left = [temporary_name(out / "timeseries.csv"), temporary_name(out / "summary.json")]
+    for f in left:
+        f.write_text("half")
+    (out / "notes.txt").write_text("mine")  # not a run's file: stays
+    assert main(["run", str(cfg), "--out", str(out), "-q", "--no-plots", "--force"]) == 0
+    assert not any(f.exists() for f in left)
+    assert (out / "notes.txt").read_text() == "mine"
+    assert (out / "summary.json").exists()
+
+
+@pytest.mark.parametrize("block,key,value,words", [
+    ("supervisor", "gain_margin_db", "1e308", ["[0, 60] dB", "1e+308"]),
+    ("supervisor", "phase_margin_deg", "200.0", ["[0, 180) deg", "200"]),
+    ("supervisor", "min_scale", "5.0", ["(0, 1)", "5.0"]),
+    ("ident", "order", "0", ["integer >= 1", "0"]),
+])
+def test_controller_parameter_out_of_range_is_named_by_the_key_the_user_wrote(
+        tmp_path, capsys, block, key, value, words):
+    cfg = _cfg(tmp_path, BASE + f"[controller.elevation.{block}]\n{key} = {value}\n")
+    code, err = _run(["validate", str(cfg)], capsys)
+    assert code == 2
+    msg = _one_error_line(err, "validate")
+    assert msg.startswith(f"cosim validate: error: controller.elevation.{block}.{key}: "), msg
+    for w in words:
+        assert w in msg
+
+
+def test_bench_fault_time_too_long_to_count_is_a_config_error(tmp_path, capsys):
+    from pathlib import Path
+
+    example = Path(__file__).parents[1] / "examples" / "bench_sinus10_3hz.toml"
+    code, err = _run(["validate", str(example), "--set", "hil.safety.fault_time_s=1e308"],
+                     capsys)
+    assert code == 2
+    msg = _one_error_line(err, "validate")
+    assert "hil.safety.fault_time_s:" in msg and "<= 3600" in msg
+
+
+@pytest.mark.parametrize("value,words", [("nan", ["finite", "nan"]),
+                                         ("1e300", ["range the FMU declares", "1e+300"])])
+def test_a_virtual_board_input_is_named_under_inputs(tmp_path, capsys, value, words):
+    from pathlib import Path
+
+    example = Path(__file__).parents[1] / "examples" / "bench_sinus10_3hz.toml"
+    code, err = _run(["validate", str(example), "--set", f"hil.virtual.inputs.speed_kmh={value}"],
+                     capsys)
+    assert code == 2
+    msg = _one_error_line(err, "validate")
+    assert "hil.virtual.inputs.speed_kmh:" in msg, msg
+    for w in words:
+        assert w in msg

@@ -120,6 +120,8 @@ def parse_virtual_options(opts: dict, cfg: BenchConfig) -> dict[str, Any]:
                     raise ConfigError(f"{p}.wiring.{k}", f"expected an FMU variable, got {v!r}")
             elif isinstance(v, bool) or not isinstance(v, int | float):
                 raise ConfigError(f"{p}.{key}.{k}", f"expected a number, got {v!r}")
+            elif not math.isfinite(v):
+                raise ConfigError(f"{p}.{key}.{k}", f"expected a finite number, got {v}")
         out[key] = dict(t)
     noisy = opts.get("noisy_signals", list(DEFAULT_NOISY))
     if not isinstance(noisy, list) or not all(isinstance(x, str) for x in noisy):
