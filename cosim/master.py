@@ -209,6 +209,11 @@ class Master:
         self._stop[0] = True
         self._interrupt = signal.Signals(signum).name
 
+    @property
+    def stop_requested(self) -> bool:
+        """True once a stop was asked for (a signal, :meth:`request_stop`)."""
+        return self._stop[0]
+
     def request_stop(self, reason: str = "stop requested") -> None:
         """End the run after the current period (thread-safe)."""
         self._interrupt = reason

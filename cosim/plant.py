@@ -47,6 +47,9 @@ class Plant(Protocol):
     input_names: Sequence[str]
     #: names of extra per-period signals the plant records (e.g. board timing)
     diagnostic_names: Sequence[str]
+    #: a real-time plant's per-period wall-clock log (``len()`` and ``tail(start, n)`` rows of
+    #: wake, read, step, write, late), for the live page; None when it keeps none
+    timing_log: Any
 
     def start_value(self, name: str) -> float | None:
         """The value ``name`` starts with in this run (config override, else declared start),
@@ -133,6 +136,7 @@ class PlantBase:
     output_names: Sequence[str] = ()
     input_names: Sequence[str] = ()
     diagnostic_names: Sequence[str] = ()
+    timing_log = None
 
     def start_value(self, name: str) -> float | None:
         return None

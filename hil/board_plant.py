@@ -118,7 +118,7 @@ class BoardPlant(PlantBase):
                                    [r[1] for r in ranges], [c.stuck_time_s for c in ins], dt)
         # timing
         self.pacer = Pacer(self.period, cfg.realtime.spin_us * 1e-6)
-        self.log = TimingLog()
+        self.timing_log = TimingLog()
         self._t_read0 = self._t_read1 = self._t_write0 = self._t_write1 = 0
         self._last_wake = 0
         self._last_row = np.full(len(TIMING_NAMES), np.nan)
@@ -288,7 +288,7 @@ class BoardPlant(PlantBase):
         row[2] = (self._t_write0 - self._t_read1) * 1e-3
         row[3] = ((self._t_read1 - self._t_read0) + (self._t_write1 - self._t_write0)) * 1e-3
         row[4] = float(overrun)
-        self.log.append((wake - self.pacer.t0_ns) * 1e-9, row[1], row[0], row[2], row[3],
+        self.timing_log.append((wake - self.pacer.t0_ns) * 1e-9, row[1], row[0], row[2], row[3],
                         row[4])
         self._last_wake = wake
         self.t = t + h
@@ -367,7 +367,7 @@ class BoardPlant(PlantBase):
         out[n:] = self._volts_out if applied is None else applied
 
     def timing(self) -> dict[str, Any]:
-        return timing_summary(self.log.array(), self.period, self.pacer.skipped)
+        return timing_summary(self.timing_log.array(), self.period, self.pacer.skipped)
 
     def _build_summary(self) -> dict[str, Any]:
         rt = self.rt_state
@@ -402,12 +402,13 @@ class BoardPlant(PlantBase):
         return format_bench_report(self.summary()["hil"], self.cfg.board_id())
 
     def _write_files(self) -> None:
-        if self._written_files or self.out_dir is None or len(self.log) == 0:
+        if self._written_files or self.out_dir is None or len(self.timing_log) == 0:
             return
         self._written_files = True
         s = self._summary_cache or self._build_summary()
         try:
-            write_timing_files(self.out_dir, self.log.array(), self.period, s["hil"]["timing"])
+            write_timing_files(self.out_dir, self.timing_log.array(), self.period,
+                               s["hil"]["timing"])
         except OSError as exc:
             warnings.warn(f"hil: could not write the timing files: {exc}", RuntimeWarning,
                           stacklevel=2)

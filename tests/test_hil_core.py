@@ -322,7 +322,7 @@ def test_mean_period_equals_configured(tmp_path):
     plant.activate(0.0)
     run_cycles(plant, 1000)  # 2 s
     plant.close()
-    log = plant.log.array()
+    log = plant.timing_log.array()
     # the mean period over the run is the nominal one: wake times sit on the deadline grid
     # (periods the machine stalled for several periods are dropped whole and counted)
     s = plant.summary()["hil"]["timing"]
@@ -344,7 +344,7 @@ def test_slow_step_counted_as_overrun(tmp_path, policy, capsys):
     plant.close()
     s = plant.summary()["hil"]["timing"]
     assert s["overruns"] >= 2
-    flags = plant.log.array()[:, 5]
+    flags = plant.timing_log.array()[:, 5]
     assert flags[49] == 1 and flags[119] == 1  # period k is log row k - 1 (start-up apart)
     assert s["period_max_us"] > 3000
     err = capsys.readouterr().err

@@ -137,7 +137,7 @@ class LiveMonitor:
                           nbench=nbench)
         self.handoff = h = handoff.Handoff.create(layout)
         self._release = weakref.finalize(self, h.close)  # also if close() is never called
-        rec = getattr(master, "recorder", None)
+        rec = master.recorder
         self.run_dir = Path(rec.run_dir) if rec is not None else None
         self._master = master
         self._hdr = h.header
@@ -150,7 +150,7 @@ class LiveMonitor:
         self._mail_r = 0
         self._stop_sent = False
         self._ts = master.ts
-        self._log = getattr(master.plant, "log", None) if self.bench else None
+        self._log = master.plant.timing_log if self.bench else None
         self._log_n = 0
         self._perf = time.perf_counter
         kernel.warm_up(layout.width, naxes, layout.nframe, nsig)
@@ -169,10 +169,9 @@ class LiveMonitor:
             self._hdr[handoff.H_STATE] = handoff.STATE_WAITING
             print("live page: waiting for its start button (outputs safe; Ctrl-C aborts)",
                   file=self.stream, flush=True)
-            stop = getattr(master, "_stop", [False])
             while int(self._hdr[handoff.H_START]) == 0:
-                if int(self._hdr[handoff.H_STOP]) or stop[0]:  # never started: the plant stays off
-                    if not stop[0]:
+                if int(self._hdr[handoff.H_STOP]) or master.stop_requested:  # plant stays off
+                    if not master.stop_requested:
                         master.request_stop("stopped from the live page before the start")
                     raise KeyboardInterrupt
                 if self._proc.poll() is not None:
@@ -225,7 +224,7 @@ class LiveMonitor:
         log = self._log
         try:
             total = len(log)
-            rows = log.tail(self._log_n, m)  # the bench's TimingLog (duck-typed: no hil import)
+            rows = log.tail(self._log_n, m)
             n = rows.shape[0]
             b[1:1 + n] = rows[:, 2]  # period_us
             b[1 + m:1 + m + n] = rows[:, 5]  # overrun
