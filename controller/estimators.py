@@ -78,37 +78,45 @@ def rls_init(pmat: np.ndarray, n: int, p0: float) -> None:
 
 @njit(cache=True)
 def rls_update(w, pmat, q, pq, uh, yh, r, err, lam, trace_max, wmax, q_off=0.0, n_off=0):
-    """RLS with exponential forgetting ``lam`` (covariance ``pmat``, flat row-major ``n x n``).
+    """RLS with directional forgetting ``lam`` (covariance ``pmat``, flat row-major ``n x n``).
 
-    ``k = P q / (lam + q' P q)``, ``w += k err``, ``P = (P - k q' P) / lam``; the division by
-    ``lam`` is skipped while ``trace(P)`` is at ``trace_max`` (bounded covariance). ``q`` and
-    ``pq`` are scratch arrays of at least ``2r + 2`` entries. Returns False (weights and
-    covariance untouched) when a new weight would be non-finite or beyond ``wmax``.
+    ``w += P q err / (1 + q' P q)``; ``P -= eps P q q' P / (1 + eps q' P q)`` with
+    ``eps = lam - (1 - lam) / (q' P q)`` (Kulhavy's directional forgetting: information is
+    forgotten only along the regressor, so directions the data never excite keep their
+    covariance instead of winding up; ``lam = 1`` is plain RLS, the ridge least squares
+    ``(Q'Q + I/p0)^-1 Q'y`` of the data). While ``trace(P)`` is at ``trace_max`` no
+    information is removed (``eps >= 0``). ``q`` and ``pq`` are scratch arrays of at least
+    ``2r + 2`` entries. Returns False (weights and covariance untouched) when a new weight
+    would be non-finite or beyond ``wmax``.
     """
     n = _regressor(q, uh, yh, r, q_off, n_off)
     nn = pmat.shape[0] // (2 * r + 2)  # stride: the matrix is sized for the offset term
-    den = lam
+    rq = 0.0
+    tr = 0.0
     for i in range(n):
         s = 0.0
         for j in range(n):
             s += pmat[i * nn + j] * q[j]
         pq[i] = s
-        den += q[i] * s
-    if not (den > 0.0):
+        rq += q[i] * s
+        tr += pmat[i * nn + i]
+    if not (rq >= 0.0):
         return False
+    g = err / (1.0 + rq)
     for i in range(n):
-        v = w[i] + pq[i] * err / den
+        v = w[i] + pq[i] * g
         if not (abs(v) <= wmax):
             return False
-    tr = 0.0
     for i in range(n):
-        w[i] += pq[i] * err / den
-    for i in range(n):
-        tr += pmat[i * nn + i] - pq[i] * pq[i] / den
-    scale = 1.0 / lam if tr < trace_max * lam else 1.0
-    for i in range(n):
-        for j in range(i, n):
-            v = (pmat[i * nn + j] - pq[i] * pq[j] / den) * scale
-            pmat[i * nn + j] = v
-            pmat[j * nn + i] = v
+        w[i] += pq[i] * g
+    if rq > 0.0:
+        eps = lam - (1.0 - lam) / rq
+        if eps < 0.0 and tr >= trace_max:
+            eps = 0.0
+        c = eps / (1.0 + eps * rq)  # 1 + eps rq = lam (1 + rq) > 0
+        for i in range(n):
+            for j in range(i, n):
+                v = pmat[i * nn + j] - c * pq[i] * pq[j]
+                pmat[i * nn + j] = v
+                pmat[j * nn + i] = v
     return True

@@ -105,11 +105,15 @@ class AxisParams:
     )
     ident_nlms_mu: float = _f(0.05, "-", "normalized LMS step (0 < mu < 2), 'nlms' only")
     ident_rls_lambda: float = _f(
-        0.9995, "-", "forgetting factor of the RLS covariance (memory dt/(1 - lambda)), 'rls'"
+        0.9995, "-", "directional forgetting factor of the RLS (memory dt/(1 - lambda) along "
+        "the excited directions), 'rls' only"
     )
-    ident_rls_p0: float = _f(100.0, "-", "initial RLS covariance P = p0 * I, 'rls' only")
+    ident_rls_p0: float = _f(
+        1e8, "-", "initial RLS covariance P = p0 * I (its inverse is a ridge on the weights: "
+        "large, so that it does not bias the directions the data barely excite), 'rls' only"
+    )
     ident_rls_trace_max: float = _f(
-        1e4, "-", "bound on trace(P): forgetting paused at it (no covariance wind-up), 'rls'"
+        1e12, "-", "bound on trace(P): no information forgotten while it is reached, 'rls'"
     )
     ident_lambda: float = _f(0.99, "-", "forgetting term of the |identification error| sum")
     ident_ready_threshold: float = _f(

@@ -133,7 +133,7 @@ def test_rls_recovers_an_arx_model_from_white_input():
     n = 2 * r + 2
     a_true, b_true = np.array([0.05, 0.02, 0.0]), np.array([-1.5, 0.56])
     pm = np.zeros(n * n)
-    rls_init(pm, n, 100.0)
+    rls_init(pm, n, 1e8)
     w = np.zeros(n)
     q, pq = np.zeros(n), np.zeros(n)
     uh, yh = np.zeros(r + 1), np.zeros(r)
@@ -141,7 +141,7 @@ def test_rls_recovers_an_arx_model_from_white_input():
     for _ in range(5000):
         y = a_true @ uh - b_true @ yh
         err = y - (w[:r + 1] @ uh - w[r + 1:2 * r + 1] @ yh)
-        rls_update(w, pm, q, pq, uh, yh, r, err, 0.999, 1e4, 1e6, 0.0, 0)
+        rls_update(w, pm, q, pq, uh, yh, r, err, 0.999, 1e12, 1e6, 0.0, 0)
         uh = np.r_[rng.standard_normal(), uh[:-1]]
         yh = np.r_[y, yh[:-1]]
     np.testing.assert_allclose(w[:2 * r + 1], np.r_[a_true, b_true], atol=1e-3)
