@@ -9,12 +9,13 @@ Deviation from the thesis (details: docs/controller.md, reading 16): the thesis 
 identifier by the LMS of eq. 3.31 only. On the built-in traverse plant the tight loop leaves
 the command with little excitation besides the ±F that cancels the friction, and the LMS
 converges along the weak directions with a time constant of the order of 10 min (``a_0`` 0.22
-after 350 s against a true 0.032); RLS whitens the regressor (its gain is the inverse of the
-data's covariance), so every direction converges at the rate of the forgetting factor.
-Bounds: the covariance's trace is held below ``trace_max`` (no wind-up when the data stop
-exciting a direction, the classic failure of RLS with forgetting: the forgetting division is
-skipped while the trace is at the bound), it is kept symmetric, and an update that makes a
-weight non-finite or larger than ``wmax`` is refused.
+after 350 s against a true 0.032); RLS whitens the regressor. Its forgetting is directional
+(only along the regressor: the directions the data never excite, and closed-loop data leave
+several, keep their covariance instead of winding up) and its prior ``p0 I`` is weak (1e8): a
+ridge of 1/p0 = 0.01 pulled the estimate away from the exact fit along the barely excited
+directions (traverse crossover gain -15 %). Bounds: the covariance is kept symmetric, no
+information is forgotten while its trace is at ``trace_max``, and an update that makes a weight
+non-finite or larger than ``wmax`` is refused.
 """
 
 from __future__ import annotations

@@ -30,8 +30,8 @@ readings 6 to 9):
 - Health guard: an update producing non-finite weights or weights beyond ``wmax`` is refused
   (identifier frozen, flagged).
 - ``ident_algorithm``: besides eq. 3.31 (``"lms"``, the default), a normalized LMS and an RLS
-  with forgetting (:mod:`controller.estimators`, reading 16): on the traverse the LMS does not
-  converge within 350 s.
+  with directional forgetting (:mod:`controller.estimators`, reading 16): on the traverse the
+  LMS does not converge within 350 s, the RLS within 1-4 s.
 """
 
 from __future__ import annotations
