@@ -38,6 +38,7 @@ signals (a few NumPy slice copies and one gather).
 
 from __future__ import annotations
 
+import signal
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -133,8 +134,7 @@ class Master:
         self.n_steps = self.commands.shape[0]
         self.events = sorted(events, key=lambda e: e.step)
         self.record_every = max(1, int(record_every))
-        self.rate_limits = list(rate_limits) if rate_limits is not None else [0.0] * len(
-            self.axes)
+        self.rate_limits = [0.0] * len(self.axes) if rate_limits is None else list(rate_limits)
         self.monitor = monitor
         self.nonfinite_check = nonfinite_check
         self.signal_names = [tuple(controller.signal_names[a]) for a in self.axes]
@@ -151,8 +151,6 @@ class Master:
                                           if not n.startswith(("const.", "meas."))], np.intp)
         self._stop = [False]
         self._interrupt: str | None = None
-
-    # -- frame layout ---------------------------------------------------------------------------
 
     @property
     def recorded_names(self) -> list[str]:
@@ -199,19 +197,14 @@ class Master:
             nxt = min(nxt, self._next_mon)
         self._next_point = k + 1 if self.applier.ramps else nxt
 
-    # -- signals ----------------------------------------------------------------------------------
-
     def _on_signal(self, signum, _frame) -> None:
-        import signal
-
         if self._stop[0]:
             raise KeyboardInterrupt
         self._stop[0] = True
         self._interrupt = signal.Signals(signum).name
 
     @property
-    def stop_requested(self) -> bool:
-        """True once a stop was asked for (a signal, :meth:`request_stop`)."""
+    def stop_requested(self) -> bool:  # a signal or request_stop
         return self._stop[0]
 
     def request_stop(self, reason: str = "stop requested") -> None:

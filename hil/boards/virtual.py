@@ -118,10 +118,8 @@ def parse_virtual_options(opts: dict, cfg: BenchConfig) -> dict[str, Any]:
                                       f"it has ai0..ai{N_AI - 1}, ao0..ao{N_AO - 1}")
                 if not isinstance(v, str):
                     raise ConfigError(f"{p}.wiring.{k}", f"expected an FMU variable, got {v!r}")
-            elif isinstance(v, bool) or not isinstance(v, int | float):
-                raise ConfigError(f"{p}.{key}.{k}", f"expected a number, got {v!r}")
-            elif not math.isfinite(v):
-                raise ConfigError(f"{p}.{key}.{k}", f"expected a finite number, got {v}")
+            elif isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"{p}.{key}.{k}", f"expected a finite number, got {v!r}")
         out[key] = dict(t)
     noisy = opts.get("noisy_signals", list(DEFAULT_NOISY))
     if not isinstance(noisy, list) or not all(isinstance(x, str) for x in noisy):
