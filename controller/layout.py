@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from .estimators import ALGORITHMS
-from .params import AxisParams
+from .params import DOB_MODELS, AxisParams
 
 __all__ = [
     "BLOCK_JIT", "FIELD_NAMES", "FLAG_EMULATOR", "FLAG_FRICTION", "FLAG_IDENT", "FLAG_MEASUREMENT",
@@ -53,7 +53,7 @@ __all__ = [
     "F_SC", "F_TX", "F_TW1", "F_TB1", "F_TW2", "F_TB2", "F_TDW1", "F_TDB1", "F_TDW2", "F_TDB2",
     "F_TH", "F_TO", "F_TD", "F_IU", "F_IY", "F_IW", "F_IDW", "F_EU", "F_EY", "F_FX", "F_FW1",
     "F_FB1", "F_FW2", "F_FB2", "F_FDW1", "F_FDB1", "F_FDW2", "F_FDB2", "F_FH", "F_FO", "F_FXP",
-    "F_FHP", "F_FOP", "F_MLAST", "F_IP", "F_IQ",
+    "F_FHP", "F_FOP", "F_MLAST", "F_IP", "F_IQ", "F_DU", "F_DY", "F_DQ",
     # scalar slots
     "S_STEP", "S_E1", "S_E2", "S_UPID", "S_KP", "S_KI", "S_KD", "S_TSUM", "S_TFROZEN", "S_ISUM",
     "S_IFROZEN", "S_ITRAINED", "S_IREADY", "S_ERUN", "S_EU", "S_EE1", "S_EE2", "S_FFROZEN",
@@ -61,7 +61,8 @@ __all__ = [
     # signal slots
     "G_U", "G_UPID", "G_UUNB", "G_UFRIC", "G_UFF", "G_ERR", "G_KP", "G_KI", "G_KD", "G_GSCALE",
     "G_TSUM", "G_TTRAIN", "G_IY", "G_IERR", "G_ISUM", "G_ITRAIN", "G_IREADY", "G_EY", "G_EU",
-    "G_EERR", "G_FEST", "G_FTRAIN", "G_FLAGS", "G_SUPN",
+    "G_EERR", "G_FEST", "G_FTRAIN", "G_FLAGS", "G_SUPN", "G_UDOB", "G_FFGAIN",
+    "FLAG_DOB",
 ]
 
 #: numba options of the block functions of the step (see the module docstring)
@@ -87,6 +88,8 @@ PARAM_NAMES = (
     "friction_input_clip",
     "ident_friction_term", "ident_leakage", "tuner_range_gradient",
     "ident_algorithm", "ident_nlms_mu", "ident_rls_lambda", "ident_rls_trace_max",
+    "dob_enabled", "dob_model", "dob_inertia_kgm2", "dob_cutoff_hz", "dob_order", "dob_limit",
+    "ff_from_model",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -98,7 +101,8 @@ PARAM_NAMES = (
  P_F_ON, P_F_TRAIN, P_F_N, P_F_H, P_F_ETA, P_F_ALPHA, P_F_GAIN, P_F_VACT, P_F_VSCALE,
  P_FF_ON, P_FF_GAIN, P_WMAX, P_GUNIT, P_DT,
  P_F_CLIP, P_I_FTERM, P_I_LEAK,
- P_T_RANGE, P_I_ALG, P_I_NMU, P_I_RLAM, P_I_RTRMAX) = range(len(PARAM_NAMES))
+ P_T_RANGE, P_I_ALG, P_I_NMU, P_I_RLAM, P_I_RTRMAX,
+ P_D_ON, P_D_MODEL, P_D_J, P_D_FC, P_D_N, P_D_LIM, P_FF_MODEL) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------
@@ -118,11 +122,14 @@ FIELD_NAMES = (
     "m_last",
     # identifier alternatives: RLS covariance (flat n x n), scratch regressors (2 x n)
     "i_p", "i_q",
+    # disturbance observer: input history u(k-1)..u(k-1-r), output history y(k-1)..y(k-r),
+    # the Q filter's sections
+    "d_u", "d_y", "d_q",
 )
 (F_SC, F_TX, F_TW1, F_TB1, F_TW2, F_TB2, F_TDW1, F_TDB1, F_TDW2, F_TDB2, F_TH, F_TO, F_TD,
  F_IU, F_IY, F_IW, F_IDW, F_EU, F_EY,
  F_FX, F_FW1, F_FB1, F_FW2, F_FB2, F_FDW1, F_FDB1, F_FDW2, F_FDB2, F_FH, F_FO, F_FXP, F_FHP,
- F_FOP, F_MLAST, F_IP, F_IQ) = range(len(FIELD_NAMES))
+ F_FOP, F_MLAST, F_IP, F_IQ, F_DU, F_DY, F_DQ) = range(len(FIELD_NAMES))
 N_FIELDS = len(FIELD_NAMES)
 
 # ---- scalar slots inside the "scalars" field ---------------------------------------------------
@@ -144,17 +151,18 @@ FLAG_IDENT = 4  # identifier diverged: frozen at last good weights
 FLAG_EMULATOR = 8  # emulator left its range: re-synchronised to the real loop
 FLAG_FRICTION = 16  # friction network diverged: frozen, compensation kept at last good weights
 FLAG_OUTPUT = 32  # the command was non-finite and replaced by 0
+FLAG_DOB = 64  # the disturbance observer's estimate was non-finite: its Q filter restarted
 
 # ---- signal slots (fixed part; the ARX coefficients follow) -----------------------------------
 SIGNAL_NAMES = (
     "u", "u_pid", "u_unbalance", "u_friction", "u_ff", "error", "kp", "ki", "kd", "gain_scale",
     "tuner_sum", "tuner_training", "ident_y", "ident_error", "ident_sum", "ident_training",
     "ident_ready", "emulator_y", "u_emulator", "emulator_error", "friction_estimate",
-    "friction_training", "health_flags", "supervisor_interventions",
+    "friction_training", "health_flags", "supervisor_interventions", "u_dob", "ff_gain_applied",
 )
 (G_U, G_UPID, G_UUNB, G_UFRIC, G_UFF, G_ERR, G_KP, G_KI, G_KD, G_GSCALE, G_TSUM, G_TTRAIN,
  G_IY, G_IERR, G_ISUM, G_ITRAIN, G_IREADY, G_EY, G_EU, G_EERR, G_FEST, G_FTRAIN, G_FLAGS,
- G_SUPN) = range(len(SIGNAL_NAMES))
+ G_SUPN, G_UDOB, G_FFGAIN) = range(len(SIGNAL_NAMES))
 N_FIXED_SIGNALS = len(SIGNAL_NAMES)
 
 
@@ -185,6 +193,7 @@ def field_sizes(p: AxisParams) -> list[int]:
         "m_last": len(INPUT_NAMES),
         "i_p": (2 * r + 2) ** 2 if p.ident_algorithm == "rls" else 0,
         "i_q": 2 * (2 * r + 2) if p.ident_algorithm != "lms" else 0,
+        "d_u": r + 1, "d_y": r, "d_q": p.dob_order,
     }
     return [sizes[name] for name in FIELD_NAMES]
 
@@ -210,6 +219,7 @@ def param_row(p: AxisParams, dt: float) -> np.ndarray:
     values = dataclasses.asdict(p)
     values["dt"] = dt
     values["ident_algorithm"] = ALGORITHMS.index(p.ident_algorithm)
+    values["dob_model"] = DOB_MODELS.index(p.dob_model)
     return np.array([float(values[name]) for name in PARAM_NAMES], dtype=np.float64)
 
 

@@ -13,7 +13,8 @@ Deviations from the thesis (details: docs/controller.md, readings 13 to 15):
   windup); gains applied as ``K * gain_scale * pid_gain_unit``.
 - Health guards: non-finite measurements replaced by the last finite value; a non-finite PID
   state or command becomes 0.
-- Feed-forward (thesis 2.2 describes it only qualitatively): ``u_ff = -ff_gain * hull_rate``.
+- Feed-forward (thesis 2.2 describes it only qualitatively): ``u_ff = -ff_gain * hull_rate``
+  (or with the gain from the identified model, :mod:`controller.disturbance`).
 """
 
 from __future__ import annotations
@@ -27,7 +28,6 @@ from .layout import (
     F_MLAST,
     FLAG_MEASUREMENT,
     FLAG_OUTPUT,
-    P_FF_GAIN,
     P_FF_ON,
     P_GUNIT,
     P_TMAX,
@@ -117,10 +117,11 @@ def unbalance_command(p, acc):
 
 
 @njit(**BLOCK_JIT)
-def feedforward_command(p, hull):
-    """Disturbance feed-forward ``-ff_gain * hull_rate`` (0 when off)."""
+def feedforward_command(p, hull, gain):
+    """Disturbance feed-forward ``-gain * hull_rate`` (0 when off); ``gain`` is ``ff_gain`` or
+    the model's (:func:`controller.disturbance.ff_gain`)."""
     if p[P_FF_ON] > 0.5:
-        return -p[P_FF_GAIN] * hull
+        return -gain * hull
     return 0.0
 
 

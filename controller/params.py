@@ -1,10 +1,11 @@
 """Per-axis controller parameters: every entry of thesis Tables 7-9 plus block switches.
 
 Field names are flat, ``<block>_<param>``, with blocks ``pid``, ``unbalance``, ``tuner``,
-``ident``, ``emulator``, ``friction``, ``ff`` (disturbance feed-forward), ``supervisor`` and
-``health``. Each field carries its unit and meaning in ``dataclasses.fields(...)[i].metadata``
-(keys ``unit`` and ``doc``). Rates are in rad/s, torques in N·m, the actuator command ``u`` is
-a normalized torque demand in [-1, 1] (fraction of ``torque_max_nm``).
+``ident``, ``emulator``, ``friction``, ``ff`` (disturbance feed-forward), ``dob``
+(disturbance observer), ``supervisor`` and ``health``. Each field carries its unit and meaning
+in ``dataclasses.fields(...)[i].metadata`` (keys ``unit`` and ``doc``). Rates are in rad/s,
+torques in N·m, the actuator command ``u`` is a normalized torque demand in [-1, 1] (fraction
+of ``torque_max_nm``).
 
 ``AxisParams.elevation()`` and ``AxisParams.traverse()`` return the thesis defaults (Tables 7,
 8, 9); override with ``dataclasses.replace``.
@@ -16,9 +17,12 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["DEG", "AxisParams"]
+__all__ = ["DEG", "DOB_MODELS", "AxisParams"]
 
 DEG = math.pi / 180.0
+
+#: ``dob_model`` choices, in the order of their code in the parameter row
+DOB_MODELS = ("nominal", "identified")
 
 
 def _f(default, unit: str, doc: str):
@@ -148,6 +152,27 @@ class AxisParams:
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
     ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
     ff_gain: float = _f(1.0, "1/(rad/s)", "u_ff = -ff_gain * hull_rate")
+    ff_from_model: bool = _f(
+        False, "-", "set the gain from the identified model instead of ff_gain: the gain that "
+        "cancels the bearing's viscous path from the hull rate at low frequency, "
+        "(1 + sum b)/(ident_y_scale * sum a); 0 until the identifier is ready"
+    )
+
+    # --- disturbance observer (beyond the thesis, docs/controller.md) ----------------------
+    dob_enabled: bool = _f(False, "-", "subtract the observer's input-equivalent disturbance")
+    dob_model: str = _f(
+        "nominal", "-", "plant model of the observer: 'nominal' (rigid body dob_inertia_kgm2 "
+        "driven by torque_max_nm, one sample of delay) or 'identified' (the ARX identifier's "
+        "current model once it is ready, the nominal one before)"
+    )
+    dob_inertia_kgm2: float = _f(
+        3400.0, "kg·m²", "axis inertia of the nominal model (default: the plant's j_*_kgm2)"
+    )
+    dob_cutoff_hz: float = _f(10.0, "Hz", "cutoff of each first-order section of the Q filter")
+    dob_order: int = _f(2, "-", "first-order sections of the Q filter (binomial low-pass)")
+    dob_limit: float = _f(
+        0.3, "-", "bound on |u_dob|, command units: a wrong model cannot push harder"
+    )
 
     # --- gain supervisor hook ----------------------------------------------------------------
     supervisor_enabled: bool = _f(False, "-", "call controller.supervisor.GainSupervisor")
@@ -174,7 +199,7 @@ class AxisParams:
 
     def __post_init__(self) -> None:
         for name, lo in (("tuner_inputs", 1), ("tuner_hidden", 1), ("ident_order", 1),
-                         ("friction_inputs", 1), ("friction_hidden", 1)):
+                         ("friction_inputs", 1), ("friction_hidden", 1), ("dob_order", 1)):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < lo:
                 raise ValueError(f"AxisParams.{name}: expected an integer >= {lo}, got {v!r}")
@@ -183,7 +208,8 @@ class AxisParams:
             if not getattr(self, lo_name) <= getattr(self, hi_name):
                 raise ValueError(f"AxisParams.{lo_name} must not exceed {hi_name}")
         for name in ("torque_max_nm", "tuner_error_limit", "ident_y_scale",
-                     "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz"):
+                     "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz",
+                     "dob_inertia_kgm2", "dob_cutoff_hz"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
         if not 0.0 < self.supervisor_min_scale < 1.0:
@@ -209,6 +235,14 @@ class AxisParams:
         for name in ("ident_rls_p0", "ident_rls_trace_max"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
+        if self.dob_order > 8:
+            raise ValueError(f"AxisParams.dob_order: expected at most 8, got {self.dob_order!r}")
+        if self.dob_model not in DOB_MODELS:
+            raise ValueError(f"AxisParams.dob_model: expected one of {DOB_MODELS}, got "
+                             f"{self.dob_model!r}")
+        if not 0.0 <= self.dob_limit <= self.pid_u_max - self.pid_u_min:
+            raise ValueError("AxisParams.dob_limit: expected between 0 and the actuator range "
+                             f"pid_u_max - pid_u_min, got {self.dob_limit!r}")
         if self.sign_dydu not in (1.0, -1.0):
             raise ValueError(f"AxisParams.sign_dydu: expected +1 or -1, got {self.sign_dydu!r}")
 
@@ -222,6 +256,7 @@ class AxisParams:
         """Thesis defaults for the traverse axis (Kp 0-10, friction gain 0.6, no unbalance)."""
         base = cls(
             torque_max_nm=40000.0,
+            dob_inertia_kgm2=25000.0,
             tuner_kp_max=10.0,
             friction_gain=0.6,
             unbalance_enabled=False,

@@ -7,9 +7,11 @@ advances one axis. Order of one axis step ``k``:
 2. error ``e(k) = command - feedback``; tuner: forgetting sum (eq. 3.25), update with ``e(k)``
    as the ``e(k+1)`` of the activations stored at ``k-1`` (eq. 3.16, eq. 3.23), then the
    forward pass that gives ``Kp, Ki, Kd`` for step ``k`` (:mod:`controller.tuner`);
-3. unbalance (eq. 3.2), feed-forward, friction network forward pass (:mod:`controller.friction`);
+3. unbalance (eq. 3.2), feed-forward (its gain fixed or from the identified model), friction
+   network forward pass (:mod:`controller.friction`), disturbance observer
+   (:mod:`controller.disturbance`, off by default);
 4. PID increment (eq. 3.1), clamped so that the total command stays in the actuator range
-   (:mod:`controller.low_level`);
+   (:mod:`controller.low_level`); the observer's histories;
 5. identifier: one-step prediction, error, forgetting sum, LMS (eq. 3.31) above the activation
    speed; readiness; emulator (identified model + PID copy) (:mod:`controller.identifier`);
 6. friction network update with ``e~(k) = u(k) - u~(k)`` on the activations of ``k-1``
@@ -24,6 +26,7 @@ import math
 
 from numba import njit
 
+from .disturbance import dob_command, dob_record, ff_gain
 from .friction import friction_forward, friction_update
 from .identifier import emulator_step, identifier_step
 from .layout import (
@@ -35,6 +38,7 @@ from .layout import (
     G_EU,
     G_EY,
     G_FEST,
+    G_FFGAIN,
     G_FLAGS,
     G_FTRAIN,
     G_GSCALE,
@@ -49,12 +53,15 @@ from .layout import (
     G_TSUM,
     G_TTRAIN,
     G_U,
+    G_UDOB,
     G_UFF,
     G_UFRIC,
     G_UPID,
     G_UUNB,
     N_FIXED_SIGNALS,
+    P_D_ON,
     P_E_ON,
+    P_FF_ON,
     P_I_ON,
     P_I_R,
     S_E1,
@@ -119,13 +126,21 @@ def axis_step(buf, off, p, meas, gscale, sig):
     tuner_training, flags = tuner_step(buf, off, p, sc, e, e1, e2, flags)
     kpa, kia, kda = applied_gains(p, sc, gscale)
 
-    # 3. unbalance, feed-forward, friction forward pass
+    # 3. unbalance, feed-forward, friction forward pass, disturbance observer
     u_unb = unbalance_command(p, acc)
-    u_ff = feedforward_command(p, hull)
+    kff = ff_gain(buf, off, p, sc)
+    u_ff = feedforward_command(p, hull, kff)
     u_fric, f_est = friction_forward(buf, off, p, sc, rel)
+    u_dob = 0.0
+    u_ffd = u_ff
+    if p[P_D_ON] > 0.5:
+        u_dob, flags = dob_command(buf, off, p, sc, fb, k, flags)
+        u_ffd = u_ff + u_dob
 
     # 4. PID, clamped: no windup
-    u_pid, u, flags = pid_command(p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flags)
+    u_pid, u, flags = pid_command(p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ffd, u_fric, flags)
+    if p[P_D_ON] > 0.5:
+        dob_record(buf, off, p, fb, u - u_unb)
 
     # 5. identifier and emulator
     ident_y = 0.0
@@ -173,6 +188,8 @@ def axis_step(buf, off, p, meas, gscale, sig):
     sig[G_FEST] = f_est
     sig[G_FTRAIN] = friction_training
     sig[G_FLAGS] = flags
+    sig[G_UDOB] = u_dob
+    sig[G_FFGAIN] = kff if p[P_FF_ON] > 0.5 else 0.0
     iw = field(buf, off, F_IW)
     for i in range(2 * int(p[P_I_R]) + 1):
         sig[N_FIXED_SIGNALS + i] = iw[i]

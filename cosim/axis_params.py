@@ -20,8 +20,8 @@ __all__ = ["BLOCKS", "FREEZE_GAINS", "PLANT_DEFAULTS", "controller_options",
            "check_controller_option"]
 
 #: AxisParams field prefixes that become nested tables
-BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "supervisor",
-          "health")
+BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "dob",
+          "supervisor", "health")
 #: pseudo-option of controller events: fix the PID gains at the tuner's current values (the
 #: thesis' "fixed PID parameters" of 6.2.1): pid_kp/ki/kd := current gains, tuner_enabled off
 FREEZE_GAINS = "freeze_gains"
@@ -29,8 +29,8 @@ FREEZE_GAINS = "freeze_gains"
 #: controller parameters that default to the plant's start values, per axis
 PLANT_DEFAULTS = {
     "elevation": {"torque_max_nm": "max_torque_el_nm", "unbalance_mass_kg": "gun_mass_kg",
-                  "unbalance_cog_m": "gun_cog_m"},
-    "traverse": {"torque_max_nm": "max_torque_tr_nm"},
+                  "unbalance_cog_m": "gun_cog_m", "dob_inertia_kgm2": "j_el_kgm2"},
+    "traverse": {"torque_max_nm": "max_torque_tr_nm", "dob_inertia_kgm2": "j_tr_kgm2"},
 }
 
 def controller_options() -> tuple[str, ...]:
