@@ -168,8 +168,8 @@ class AxisParams:
     dob_inertia_kgm2: float = _f(
         3400.0, "kg·m²", "axis inertia of the nominal model (default: the plant's j_*_kgm2)"
     )
-    dob_cutoff_hz: float = _f(10.0, "Hz", "cutoff of each first-order section of the Q filter")
-    dob_order: int = _f(2, "-", "first-order sections of the Q filter (binomial low-pass)")
+    dob_cutoff_hz: float = _f(40.0, "Hz", "cutoff of each first-order section of the Q filter")
+    dob_order: int = _f(1, "-", "first-order sections of the Q filter (binomial low-pass)")
     dob_limit: float = _f(
         0.3, "-", "bound on |u_dob|, command units: a wrong model cannot push harder"
     )
