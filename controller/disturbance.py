@@ -71,7 +71,12 @@ from .layout import (
 )
 from .low_level import clip, shift_in
 
-__all__ = ["dob_command", "dob_record", "ff_gain", "model_gains", "nominal_gain"]
+__all__ = ["MIN_MODEL_GAIN", "dob_command", "dob_record", "ff_gain", "model_gains",
+           "nominal_gain"]
+
+#: the observer uses the identified model only while its gain ``B(1)`` is at least this
+#: fraction of the nominal one (a model that has lost the input would make ``1 / B(1)`` huge)
+MIN_MODEL_GAIN = 0.1
 
 
 @njit(cache=True)
@@ -109,7 +114,7 @@ def dob_command(buf, off, p, sc, y, k, flags):
         iw = field(buf, off, F_IW)
         ys = p[P_I_YSCALE]
         gm, _ = model_gains(iw, r, ys)
-        if gm * g > 0.0 and abs(gm) >= 0.1 * abs(g):
+        if gm * g > 0.0 and abs(gm) >= MIN_MODEL_GAIN * abs(g):
             eps = y
             for i in range(r):
                 eps += iw[r + 1 + i] * dy[i]
