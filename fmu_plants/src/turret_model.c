@@ -940,6 +940,17 @@ int tm_do_step(TurretModel *m, double H) {
 
 /* ------------------------------------------------------------------ variable access */
 
+/* Index of value reference vr in the block of count variables that starts at vr0; -1 after
+   logging "fn: vr is not the value reference of <kind> variable" if it lies outside. */
+static long vr_index(TurretModel *m, const char *fn, unsigned int vr, unsigned int vr0,
+                     size_t count, const char *kind) {
+    if (vr < vr0 || vr - vr0 >= count) {
+        logf_(m, 1, "%s: %u is not the value reference of %s variable", fn, vr, kind);
+        return -1;
+    }
+    return (long)(vr - vr0);
+}
+
 int tm_get_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t n, double *out) {
     TurretState *s = &m->s;
     for (size_t k = 0; k < n; k++) {
@@ -947,36 +958,38 @@ int tm_get_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t 
             out[k] = s->time;
             continue;
         }
-        size_t idx = vr[k] - VR_REAL0;
-        if (vr[k] < VR_REAL0 || idx >= N_REALS) {
-            logf_(m, 1, "%s: %u is not the value reference of a Real variable", fn, vr[k]);
-            return -1;
-        }
+        long idx = vr_index(m, fn, vr[k], VR_REAL0, N_REALS, "a Real");
+        if (idx < 0) return -1;
         if (idx == R_HULL_ENERGY || idx == R_WHEELS_IN_CONTACT) tm_lazy_outputs(m);
         out[k] = s->r[idx];
     }
     return 0;
 }
 
+/* Whether variable name may be set now: never an output, a parameter only before
+   initialization ends; 0 after logging why not. */
+static int writable(TurretModel *m, const char *fn, const char *name, int is_output,
+                    int is_input, int parameters_settable) {
+    if (is_output) {
+        logf_(m, 1, "%s: %s is an output and cannot be set", fn, name);
+        return 0;
+    }
+    if (!is_input && !parameters_settable) {
+        logf_(m, 1, "%s: %s is a parameter, fixed after initialization", fn, name);
+        return 0;
+    }
+    return 1;
+}
+
 int tm_set_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t n,
                  const double *values, int parameters_settable) {
     for (size_t k = 0; k < n; k++) {
-        size_t idx = vr[k] - VR_REAL0;
-        if (vr[k] < VR_REAL0 || idx >= N_REALS) {
-            logf_(m, 1, "%s: %u is not the value reference of a settable Real variable", fn,
-                  vr[k]);
+        long idx = vr_index(m, fn, vr[k], VR_REAL0, N_REALS, "a settable Real");
+        if (idx < 0 ||
+            !writable(m, fn, real_names[idx], idx >= R_GYRO_EL, tm_is_input_real((size_t)idx),
+                      parameters_settable) ||
+            tm_check_real(m, fn, (size_t)idx, values[k]))
             return -1;
-        }
-        if (idx >= R_GYRO_EL) {
-            logf_(m, 1, "%s: %s is an output and cannot be set", fn, real_names[idx]);
-            return -1;
-        }
-        if (!tm_is_input_real(idx) && !parameters_settable) {
-            logf_(m, 1, "%s: %s is a parameter, fixed after initialization", fn,
-                  real_names[idx]);
-            return -1;
-        }
-        if (tm_check_real(m, fn, idx, values[k])) return -1;
         m->s.r[idx] = values[k];
     }
     return 0;
@@ -984,11 +997,8 @@ int tm_set_reals(TurretModel *m, const char *fn, const unsigned int *vr, size_t 
 
 int tm_get_ints(TurretModel *m, const char *fn, const unsigned int *vr, size_t n, int32_t *out) {
     for (size_t k = 0; k < n; k++) {
-        size_t idx = vr[k] - VR_INT0;
-        if (vr[k] < VR_INT0 || idx >= N_INTS) {
-            logf_(m, 1, "%s: %u is not the value reference of an Integer variable", fn, vr[k]);
-            return -1;
-        }
+        long idx = vr_index(m, fn, vr[k], VR_INT0, N_INTS, "an Integer");
+        if (idx < 0) return -1;
         out[k] = m->s.iv[idx];
     }
     return 0;
@@ -997,16 +1007,10 @@ int tm_get_ints(TurretModel *m, const char *fn, const unsigned int *vr, size_t n
 int tm_set_ints(TurretModel *m, const char *fn, const unsigned int *vr, size_t n,
                 const int32_t *values, int parameters_settable) {
     for (size_t k = 0; k < n; k++) {
-        size_t idx = vr[k] - VR_INT0;
-        if (vr[k] < VR_INT0 || idx >= N_INTS) {
-            logf_(m, 1, "%s: %u is not the value reference of an Integer variable", fn, vr[k]);
+        long idx = vr_index(m, fn, vr[k], VR_INT0, N_INTS, "an Integer");
+        if (idx < 0 || !writable(m, fn, int_names[idx], 0, 0, parameters_settable) ||
+            tm_check_int(m, fn, (size_t)idx, values[k]))
             return -1;
-        }
-        if (!parameters_settable) {
-            logf_(m, 1, "%s: %s is a parameter, fixed after initialization", fn, int_names[idx]);
-            return -1;
-        }
-        if (tm_check_int(m, fn, idx, values[k])) return -1;
         m->s.iv[idx] = values[k];
     }
     return 0;
