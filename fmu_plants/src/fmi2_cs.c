@@ -23,10 +23,11 @@ static void log_cb(void *ctx, int is_error, const char *message) {
                  is_error ? "logStatusError" : "logAll", "%s", message);
 }
 
-static void fail(Instance *c, const char *fn, const char *what) {
+static fmi2Status fail(Instance *c, const char *fn, const char *what) {
     if (c && c->cb.logger)
         c->cb.logger(c->cb.componentEnvironment, c->name, fmi2Error, "logStatusError", "%s: %s",
                      fn, what);
+    return fmi2Error;
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -97,25 +98,27 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     return fmi2OK;
 }
 
+/* 0 if instance i is in mode, else -1 (after logging fn's refusal, why, for an instance). */
+static int in_mode(Instance *i, Mode mode, const char *fn, const char *why) {
+    if (!i) return -1;
+    if (i->mode == mode) return 0;
+    fail(i, fn, why);
+    return -1;
+}
+
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
     Instance *i = (Instance *)c;
-    if (!i) return fmi2Error;
-    if (i->mode != M_INSTANTIATED) {
-        fail(i, "fmi2EnterInitializationMode", "not allowed in this state");
+    if (in_mode(i, M_INSTANTIATED, "fmi2EnterInitializationMode", "not allowed in this state"))
         return fmi2Error;
-    }
     i->mode = M_INIT;
     return fmi2OK;
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Instance *i = (Instance *)c;
-    if (!i) return fmi2Error;
-    if (i->mode != M_INIT) {
-        fail(i, "fmi2ExitInitializationMode", "not in initialization mode");
+    if (in_mode(i, M_INIT, "fmi2ExitInitializationMode", "not in initialization mode") ||
+        tm_initialize(i->model))
         return fmi2Error;
-    }
-    if (tm_initialize(i->model)) return fmi2Error;
     i->mode = M_STEP;
     return fmi2OK;
 }
@@ -134,71 +137,51 @@ fmi2Status fmi2Reset(fmi2Component c) {
     return fmi2OK;
 }
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[]) {
-    Instance *i = (Instance *)c;
-    if (!i || (nvr && (!vr || !value))) return fmi2Error;
-    return tm_get_reals(i->model, "fmi2GetReal", vr, nvr, value) ? fmi2Error : fmi2OK;
-}
-
-fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Integer value[]) {
-    Instance *i = (Instance *)c;
-    if (!i || (nvr && (!vr || !value))) return fmi2Error;
-    return tm_get_ints(i->model, "fmi2GetInteger", vr, nvr, value) ? fmi2Error : fmi2OK;
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          fmi2Boolean value[]) {
-    (void)vr; (void)value;
-    if (!c) return fmi2Error;
-    if (nvr) {
-        fail((Instance *)c, "fmi2GetBoolean", "the model has no Boolean variables");
-        return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         fmi2String value[]) {
-    (void)vr; (void)value;
-    if (!c) return fmi2Error;
-    if (nvr) {
-        fail((Instance *)c, "fmi2GetString", "the model has no String variables");
-        return fmi2Error;
-    }
-    return fmi2OK;
-}
-
 static int parameters_settable(const Instance *i) {
     return i->mode == M_INSTANTIATED || i->mode == M_INIT;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[]) {
-    Instance *i = (Instance *)c;
-    if (!i || (nvr && (!vr || !value))) return fmi2Error;
-    return tm_set_reals(i->model, "fmi2SetReal", vr, nvr, value, parameters_settable(i))
-               ? fmi2Error : fmi2OK;
+/* The instance behind a get/set call whose arguments are usable, else NULL. */
+static Instance *accessible(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                            const void *value) {
+    if (!c || (nvr && (!vr || !value))) return NULL;
+    return (Instance *)c;
 }
 
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Integer value[]) {
-    Instance *i = (Instance *)c;
-    if (!i || (nvr && (!vr || !value))) return fmi2Error;
-    return tm_set_ints(i->model, "fmi2SetInteger", vr, nvr, value, parameters_settable(i))
-               ? fmi2Error : fmi2OK;
-}
+/* fmi2GetTYPE / fmi2SetTYPE of a type the model has, through the core's tm_get_KIND and
+   tm_set_KIND (the FMI function's name prefixes their messages). */
+#define ACCESSORS(TYPE, KIND)                                                                \
+    fmi2Status fmi2Get##TYPE(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,   \
+                             fmi2##TYPE value[]) {                                           \
+        Instance *i = accessible(c, vr, nvr, value);                                         \
+        return i && !tm_get_##KIND(i->model, "fmi2Get" #TYPE, vr, nvr, value) ? fmi2OK     \
+                                                                              : fmi2Error;   \
+    }                                                                                        \
+    fmi2Status fmi2Set##TYPE(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,   \
+                             const fmi2##TYPE value[]) {                                     \
+        Instance *i = accessible(c, vr, nvr, value);                                         \
+        return i && !tm_set_##KIND(i->model, "fmi2Set" #TYPE, vr, nvr, value,              \
+                                   parameters_settable(i)) ? fmi2OK : fmi2Error;             \
+    }
+ACCESSORS(Real, reals)
+ACCESSORS(Integer, ints)
 
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                          const fmi2Boolean value[]) {
-    return fmi2GetBoolean(c, vr, nvr, (fmi2Boolean *)value);
-}
-
-fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                         const fmi2String value[]) {
-    return fmi2GetString(c, vr, nvr, (fmi2String *)value);
-}
+/* fmi2GetTYPE / fmi2SetTYPE of a type the model has no variables of: fine for none (the
+   set function answers as the get function does, under its name). */
+#define NO_VARIABLES(TYPE)                                                                   \
+    fmi2Status fmi2Get##TYPE(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,   \
+                             fmi2##TYPE value[]) {                                           \
+        (void)vr; (void)value;                                                               \
+        if (!c) return fmi2Error;                                                            \
+        return nvr ? fail((Instance *)c, "fmi2Get" #TYPE, "the model has no " #TYPE " variables") \
+                   : fmi2OK;                                                                 \
+    }                                                                                        \
+    fmi2Status fmi2Set##TYPE(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,   \
+                             const fmi2##TYPE value[]) {                                     \
+        return fmi2Get##TYPE(c, vr, nvr, (fmi2##TYPE *)value);                               \
+    }
+NO_VARIABLES(Boolean)
+NO_VARIABLES(String)
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state) {
     Instance *i = (Instance *)c;
@@ -236,10 +219,8 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[],
                                  size_t size) {
-    if (!c || !state || !bytes || size < sizeof(TurretState)) {
-        fail((Instance *)c, "fmi2SerializeFMUstate", "buffer too small or no state");
-        return fmi2Error;
-    }
+    if (!c || !state || !bytes || size < sizeof(TurretState))
+        return fail((Instance *)c, "fmi2SerializeFMUstate", "buffer too small or no state");
     memcpy(bytes, state, sizeof(TurretState));
     return fmi2OK;
 }
@@ -261,35 +242,29 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReferenc
                                         size_t nKnown, const fmi2Real dvKnown[],
                                         fmi2Real dvUnknown[]) {
     (void)vUnknown; (void)nUnknown; (void)vKnown; (void)nKnown; (void)dvKnown; (void)dvUnknown;
-    fail((Instance *)c, "fmi2GetDirectionalDerivative", "not provided");
-    return fmi2Error;
+    return fail((Instance *)c, "fmi2GetDirectionalDerivative", "not provided");
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
                                        size_t nvr, const fmi2Integer order[],
                                        const fmi2Real value[]) {
     (void)vr; (void)nvr; (void)order; (void)value;
-    fail((Instance *)c, "fmi2SetRealInputDerivatives", "not supported (inputs are held)");
-    return fmi2Error;
+    return fail((Instance *)c, "fmi2SetRealInputDerivatives", "not supported (inputs are held)");
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
                                         size_t nvr, const fmi2Integer order[],
                                         fmi2Real value[]) {
     (void)vr; (void)nvr; (void)order; (void)value;
-    fail((Instance *)c, "fmi2GetRealOutputDerivatives", "not supported");
-    return fmi2Error;
+    return fail((Instance *)c, "fmi2GetRealOutputDerivatives", "not supported");
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
     (void)currentCommunicationPoint; (void)noSetFMUStatePriorToCurrentPoint;
     Instance *i = (Instance *)c;
-    if (!i) return fmi2Error;
-    if (i->mode != M_STEP) {
-        fail(i, "fmi2DoStep", "not initialized (call fmi2ExitInitializationMode first)");
+    if (in_mode(i, M_STEP, "fmi2DoStep", "not initialized (call fmi2ExitInitializationMode first)"))
         return fmi2Error;
-    }
     return tm_do_step(i->model, communicationStepSize) ? fmi2Error : fmi2OK;
 }
 

@@ -51,6 +51,17 @@ fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn,
     return fmi3OK;
 }
 
+/* What the instantiation functions of the other interface types do: log fn's refusal. */
+static fmi3Instance co_simulation_only(fmi3InstanceEnvironment env,
+                                       fmi3LogMessageCallback logger, const char *fn) {
+    if (logger) {
+        char buf[128];
+        snprintf(buf, sizeof buf, "%s: only co-simulation is supported", fn);
+        logger(env, fmi3Error, "logStatusError", buf);
+    }
+    return NULL;
+}
+
 fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
                                           fmi3String instantiationToken,
                                           fmi3String resourcePath, fmi3Boolean visible,
@@ -59,10 +70,7 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName,
                                           fmi3LogMessageCallback logMessage) {
     (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible;
     (void)loggingOn;
-    if (logMessage)
-        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                   "fmi3InstantiateModelExchange: only co-simulation is supported");
-    return NULL;
+    return co_simulation_only(instanceEnvironment, logMessage, "fmi3InstantiateModelExchange");
 }
 
 fmi3Instance fmi3InstantiateScheduledExecution(
@@ -72,10 +80,8 @@ fmi3Instance fmi3InstantiateScheduledExecution(
     fmi3LockPreemptionCallback lockPreemption, fmi3UnlockPreemptionCallback unlockPreemption) {
     (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible;
     (void)loggingOn; (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
-    if (logMessage)
-        logMessage(instanceEnvironment, fmi3Error, "logStatusError",
-                   "fmi3InstantiateScheduledExecution: only co-simulation is supported");
-    return NULL;
+    return co_simulation_only(instanceEnvironment, logMessage,
+                              "fmi3InstantiateScheduledExecution");
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(
@@ -192,81 +198,49 @@ static int parameters_settable(const Instance *i) {
     return i->mode == M_INSTANTIATED || i->mode == M_INIT;
 }
 
-fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          fmi3Float64 values[], size_t nValues) {
-    Instance *i = (Instance *)instance;
-    if (!i || (nvr && (!vr || !values)) || nValues < nvr) return fmi3Error;
-    return tm_get_reals(i->model, "fmi3GetFloat64", vr, nvr, values) ? fmi3Error : fmi3OK;
+/* The instance behind a get/set call whose arguments are usable, else NULL. */
+static Instance *accessible(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
+                            const void *values, size_t nValues) {
+    if (!instance || (nvr && (!vr || !values)) || nValues < nvr) return NULL;
+    return (Instance *)instance;
 }
 
-fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          const fmi3Float64 values[], size_t nValues) {
-    Instance *i = (Instance *)instance;
-    if (!i || (nvr && (!vr || !values)) || nValues < nvr) return fmi3Error;
-    return tm_set_reals(i->model, "fmi3SetFloat64", vr, nvr, values, parameters_settable(i))
-               ? fmi3Error : fmi3OK;
-}
+/* fmi3GetTYPE / fmi3SetTYPE of a type the model has, through the core's tm_get_KIND and
+   tm_set_KIND (the FMI function's name prefixes their messages). */
+#define ACCESSORS(TYPE, KIND)                                                                \
+    fmi3Status fmi3Get##TYPE(fmi3Instance instance, const fmi3ValueReference vr[],          \
+                             size_t nvr, fmi3##TYPE values[], size_t nValues) {             \
+        Instance *i = accessible(instance, vr, nvr, values, nValues);                       \
+        return i && !tm_get_##KIND(i->model, "fmi3Get" #TYPE, vr, nvr, values) ? fmi3OK    \
+                                                                               : fmi3Error; \
+    }                                                                                        \
+    fmi3Status fmi3Set##TYPE(fmi3Instance instance, const fmi3ValueReference vr[],          \
+                             size_t nvr, const fmi3##TYPE values[], size_t nValues) {       \
+        Instance *i = accessible(instance, vr, nvr, values, nValues);                       \
+        return i && !tm_set_##KIND(i->model, "fmi3Set" #TYPE, vr, nvr, values,             \
+                                   parameters_settable(i)) ? fmi3OK : fmi3Error;            \
+    }
+ACCESSORS(Float64, reals)
+ACCESSORS(Int32, ints)
 
-fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                        fmi3Int32 values[], size_t nValues) {
-    Instance *i = (Instance *)instance;
-    if (!i || (nvr && (!vr || !values)) || nValues < nvr) return fmi3Error;
-    return tm_get_ints(i->model, "fmi3GetInt32", vr, nvr, values) ? fmi3Error : fmi3OK;
-}
-
-fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                        const fmi3Int32 values[], size_t nValues) {
-    Instance *i = (Instance *)instance;
-    if (!i || (nvr && (!vr || !values)) || nValues < nvr) return fmi3Error;
-    return tm_set_ints(i->model, "fmi3SetInt32", vr, nvr, values, parameters_settable(i))
-               ? fmi3Error : fmi3OK;
-}
-
-fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          fmi3Boolean values[], size_t nValues) {
-    (void)vr; (void)values; (void)nValues;
-    if (!instance) return fmi3Error;
-    return nvr ? fail(instance, "fmi3GetBoolean", "the model has no Boolean variables") : fmi3OK;
-}
-
-fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          const fmi3Boolean values[], size_t nValues) {
-    (void)vr; (void)values; (void)nValues;
-    if (!instance) return fmi3Error;
-    return nvr ? fail(instance, "fmi3SetBoolean", "the model has no Boolean variables") : fmi3OK;
-}
-
-fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                         fmi3String values[], size_t nValues) {
-    (void)vr; (void)values; (void)nValues;
-    if (!instance) return fmi3Error;
-    return nvr ? fail(instance, "fmi3GetString", "the model has no String variables") : fmi3OK;
-}
-
-fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                         const fmi3String values[], size_t nValues) {
-    (void)vr; (void)values; (void)nValues;
-    if (!instance) return fmi3Error;
-    return nvr ? fail(instance, "fmi3SetString", "the model has no String variables") : fmi3OK;
-}
-
-fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance,
-                                               fmi3ValueReference valueReference,
-                                               size_t *nDependencies) {
-    (void)valueReference; (void)nDependencies;
-    return unsupported(instance, "fmi3GetNumberOfVariableDependencies");
-}
-
-fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference dependent,
-                                       size_t elementIndicesOfDependent[],
-                                       fmi3ValueReference independents[],
-                                       size_t elementIndicesOfIndependents[],
-                                       fmi3DependencyKind dependencyKinds[],
-                                       size_t nDependencies) {
-    (void)dependent; (void)elementIndicesOfDependent; (void)independents;
-    (void)elementIndicesOfIndependents; (void)dependencyKinds; (void)nDependencies;
-    return unsupported(instance, "fmi3GetVariableDependencies");
-}
+/* fmi3GetTYPE / fmi3SetTYPE of a type the model has no variables of: fine for none. */
+#define NO_VARIABLES(TYPE)                                                                   \
+    fmi3Status fmi3Get##TYPE(fmi3Instance instance, const fmi3ValueReference vr[],          \
+                             size_t nvr, fmi3##TYPE values[], size_t nValues) {             \
+        (void)vr; (void)values; (void)nValues;                                               \
+        if (!instance) return fmi3Error;                                                     \
+        return nvr ? fail(instance, "fmi3Get" #TYPE, "the model has no " #TYPE " variables") \
+                   : fmi3OK;                                                                 \
+    }                                                                                        \
+    fmi3Status fmi3Set##TYPE(fmi3Instance instance, const fmi3ValueReference vr[],          \
+                             size_t nvr, const fmi3##TYPE values[], size_t nValues) {       \
+        (void)vr; (void)values; (void)nValues;                                               \
+        if (!instance) return fmi3Error;                                                     \
+        return nvr ? fail(instance, "fmi3Set" #TYPE, "the model has no " #TYPE " variables") \
+                   : fmi3OK;                                                                 \
+    }
+NO_VARIABLES(Boolean)
+NO_VARIABLES(String)
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *state) {
     Instance *i = (Instance *)instance;
@@ -344,228 +318,94 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
 
 /* ---- functions of other interface types or features this FMU does not provide ---- */
 
-fmi3Status fmi3GetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float32 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetFloat32");
-}
+/* Each logs "<name>: not supported by this co-simulation FMU" and returns fmi3Error; the
+   parameters after the instance go unused. */
+#if defined(__GNUC__)
+#pragma GCC diagnostic ignored "-Wunused-parameter"
+#endif
+#define UNSUPPORTED(name, ...) \
+    fmi3Status name(fmi3Instance instance, __VA_ARGS__) { return unsupported(instance, #name); }
+#define UNSUPPORTED_NOARGS(name) \
+    fmi3Status name(fmi3Instance instance) { return unsupported(instance, #name); }
 
-fmi3Status fmi3GetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Int8 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetInt8");
-}
+/* Get and set of the variable types the model has none of, nor says it supports */
+#define UNSUPPORTED_ACCESS(TYPE)                                                     \
+    UNSUPPORTED(fmi3Get##TYPE, const fmi3ValueReference valueReferences[],          \
+                size_t nValueReferences, fmi3##TYPE values[], size_t nValues)       \
+    UNSUPPORTED(fmi3Set##TYPE, const fmi3ValueReference valueReferences[],          \
+                size_t nValueReferences, const fmi3##TYPE values[], size_t nValues)
+UNSUPPORTED_ACCESS(Float32)
+UNSUPPORTED_ACCESS(Int8)
+UNSUPPORTED_ACCESS(UInt8)
+UNSUPPORTED_ACCESS(Int16)
+UNSUPPORTED_ACCESS(UInt16)
+UNSUPPORTED_ACCESS(UInt32)
+UNSUPPORTED_ACCESS(Int64)
+UNSUPPORTED_ACCESS(UInt64)
 
-fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt8 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetUInt8");
-}
+UNSUPPORTED(fmi3GetBinary, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+            size_t valueSizes[], fmi3Binary values[], size_t nValues)
+UNSUPPORTED(fmi3SetBinary, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+            const size_t valueSizes[], const fmi3Binary values[], size_t nValues)
+UNSUPPORTED(fmi3GetClock, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+            fmi3Clock values[])
+UNSUPPORTED(fmi3SetClock, const fmi3ValueReference valueReferences[], size_t nValueReferences,
+            const fmi3Clock values[])
 
-fmi3Status fmi3GetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Int16 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetInt16");
-}
+/* model structure and derivatives */
+UNSUPPORTED(fmi3GetNumberOfVariableDependencies, fmi3ValueReference valueReference,
+            size_t *nDependencies)
+UNSUPPORTED(fmi3GetVariableDependencies, fmi3ValueReference dependent,
+            size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
+            size_t elementIndicesOfIndependents[], fmi3DependencyKind dependencyKinds[],
+            size_t nDependencies)
+#define UNSUPPORTED_DERIVATIVE(name)                                                     \
+    UNSUPPORTED(name, const fmi3ValueReference unknowns[], size_t nUnknowns,            \
+                const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], \
+                size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity)
+UNSUPPORTED_DERIVATIVE(fmi3GetDirectionalDerivative)
+UNSUPPORTED_DERIVATIVE(fmi3GetAdjointDerivative)
+UNSUPPORTED(fmi3GetOutputDerivatives, const fmi3ValueReference valueReferences[],
+            size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
+            size_t nValues)
 
-fmi3Status fmi3GetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt16 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetUInt16");
-}
+/* configuration mode and clocks (scheduled execution) */
+UNSUPPORTED_NOARGS(fmi3EnterConfigurationMode)
+UNSUPPORTED_NOARGS(fmi3ExitConfigurationMode)
+UNSUPPORTED(fmi3GetIntervalDecimal, const fmi3ValueReference valueReferences[],
+            size_t nValueReferences, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
+UNSUPPORTED(fmi3GetIntervalFraction, const fmi3ValueReference valueReferences[],
+            size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
+            fmi3IntervalQualifier qualifiers[])
+UNSUPPORTED(fmi3GetShiftDecimal, const fmi3ValueReference valueReferences[],
+            size_t nValueReferences, fmi3Float64 shifts[])
+UNSUPPORTED(fmi3GetShiftFraction, const fmi3ValueReference valueReferences[],
+            size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
+UNSUPPORTED(fmi3SetIntervalDecimal, const fmi3ValueReference valueReferences[],
+            size_t nValueReferences, const fmi3Float64 intervals[])
+UNSUPPORTED(fmi3SetIntervalFraction, const fmi3ValueReference valueReferences[],
+            size_t nValueReferences, const fmi3UInt64 counters[],
+            const fmi3UInt64 resolutions[])
+UNSUPPORTED(fmi3SetShiftDecimal, const fmi3ValueReference valueReferences[],
+            size_t nValueReferences, const fmi3Float64 shifts[])
+UNSUPPORTED(fmi3SetShiftFraction, const fmi3ValueReference valueReferences[],
+            size_t nValueReferences, const fmi3UInt64 counters[],
+            const fmi3UInt64 resolutions[])
+UNSUPPORTED(fmi3ActivateModelPartition, fmi3ValueReference clockReference,
+            fmi3Float64 activationTime)
 
-fmi3Status fmi3GetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt32 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetUInt32");
-}
-
-fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Int64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetInt64");
-}
-
-fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetUInt64");
-}
-
-fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, size_t valueSizes[], fmi3Binary values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)valueSizes; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetBinary");
-}
-
-fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Clock values[]) {
-    (void)valueReferences; (void)nValueReferences; (void)values;
-    return unsupported(instance, "fmi3GetClock");
-}
-
-fmi3Status fmi3SetFloat32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float32 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3SetFloat32");
-}
-
-fmi3Status fmi3SetInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int8 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3SetInt8");
-}
-
-fmi3Status fmi3SetUInt8(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt8 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3SetUInt8");
-}
-
-fmi3Status fmi3SetInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int16 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3SetInt16");
-}
-
-fmi3Status fmi3SetUInt16(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt16 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3SetUInt16");
-}
-
-fmi3Status fmi3SetUInt32(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt32 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3SetUInt32");
-}
-
-fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3SetInt64");
-}
-
-fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3SetUInt64");
-}
-
-fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)valueSizes; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3SetBinary");
-}
-
-fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Clock values[]) {
-    (void)valueReferences; (void)nValueReferences; (void)values;
-    return unsupported(instance, "fmi3SetClock");
-}
-
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
-    (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity; (void)nSensitivity;
-    return unsupported(instance, "fmi3GetDirectionalDerivative");
-}
-
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference unknowns[], size_t nUnknowns, const fmi3ValueReference knowns[], size_t nKnowns, const fmi3Float64 seed[], size_t nSeed, fmi3Float64 sensitivity[], size_t nSensitivity) {
-    (void)unknowns; (void)nUnknowns; (void)knowns; (void)nKnowns; (void)seed; (void)nSeed; (void)sensitivity; (void)nSensitivity;
-    return unsupported(instance, "fmi3GetAdjointDerivative");
-}
-
-fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
-    
-    return unsupported(instance, "fmi3EnterConfigurationMode");
-}
-
-fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
-    
-    return unsupported(instance, "fmi3ExitConfigurationMode");
-}
-
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
-    (void)valueReferences; (void)nValueReferences; (void)intervals; (void)qualifiers;
-    return unsupported(instance, "fmi3GetIntervalDecimal");
-}
-
-fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[], fmi3IntervalQualifier qualifiers[]) {
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions; (void)qualifiers;
-    return unsupported(instance, "fmi3GetIntervalFraction");
-}
-
-fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3Float64 shifts[]) {
-    (void)valueReferences; (void)nValueReferences; (void)shifts;
-    return unsupported(instance, "fmi3GetShiftDecimal");
-}
-
-fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    return unsupported(instance, "fmi3GetShiftFraction");
-}
-
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float64 intervals[]) {
-    (void)valueReferences; (void)nValueReferences; (void)intervals;
-    return unsupported(instance, "fmi3SetIntervalDecimal");
-}
-
-fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    return unsupported(instance, "fmi3SetIntervalFraction");
-}
-
-fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Float64 shifts[]) {
-    (void)valueReferences; (void)nValueReferences; (void)shifts;
-    return unsupported(instance, "fmi3SetShiftDecimal");
-}
-
-fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-    (void)valueReferences; (void)nValueReferences; (void)counters; (void)resolutions;
-    return unsupported(instance, "fmi3SetShiftFraction");
-}
-
-fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
-    
-    return unsupported(instance, "fmi3EvaluateDiscreteStates");
-}
-
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
-    
-    return unsupported(instance, "fmi3EnterContinuousTimeMode");
-}
-
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint, fmi3Boolean* enterEventMode, fmi3Boolean* terminateSimulation) {
-    (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation;
-    return unsupported(instance, "fmi3CompletedIntegratorStep");
-}
-
-fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
-    (void)time;
-    return unsupported(instance, "fmi3SetTime");
-}
-
-fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[], size_t nContinuousStates) {
-    (void)continuousStates; (void)nContinuousStates;
-    return unsupported(instance, "fmi3SetContinuousStates");
-}
-
-fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives[], size_t nContinuousStates) {
-    (void)derivatives; (void)nContinuousStates;
-    return unsupported(instance, "fmi3GetContinuousStateDerivatives");
-}
-
-fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[], size_t nEventIndicators) {
-    (void)eventIndicators; (void)nEventIndicators;
-    return unsupported(instance, "fmi3GetEventIndicators");
-}
-
-fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[], size_t nContinuousStates) {
-    (void)continuousStates; (void)nContinuousStates;
-    return unsupported(instance, "fmi3GetContinuousStates");
-}
-
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[], size_t nContinuousStates) {
-    (void)nominals; (void)nContinuousStates;
-    return unsupported(instance, "fmi3GetNominalsOfContinuousStates");
-}
-
-fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t* nEventIndicators) {
-    (void)nEventIndicators;
-    return unsupported(instance, "fmi3GetNumberOfEventIndicators");
-}
-
-fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t* nContinuousStates) {
-    (void)nContinuousStates;
-    return unsupported(instance, "fmi3GetNumberOfContinuousStates");
-}
-
-fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[], size_t nValues) {
-    (void)valueReferences; (void)nValueReferences; (void)orders; (void)values; (void)nValues;
-    return unsupported(instance, "fmi3GetOutputDerivatives");
-}
-
-fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference, fmi3Float64 activationTime) {
-    (void)clockReference; (void)activationTime;
-    return unsupported(instance, "fmi3ActivateModelPartition");
-}
-
+/* model exchange */
+UNSUPPORTED_NOARGS(fmi3EvaluateDiscreteStates)
+UNSUPPORTED_NOARGS(fmi3EnterContinuousTimeMode)
+UNSUPPORTED(fmi3CompletedIntegratorStep, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
+            fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation)
+UNSUPPORTED(fmi3SetTime, fmi3Float64 time)
+UNSUPPORTED(fmi3SetContinuousStates, const fmi3Float64 continuousStates[],
+            size_t nContinuousStates)
+UNSUPPORTED(fmi3GetContinuousStateDerivatives, fmi3Float64 derivatives[],
+            size_t nContinuousStates)
+UNSUPPORTED(fmi3GetEventIndicators, fmi3Float64 eventIndicators[], size_t nEventIndicators)
+UNSUPPORTED(fmi3GetContinuousStates, fmi3Float64 continuousStates[], size_t nContinuousStates)
+UNSUPPORTED(fmi3GetNominalsOfContinuousStates, fmi3Float64 nominals[], size_t nContinuousStates)
+UNSUPPORTED(fmi3GetNumberOfEventIndicators, size_t *nEventIndicators)
+UNSUPPORTED(fmi3GetNumberOfContinuousStates, size_t *nContinuousStates)
