@@ -1,21 +1,16 @@
-/* FMI 3.0 functions over the slots of frame3.h (test FMUs only). */
-#include <stdarg.h>
+/* FMI 3.0 functions over the slots of frame3.h (test FMUs only); those frame2.c has
+ * alike come from frame_common.h. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "frame3.h"
 
-void frame_log(Inst *m, fmi3Status status, const char *fmt, ...) {
-    char buf[512];
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(buf, sizeof buf, fmt, ap);
-    va_end(ap);
-    if (m->log) m->log(m->env, status, "log", buf);
+static void frame_emit(Inst *m, fmi3Status status, const char *message) {
+    if (m->log) m->log(m->env, status, "log", message);
 }
-
-__attribute__((weak)) int model_step_event(Inst *m) { (void)m; return 0; }
-__attribute__((weak)) void model_enter_event(Inst *m) { (void)m; }
+typedef fmi3Instance FrameInstance;
+#define FRAME_TERMINATED(m) ((m)->terminate)
+#include "frame_common.h"
 
 void slot(Inst *m, unsigned vr, int type, size_t n) { m->v[vr].type = type; m->v[vr].n = n; }
 
@@ -53,14 +48,10 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token
     fmi3UnlockPreemptionCallback up) {
     (void)name; (void)token; (void)res; (void)vis; (void)lo; (void)env; (void)log; (void)cu;
     (void)lp; (void)up; return NULL; }
-void fmi3FreeInstance(fmi3Instance c) { free(c); }
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean td, fmi3Float64 tol,
     fmi3Float64 t0, fmi3Boolean sd, fmi3Float64 stop) {
     (void)td; (void)tol; (void)sd; (void)stop; ((Inst *)c)->t = t0; return fmi3OK; }
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c) { return model_init(c); }
-fmi3Status fmi3EnterEventMode(fmi3Instance c) { model_enter_event(c); return fmi3OK; }
-fmi3Status fmi3Terminate(fmi3Instance c) { (void)c; return fmi3OK; }
-fmi3Status fmi3Reset(fmi3Instance c) { model_setup(c); return fmi3OK; }
 
 static fmi3Status check(Inst *m, int type, fmi3ValueReference vr, size_t k, size_t nValues) {
     if (vr >= MAXV || m->v[vr].type == T_NONE) {
@@ -127,62 +118,34 @@ fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n
         size_t n = sizes[j] < 32 ? sizes[j] : 32;
         memcpy(m->v[vr[j]].bin, values[j], n); m->v[vr[j]].binlen = n; }
     return fmi3OK; }
-fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Clock v[])
-{ (void)c; (void)vr; (void)n; (void)v; return fmi3Error; }
-fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-                        const fmi3Clock v[])
-{ (void)c; (void)vr; (void)n; (void)v; return fmi3Error; }
+FRAME_REFUSED(fmi3GetClock, const fmi3ValueReference vr[], size_t n, fmi3Clock v[])
+FRAME_REFUSED(fmi3SetClock, const fmi3ValueReference vr[], size_t n, const fmi3Clock v[])
 
-fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference vr, size_t *n)
-{ (void)c; (void)vr; (void)n; return fmi3Error; }
-fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference d, size_t e[],
-    fmi3ValueReference i[], size_t k[], fmi3DependencyKind dk[], size_t n)
-{ (void)c; (void)d; (void)e; (void)i; (void)k; (void)dk; (void)n; return fmi3Error; }
-fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *s) { (void)c; (void)s; return fmi3Error; }
-fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState s) { (void)c; (void)s; return fmi3Error; }
-fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s) { (void)c; (void)s; return fmi3Error; }
-fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *n)
-{ (void)c; (void)s; (void)n; return fmi3Error; }
-fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi3Byte b[], size_t n)
-{ (void)c; (void)s; (void)b; (void)n; return fmi3Error; }
-fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte b[], size_t n, fmi3FMUState *s)
-{ (void)c; (void)s; (void)b; (void)n; return fmi3Error; }
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu,
-    const fmi3ValueReference k[], size_t nk, const fmi3Float64 s[], size_t ns,
-    fmi3Float64 r[], size_t nr)
-{ (void)c; (void)u; (void)nu; (void)k; (void)nk; (void)s; (void)ns; (void)r; (void)nr;
-  return fmi3Error; }
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference u[], size_t nu,
-    const fmi3ValueReference k[], size_t nk, const fmi3Float64 s[], size_t ns,
-    fmi3Float64 r[], size_t nr)
-{ (void)c; (void)u; (void)nu; (void)k; (void)nk; (void)s; (void)ns; (void)r; (void)nr;
-  return fmi3Error; }
+FRAME_REFUSED(fmi3GetNumberOfVariableDependencies, fmi3ValueReference vr, size_t *n)
+FRAME_REFUSED(fmi3GetVariableDependencies, fmi3ValueReference d, size_t e[], fmi3ValueReference i[],
+              size_t k[], fmi3DependencyKind dk[], size_t n)
+FRAME_NO_FMU_STATE(State, Deserialize)
+#define REFUSED_DERIVATIVE(name) \
+    FRAME_REFUSED(name, const fmi3ValueReference u[], size_t nu, const fmi3ValueReference k[], \
+                  size_t nk, const fmi3Float64 s[], size_t ns, fmi3Float64 r[], size_t nr)
+REFUSED_DERIVATIVE(fmi3GetDirectionalDerivative)
+REFUSED_DERIVATIVE(fmi3GetAdjointDerivative)
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance c) { (void)c; return fmi3OK; }
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance c) { model_configure(c); return fmi3OK; }
-fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-    fmi3Float64 iv[], fmi3IntervalQualifier q[])
-{ (void)c; (void)vr; (void)n; (void)iv; (void)q; return fmi3Error; }
-fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-    fmi3UInt64 ic[], fmi3UInt64 r[], fmi3IntervalQualifier q[])
-{ (void)c; (void)vr; (void)n; (void)ic; (void)r; (void)q; return fmi3Error; }
-fmi3Status fmi3GetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-    fmi3Float64 s[])
-{ (void)c; (void)vr; (void)n; (void)s; return fmi3Error; }
-fmi3Status fmi3GetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-    fmi3UInt64 sc[], fmi3UInt64 r[])
-{ (void)c; (void)vr; (void)n; (void)sc; (void)r; return fmi3Error; }
-fmi3Status fmi3SetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-    const fmi3Float64 iv[])
-{ (void)c; (void)vr; (void)n; (void)iv; return fmi3Error; }
-fmi3Status fmi3SetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-    const fmi3UInt64 ic[], const fmi3UInt64 r[])
-{ (void)c; (void)vr; (void)n; (void)ic; (void)r; return fmi3Error; }
-fmi3Status fmi3SetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-    const fmi3Float64 s[])
-{ (void)c; (void)vr; (void)n; (void)s; return fmi3Error; }
-fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-    const fmi3UInt64 sc[], const fmi3UInt64 r[])
-{ (void)c; (void)vr; (void)n; (void)sc; (void)r; return fmi3Error; }
+FRAME_REFUSED(fmi3GetIntervalDecimal, const fmi3ValueReference vr[], size_t n, fmi3Float64 iv[],
+              fmi3IntervalQualifier q[])
+FRAME_REFUSED(fmi3GetIntervalFraction, const fmi3ValueReference vr[], size_t n, fmi3UInt64 ic[],
+              fmi3UInt64 r[], fmi3IntervalQualifier q[])
+FRAME_REFUSED(fmi3GetShiftDecimal, const fmi3ValueReference vr[], size_t n, fmi3Float64 s[])
+FRAME_REFUSED(fmi3GetShiftFraction, const fmi3ValueReference vr[], size_t n, fmi3UInt64 sc[],
+              fmi3UInt64 r[])
+FRAME_REFUSED(fmi3SetIntervalDecimal, const fmi3ValueReference vr[], size_t n,
+              const fmi3Float64 iv[])
+FRAME_REFUSED(fmi3SetIntervalFraction, const fmi3ValueReference vr[], size_t n,
+              const fmi3UInt64 ic[], const fmi3UInt64 r[])
+FRAME_REFUSED(fmi3SetShiftDecimal, const fmi3ValueReference vr[], size_t n, const fmi3Float64 s[])
+FRAME_REFUSED(fmi3SetShiftFraction, const fmi3ValueReference vr[], size_t n, const fmi3UInt64 sc[],
+              const fmi3UInt64 r[])
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance c) { (void)c; return fmi3OK; }
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *need, fmi3Boolean *term,
     fmi3Boolean *nom, fmi3Boolean *vals, fmi3Boolean *defined, fmi3Float64 *next) {
@@ -191,30 +154,15 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *need, fmi3Boole
     *need = false; *term = m->terminate ? true : false; *nom = false; *vals = true;
     *defined = m->has_next ? true : false; *next = m->next_time;
     return fmi3OK; }
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) { (void)c; return fmi3OK; }
-fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean p, fmi3Boolean *enter,
-                                       fmi3Boolean *term) {
-    (void)p; *enter = model_step_event(c) ? true : false;
-    *term = ((Inst *)c)->terminate ? true : false; return fmi3OK; }
-fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) { ((Inst *)c)->t = t; return fmi3OK; }
-fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t n) {
-    Inst *m = c; for (size_t k = 0; k < n && k < 8; k++) m->x[k] = x[k]; return fmi3OK; }
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t n) {
     (void)n; model_derivs(c, dx); return fmi3OK; }
-fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t n) {
-    (void)n; model_indicators(c, z); return fmi3OK; }
-fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n) {
-    Inst *m = c; for (size_t k = 0; k < n && k < 8; k++) x[k] = m->x[k]; return fmi3OK; }
-fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n) {
-    (void)c; for (size_t k = 0; k < n; k++) x[k] = 1.0; return fmi3OK; }
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
     *n = model_nz(c); return fmi3OK; }
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
     *n = model_nx(c); return fmi3OK; }
 fmi3Status fmi3EnterStepMode(fmi3Instance c) { (void)c; return fmi3OK; }
-fmi3Status fmi3GetOutputDerivatives(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
-    const fmi3Int32 o[], fmi3Float64 v[], size_t nv)
-{ (void)c; (void)vr; (void)n; (void)o; (void)v; (void)nv; return fmi3Error; }
+FRAME_REFUSED(fmi3GetOutputDerivatives, const fmi3ValueReference vr[], size_t n,
+              const fmi3Int32 o[], fmi3Float64 v[], size_t nv)
 fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean nsp,
     fmi3Boolean *ev, fmi3Boolean *term, fmi3Boolean *early, fmi3Float64 *last) {
     (void)nsp; Inst *m = c;
@@ -222,5 +170,4 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     if (st <= fmi3Warning) m->t = t + h;
     *ev = false; *term = m->terminate ? true : false; *early = false; *last = m->t;
     return st; }
-fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference vr, fmi3Float64 t)
-{ (void)c; (void)vr; (void)t; return fmi3Error; }
+FRAME_REFUSED(fmi3ActivateModelPartition, fmi3ValueReference vr, fmi3Float64 t)
