@@ -74,10 +74,14 @@ class Variable:
     max: float | int | None = None
 
 
-_X_LINE = re.compile(
-    r'X\((\w+),\s*"([^"]+)",\s*(\w+),\s*(\w+),\s*([^,]+),\s*([^,]+),\s*([^,]+),'
-    r'\s*"([^"]*)",\s*"([^"]*)"\)'
+# One X(...) of the expanded variable list; its strings may be adjacent literals, as the
+# per-axis macro writes them ("friction_" "el" "_nm").
+_STR = r'((?:"[^"]*"\s*)+)'
+_X_ITEM = re.compile(
+    rf'X\((\w+),\s*{_STR},\s*(\w+),\s*(\w+),\s*([^,]+),\s*([^,]+),\s*([^,]+),\s*{_STR},'
+    rf'\s*{_STR}\)'
 )
+_INTS_MARK = "TURRET_INTS_FOLLOW"
 
 
 def _bound(text: str, typ: str) -> float | int | None:
@@ -87,24 +91,45 @@ def _bound(text: str, typ: str) -> float | int | None:
     return float(text) if typ == "Real" else int(text)
 
 
+def _literal(text: str) -> str:
+    """The C string that adjacent literals ``"a" "b"`` make."""
+    return "".join(re.findall(r'"([^"]*)"', text))
+
+
+def _expanded_lists() -> tuple[str, str]:
+    """TURRET_REALS(X) and TURRET_INTS(X) as the C preprocessor expands them."""
+    probe = f'#include "turret_vars.h"\nTURRET_REALS(X)\n{_INTS_MARK}\nTURRET_INTS(X)\n'
+    cmd = [os.environ.get("CC", "cc"), "-E", "-P", "-x", "c", "-I", str(SRC_DIR), "-"]
+    try:
+        proc = subprocess.run(cmd, input=probe, capture_output=True, text=True)
+    except OSError as exc:
+        raise BuildError(f"expanding turret_vars.h: cannot run {cmd[0]} ({exc})") from exc
+    if proc.returncode != 0:
+        raise BuildError(f"expanding turret_vars.h: {cmd[0]} -E failed (exit "
+                         f"{proc.returncode}):\n{proc.stderr}")
+    reals, ints = proc.stdout.split(_INTS_MARK)
+    return reals, ints
+
+
 def variables() -> list[Variable]:
-    """Parse the variable list shared by the C wrappers and the model descriptions.
+    """The variable list shared by the C wrappers and the model descriptions.
+
+    Read from ``src/turret_vars.h`` as the C preprocessor (``$CC``, else ``cc``) expands it,
+    so the per-axis macro there yields exactly the variables the C code compiles.
 
     Returns
     -------
     list of Variable
         Reals first (value references 1..), then integers (1001..), in declaration order.
     """
-    text = (SRC_DIR / "turret_vars.h").read_text()
-    reals_block = text.split("#define TURRET_REALS(X)")[1].split("#define TURRET_INTS(X)")[0]
-    ints_block = text.split("#define TURRET_INTS(X)")[1].split("#define TV_ENUM_R")[0]
+    reals, ints = _expanded_lists()
     out: list[Variable] = []
-    for block, typ, vr0 in ((reals_block, "Real", VR_REAL0), (ints_block, "Integer", VR_INT0)):
-        for k, m in enumerate(_X_LINE.finditer(block)):
+    for block, typ, vr0 in ((reals, "Real", VR_REAL0), (ints, "Integer", VR_INT0)):
+        for k, m in enumerate(_X_ITEM.finditer(block)):
             _, name, caus, var, start, lo, hi, unit, desc = m.groups()
             value: float | int = float(start) if typ == "Real" else int(start)
-            out.append(Variable(name, typ, vr0 + k, caus, var, value, unit, desc,
-                                _bound(lo, typ), _bound(hi, typ)))
+            out.append(Variable(_literal(name), typ, vr0 + k, caus, var, value, _literal(unit),
+                                _literal(desc), _bound(lo, typ), _bound(hi, typ)))
     return out
 
 

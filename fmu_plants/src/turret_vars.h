@@ -1,6 +1,7 @@
 /*
  * Variables of the TurretPlant FMU: the one list both FMI wrappers and the generated
- * modelDescription.xml files are made from (fmu_plants/build.py parses the X(...) lines).
+ * modelDescription.xml files are made from (fmu_plants/build.py reads the X(...) list as the
+ * C preprocessor expands it).
  *
  * X(ID, "name", causality, variability, start, min, max, "unit", "description")
  *   causality: input | output | parameter;  variability: continuous | fixed
@@ -16,6 +17,26 @@
 #ifndef TURRET_VARS_H
 #define TURRET_VARS_H
 
+/* The drive and friction parameters of one axis, the same list for both (X lines as below):
+ *   A, a: the suffix of the ids and of the names (EL, "el");  Axis, axis: the axis in the
+ *   descriptions ("Elevation", "elevation");  load: what the axis moves ("gun");  then the
+ *   start values that differ between the axes: drive torque at |u| = 1, Coulomb friction,
+ *   viscous friction, LuGre sigma0 and sigma1, motor inertia. */
+#define TURRET_AXIS(X, A, a, Axis, axis, load, torque, coulomb, viscous, sigma0, sigma1, motor_j) \
+  X(MAX_TORQUE_##A, "max_torque_" a "_nm", parameter, fixed, torque, 1, 1e7, "N.m", Axis " drive torque at |u| = 1 (saturation)") \
+  X(FRICTION_##A, "friction_" a "_nm", parameter, fixed, coulomb, 0, 1e7, "N.m", Axis " Coulomb friction torque") \
+  X(STICTION_RATIO_##A, "stiction_ratio_" a, parameter, fixed, 1.0, 1, 10, "1", Axis " breakaway torque / Coulomb torque (>= 1)") \
+  X(VISCOUS_##A, "viscous_" a "_nms", parameter, fixed, viscous, 0, 1e7, "N.m.s/rad", Axis " viscous friction") \
+  X(STRIBECK_V_##A, "stribeck_velocity_" a "_dps", parameter, fixed, 0.5, 1e-3, 100, "deg/s", Axis " Stribeck velocity (friction_law_" a " 1 and 2)") \
+  X(LUGRE_S0_##A, "lugre_sigma0_" a, parameter, fixed, sigma0, 1e3, 1e12, "N.m/rad", Axis " LuGre bristle stiffness sigma0 (friction_law_" a " 2)") \
+  X(LUGRE_S1_##A, "lugre_sigma1_" a, parameter, fixed, sigma1, 0, 1e9, "N.m.s/rad", Axis " LuGre bristle damping sigma1 (friction_law_" a " 2)") \
+  X(RIPPLE_##A, "friction_ripple_" a, parameter, fixed, 0.0, 0, 1, "1", Axis " friction ripple: amplitude as a fraction of the friction level (0 = off)") \
+  X(RIPPLE_PERIOD_##A, "friction_ripple_period_" a "_deg", parameter, fixed, 1.0, 1e-3, 360, "deg", Axis " friction ripple period in " load " angle") \
+  X(ASYM_##A, "friction_asymmetry_" a, parameter, fixed, 1.0, 0.1, 10, "1", Axis " friction in the negative direction / positive direction") \
+  X(CURRENT_TAU_##A, "current_loop_tau_" a "_s", parameter, fixed, 0.0, 0, 1, "s", "First-order lag of the " axis " drive torque (0 = use current_loop_tau_s)") \
+  X(BACKLASH_##A, "backlash_" a "_deg", parameter, fixed, 0.0, 0, 10, "deg", Axis " gear backlash: total dead band between motor and " load " (0 = off)") \
+  X(MOTOR_J_##A, "motor_inertia_" a "_kgm2", parameter, fixed, motor_j, 0.1, 1e5, "kg.m2", Axis " motor and gear inertia seen at the " load ", part of j_" a "_kgm2 (used with backlash)")
+
 #define TURRET_REALS(X) \
   X(U_EL, "u_el", input, continuous, 0.0, -10, 10, "1", "Elevation torque command, fraction of max_torque_el_nm, clipped to [-1, 1]") \
   X(U_TR, "u_tr", input, continuous, 0.0, -10, 10, "1", "Traverse torque command, fraction of max_torque_tr_nm, clipped to [-1, 1]") \
@@ -28,38 +49,16 @@
   X(J_EL, "j_el_kgm2", parameter, fixed, 3400.0, 100, 1e6, "kg.m2", "Elevating mass inertia about the trunnions") \
   X(GUN_MASS, "gun_mass_kg", parameter, fixed, 2200.0, 0, 1e5, "kg", "Elevating mass") \
   X(GUN_COG, "gun_cog_m", parameter, fixed, 0.12, -2, 2, "m", "COG of the elevating mass ahead of the trunnions, along the bore") \
-  X(MAX_TORQUE_EL, "max_torque_el_nm", parameter, fixed, 10000.0, 1, 1e7, "N.m", "Elevation drive torque at |u| = 1 (saturation)") \
-  X(FRICTION_EL, "friction_el_nm", parameter, fixed, 1000.0, 0, 1e7, "N.m", "Elevation Coulomb friction torque") \
-  X(STICTION_RATIO_EL, "stiction_ratio_el", parameter, fixed, 1.0, 1, 10, "1", "Elevation breakaway torque / Coulomb torque (>= 1)") \
-  X(VISCOUS_EL, "viscous_el_nms", parameter, fixed, 200.0, 0, 1e7, "N.m.s/rad", "Elevation viscous friction") \
-  X(STRIBECK_V_EL, "stribeck_velocity_el_dps", parameter, fixed, 0.5, 1e-3, 100, "deg/s", "Elevation Stribeck velocity (friction_law_el 1 and 2)") \
-  X(LUGRE_S0_EL, "lugre_sigma0_el", parameter, fixed, 1.0e7, 1e3, 1e12, "N.m/rad", "Elevation LuGre bristle stiffness sigma0 (friction_law_el 2)") \
-  X(LUGRE_S1_EL, "lugre_sigma1_el", parameter, fixed, 2.0e5, 0, 1e9, "N.m.s/rad", "Elevation LuGre bristle damping sigma1 (friction_law_el 2)") \
-  X(RIPPLE_EL, "friction_ripple_el", parameter, fixed, 0.0, 0, 1, "1", "Elevation friction ripple: amplitude as a fraction of the friction level (0 = off)") \
-  X(RIPPLE_PERIOD_EL, "friction_ripple_period_el_deg", parameter, fixed, 1.0, 1e-3, 360, "deg", "Elevation friction ripple period in gun angle") \
-  X(ASYM_EL, "friction_asymmetry_el", parameter, fixed, 1.0, 0.1, 10, "1", "Elevation friction in the negative direction / positive direction") \
-  X(CURRENT_TAU_EL, "current_loop_tau_el_s", parameter, fixed, 0.0, 0, 1, "s", "First-order lag of the elevation drive torque (0 = use current_loop_tau_s)") \
-  X(BACKLASH_EL, "backlash_el_deg", parameter, fixed, 0.0, 0, 10, "deg", "Elevation gear backlash: total dead band between motor and gun (0 = off)") \
-  X(MOTOR_J_EL, "motor_inertia_el_kgm2", parameter, fixed, 300.0, 0.1, 1e5, "kg.m2", "Elevation motor and gear inertia seen at the gun, part of j_el_kgm2 (used with backlash)") \
+  TURRET_AXIS(X, EL, "el", "Elevation", "elevation", "gun", 10000.0, 1000.0, 200.0, 1.0e7, \
+              2.0e5, 300.0) \
   X(EL_MIN, "elevation_min_deg", parameter, fixed, -9.0, -90, 90, "deg", "Lower elevation stop (depression limit)") \
   X(EL_MAX, "elevation_max_deg", parameter, fixed, 20.0, -90, 90, "deg", "Upper elevation stop") \
   X(EL_STOP_K, "elevation_stop_stiffness", parameter, fixed, 5.0e7, 0, 1e10, "N.m/rad", "Stiffness of the elevation stops") \
   X(EL_STOP_C, "elevation_stop_damping", parameter, fixed, 2.0e5, 0, 1e7, "N.m.s/rad", "Damping of the elevation stops (only while in contact)") \
   /* traverse axis */ \
   X(J_TR, "j_tr_kgm2", parameter, fixed, 25000.0, 100, 1e6, "kg.m2", "Turret inertia about the traverse axis") \
-  X(MAX_TORQUE_TR, "max_torque_tr_nm", parameter, fixed, 40000.0, 1, 1e7, "N.m", "Traverse drive torque at |u| = 1 (saturation)") \
-  X(FRICTION_TR, "friction_tr_nm", parameter, fixed, 4000.0, 0, 1e7, "N.m", "Traverse Coulomb friction torque") \
-  X(STICTION_RATIO_TR, "stiction_ratio_tr", parameter, fixed, 1.0, 1, 10, "1", "Traverse breakaway torque / Coulomb torque (>= 1)") \
-  X(VISCOUS_TR, "viscous_tr_nms", parameter, fixed, 1000.0, 0, 1e7, "N.m.s/rad", "Traverse viscous friction") \
-  X(STRIBECK_V_TR, "stribeck_velocity_tr_dps", parameter, fixed, 0.5, 1e-3, 100, "deg/s", "Traverse Stribeck velocity (friction_law_tr 1 and 2)") \
-  X(LUGRE_S0_TR, "lugre_sigma0_tr", parameter, fixed, 4.0e7, 1e3, 1e12, "N.m/rad", "Traverse LuGre bristle stiffness sigma0 (friction_law_tr 2)") \
-  X(LUGRE_S1_TR, "lugre_sigma1_tr", parameter, fixed, 1.0e6, 0, 1e9, "N.m.s/rad", "Traverse LuGre bristle damping sigma1 (friction_law_tr 2)") \
-  X(RIPPLE_TR, "friction_ripple_tr", parameter, fixed, 0.0, 0, 1, "1", "Traverse friction ripple: amplitude as a fraction of the friction level (0 = off)") \
-  X(RIPPLE_PERIOD_TR, "friction_ripple_period_tr_deg", parameter, fixed, 1.0, 1e-3, 360, "deg", "Traverse friction ripple period in turret angle") \
-  X(ASYM_TR, "friction_asymmetry_tr", parameter, fixed, 1.0, 0.1, 10, "1", "Traverse friction in the negative direction / positive direction") \
-  X(CURRENT_TAU_TR, "current_loop_tau_tr_s", parameter, fixed, 0.0, 0, 1, "s", "First-order lag of the traverse drive torque (0 = use current_loop_tau_s)") \
-  X(BACKLASH_TR, "backlash_tr_deg", parameter, fixed, 0.0, 0, 10, "deg", "Traverse gear backlash: total dead band between motor and turret (0 = off)") \
-  X(MOTOR_J_TR, "motor_inertia_tr_kgm2", parameter, fixed, 2000.0, 0.1, 1e5, "kg.m2", "Traverse motor and gear inertia seen at the turret, part of j_tr_kgm2 (used with backlash)") \
+  TURRET_AXIS(X, TR, "tr", "Traverse", "traverse", "turret", 40000.0, 4000.0, 1000.0, 4.0e7, \
+              1.0e6, 2000.0) \
   X(CURRENT_TAU, "current_loop_tau_s", parameter, fixed, 0.0, 0, 1, "s", "First-order lag of both torque drives (0 = ideal)") \
   /* turret geometry */ \
   X(RING_X, "ring_x_m", parameter, fixed, 0.3, -5, 5, "m", "Turret ring centre ahead of the hull COG") \
