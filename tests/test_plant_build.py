@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -208,8 +209,12 @@ def test_cache_is_keyed_by_the_sources_and_safe_for_concurrent_builds(tmp_path):
 def test_model_description_is_generated_from_the_c_variable_list():
     names = [v.name for v in build.variables()]
     assert len(names) == len(set(names)), "duplicate variable names in turret_vars.h"
-    header = (build.SRC_DIR / "turret_vars.h").read_text()
-    assert header.count("  X(") == len(names)
+    # every X item the C compiler sees is parsed (the per-axis macro expands to several)
+    probe = '#include "turret_vars.h"\nTURRET_REALS(X)\nTURRET_INTS(X)\n'
+    expanded = subprocess.run([os.environ.get("CC", "cc"), "-E", "-P", "-x", "c", "-I",
+                               str(build.SRC_DIR), "-"], input=probe, capture_output=True,
+                              text=True, check=True).stdout
+    assert expanded.count("X(") == len(names)
     md2 = build.model_description(2)
     for v in build.variables():
         assert f'name="{v.name}" valueReference="{v.value_reference}"' in md2
