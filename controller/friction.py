@@ -28,6 +28,8 @@ readings 10 to 12):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -35,6 +37,8 @@ from .layout import (
     BLOCK_JIT,
     F_FB1,
     F_FB2,
+    F_FGU,
+    F_FGY,
     F_FDB1,
     F_FDB2,
     F_FDW1,
@@ -47,28 +51,47 @@ from .layout import (
     F_FW2,
     F_FX,
     F_FXP,
+    F_IW,
     FLAG_FRICTION,
+    P_DT,
+    P_E_YLIM,
     P_F_ALPHA,
     P_F_CLIP,
     P_F_ETA,
     P_F_GAIN,
+    P_F_GHP,
+    P_F_GSLEW,
+    P_F_GTAU,
+    P_F_GUARD,
     P_F_H,
     P_F_N,
     P_F_ON,
     P_F_TRAIN,
     P_F_VACT,
     P_F_VSCALE,
+    P_I_R,
+    P_I_YSCALE,
     P_SIGN,
     P_WMAX,
     S_ERUN,
     S_FFROZEN,
+    S_FGE1,
+    S_FGE2,
+    S_FGGAIN,
+    S_FGS11,
+    S_FGSN1,
+    S_FGT1,
+    S_FGTN,
+    S_FGU,
     S_FPREV,
+    S_IREADY,
     field,
 )
-from .low_level import clip, copy_into, shift_in
+from .identifier import arx_predict
+from .low_level import clip, copy_into, pid_increment, shift_in
 from .networks import mlp_forward, mlp_update
 
-__all__ = ["friction_forward", "friction_update"]
+__all__ = ["friction_forward", "friction_guard", "friction_update"]
 
 _ONE = np.ones(1)  # d f~/d out of the single output: the common term is f'(n) (eq. 3.44)
 
@@ -98,6 +121,8 @@ def friction_forward(buf, off, p, sc, rel):
     mlp_forward(fx, field(buf, off, F_FW1), field(buf, off, F_FB1), field(buf, off, F_FW2),
                 field(buf, off, F_FB2), fh, fo, fnin, int(p[P_F_H]), 1)
     f_est = p[P_F_GAIN] * fo[0]
+    if p[P_F_GUARD] > 0.5:
+        f_est *= sc[S_FGGAIN]
     return -f_est, f_est
 
 
@@ -131,3 +156,62 @@ def friction_update(buf, off, p, sc, rel, emu_err, flags):
                 flags |= FLAG_FRICTION
         sc[S_FPREV] = 1.0
     return training, flags
+
+
+@njit(**BLOCK_JIT)
+def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
+    """The guard's gain on the compensation (not in the thesis; docs/controller.md, reading
+    19); returns the gain :func:`friction_forward` applies from the next step on.
+
+    The identified model in closed loop with a copy of the PID (the emulator's structure),
+    driven by the network's full compensation ``-gain * tanh(.)`` alone, gives ``y1``: what the
+    full compensation adds to the rate. By superposition on the linear model, the loop
+    without compensation would have had the error ``e + g y1`` (``g`` the applied gain) and
+    with gain ``g'`` it has ``e + (g - g') y1``. Over leaky integrals (pointing errors, the
+    quantity of eq. 3.26) and forgetting sums, the ``g'`` that minimises the pointing error is
+    the least-squares ratio ``<th_n th_1> / <th_1 th_1>``, clipped to [0, 1]. The applied gain
+    falls to it at once and rises towards it at most ``friction_guard_slew`` per second.
+    Nothing is applied until the identifier is ready.
+    """
+    if not (p[P_F_ON] > 0.5 and p[P_F_GUARD] > 0.5):
+        return 0.0
+    if sc[S_IREADY] < 0.5:
+        sc[S_FGGAIN] = 0.0
+        return 0.0
+    r = int(p[P_I_R])
+    gu = field(buf, off, F_FGU)
+    gy = field(buf, off, F_FGY)
+    g = sc[S_FGGAIN]
+    y1 = arx_predict(field(buf, off, F_IW), gu, gy, r)
+    y1_rad = y1 * p[P_I_YSCALE]
+    if not (math.isfinite(y1_rad) and abs(y1_rad) <= p[P_E_YLIM]):  # start the loop anew
+        for i in range(r + 1):
+            gu[i] = 0.0
+            if i < r:
+                gy[i] = 0.0
+        sc[S_FGU] = 0.0
+        sc[S_FGE1] = 0.0
+        sc[S_FGE2] = 0.0
+        y1 = 0.0
+        y1_rad = 0.0
+    ec = -y1_rad  # the PID copy holds the response loop at command 0
+    sc[S_FGU] += pid_increment(kpa, kia, kda, ec, sc[S_FGE1], sc[S_FGE2])
+    sc[S_FGE2] = sc[S_FGE1]
+    sc[S_FGE1] = ec
+    shift_in(gu, r + 1, sc[S_FGU] - p[P_F_GAIN] * field(buf, off, F_FO)[0])
+    shift_in(gy, r, y1)
+    dt = p[P_DT]
+    leak = 1.0 - dt / p[P_F_GHP]
+    sc[S_FGTN] = leak * sc[S_FGTN] + (e + g * y1_rad) * dt
+    sc[S_FGT1] = leak * sc[S_FGT1] + y1_rad * dt
+    lam = 1.0 - dt / p[P_F_GTAU]
+    sc[S_FGS11] = lam * sc[S_FGS11] + sc[S_FGT1] * sc[S_FGT1]
+    sc[S_FGSN1] = lam * sc[S_FGSN1] + sc[S_FGTN] * sc[S_FGT1]
+    target = 0.0
+    if sc[S_FGS11] > 0.0:
+        target = clip(sc[S_FGSN1] / sc[S_FGS11], 0.0, 1.0)
+    g = min(target, g + p[P_F_GSLEW] * dt)
+    if not math.isfinite(g):
+        g = 0.0
+    sc[S_FGGAIN] = g
+    return g

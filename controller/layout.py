@@ -49,19 +49,21 @@ __all__ = [
     "P_F_TRAIN", "P_F_N", "P_F_H", "P_F_ETA", "P_F_ALPHA", "P_F_GAIN", "P_F_VACT",
     "P_F_VSCALE", "P_FF_ON", "P_FF_GAIN", "P_WMAX", "P_GUNIT", "P_DT", "P_F_CLIP", "P_I_FTERM",
     "P_I_LEAK", "P_T_RANGE", "P_I_ALG", "P_I_NMU", "P_I_RLAM", "P_I_RTRMAX",
+    "P_F_GUARD", "P_F_GTAU", "P_F_GHP", "P_F_GSLEW",
     # state fields
     "F_SC", "F_TX", "F_TW1", "F_TB1", "F_TW2", "F_TB2", "F_TDW1", "F_TDB1", "F_TDW2", "F_TDB2",
     "F_TH", "F_TO", "F_TD", "F_IU", "F_IY", "F_IW", "F_IDW", "F_EU", "F_EY", "F_FX", "F_FW1",
     "F_FB1", "F_FW2", "F_FB2", "F_FDW1", "F_FDB1", "F_FDW2", "F_FDB2", "F_FH", "F_FO", "F_FXP",
-    "F_FHP", "F_FOP", "F_MLAST", "F_IP", "F_IQ",
+    "F_FHP", "F_FOP", "F_MLAST", "F_IP", "F_IQ", "F_FGU", "F_FGY",
     # scalar slots
     "S_STEP", "S_E1", "S_E2", "S_UPID", "S_KP", "S_KI", "S_KD", "S_TSUM", "S_TFROZEN", "S_ISUM",
     "S_IFROZEN", "S_ITRAINED", "S_IREADY", "S_ERUN", "S_EU", "S_EE1", "S_EE2", "S_FFROZEN",
-    "S_FPREV", "S_FLAGS", "S_U", "S_TPREV", "S_RELP",
+    "S_FPREV", "S_FLAGS", "S_U", "S_TPREV", "S_RELP", "S_FGGAIN", "S_FGU", "S_FGE1", "S_FGE2",
+    "S_FGTN", "S_FGT1", "S_FGS11", "S_FGSN1",
     # signal slots
     "G_U", "G_UPID", "G_UUNB", "G_UFRIC", "G_UFF", "G_ERR", "G_KP", "G_KI", "G_KD", "G_GSCALE",
     "G_TSUM", "G_TTRAIN", "G_IY", "G_IERR", "G_ISUM", "G_ITRAIN", "G_IREADY", "G_EY", "G_EU",
-    "G_EERR", "G_FEST", "G_FTRAIN", "G_FLAGS", "G_SUPN",
+    "G_EERR", "G_FEST", "G_FTRAIN", "G_FLAGS", "G_SUPN", "G_FGGAIN",
 ]
 
 #: numba options of the block functions of the step (see the module docstring)
@@ -87,6 +89,7 @@ PARAM_NAMES = (
     "friction_input_clip",
     "ident_friction_term", "ident_leakage", "tuner_range_gradient",
     "ident_algorithm", "ident_nlms_mu", "ident_rls_lambda", "ident_rls_trace_max",
+    "friction_guard", "friction_guard_tau_s", "friction_guard_hp_s", "friction_guard_slew",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -98,7 +101,8 @@ PARAM_NAMES = (
  P_F_ON, P_F_TRAIN, P_F_N, P_F_H, P_F_ETA, P_F_ALPHA, P_F_GAIN, P_F_VACT, P_F_VSCALE,
  P_FF_ON, P_FF_GAIN, P_WMAX, P_GUNIT, P_DT,
  P_F_CLIP, P_I_FTERM, P_I_LEAK,
- P_T_RANGE, P_I_ALG, P_I_NMU, P_I_RLAM, P_I_RTRMAX) = range(len(PARAM_NAMES))
+ P_T_RANGE, P_I_ALG, P_I_NMU, P_I_RLAM, P_I_RTRMAX,
+ P_F_GUARD, P_F_GTAU, P_F_GHP, P_F_GSLEW) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------
@@ -118,11 +122,13 @@ FIELD_NAMES = (
     "m_last",
     # identifier alternatives: RLS covariance (flat n x n), scratch regressors (2 x n)
     "i_p", "i_q",
+    # friction guard: input and output histories of the compensation's response loop
+    "f_gu", "f_gy",
 )
 (F_SC, F_TX, F_TW1, F_TB1, F_TW2, F_TB2, F_TDW1, F_TDB1, F_TDW2, F_TDB2, F_TH, F_TO, F_TD,
  F_IU, F_IY, F_IW, F_IDW, F_EU, F_EY,
  F_FX, F_FW1, F_FB1, F_FW2, F_FB2, F_FDW1, F_FDB1, F_FDW2, F_FDB2, F_FH, F_FO, F_FXP, F_FHP,
- F_FOP, F_MLAST, F_IP, F_IQ) = range(len(FIELD_NAMES))
+ F_FOP, F_MLAST, F_IP, F_IQ, F_FGU, F_FGY) = range(len(FIELD_NAMES))
 N_FIELDS = len(FIELD_NAMES)
 
 # ---- scalar slots inside the "scalars" field ---------------------------------------------------
@@ -131,10 +137,15 @@ SCALAR_NAMES = (
     "ident_frozen", "ident_trained_steps", "ident_ready", "emu_running", "emu_u", "emu_e1",
     "emu_e2", "friction_frozen", "friction_have_prev", "health_flags", "u", "tuner_have_prev",
     "rel_prev",
+    # friction guard: applied gain, response loop's PID copy (u, e1, e2), leaky pointing errors
+    # without compensation and of the full compensation's response, their forgetting sums
+    "fguard_gain", "fguard_u", "fguard_e1", "fguard_e2", "fguard_theta_n", "fguard_theta_1",
+    "fguard_s11", "fguard_sn1",
 )
 (S_STEP, S_E1, S_E2, S_UPID, S_KP, S_KI, S_KD, S_TSUM, S_TFROZEN, S_ISUM, S_IFROZEN,
  S_ITRAINED, S_IREADY, S_ERUN, S_EU, S_EE1, S_EE2, S_FFROZEN, S_FPREV, S_FLAGS, S_U,
- S_TPREV, S_RELP) = range(len(SCALAR_NAMES))
+ S_TPREV, S_RELP, S_FGGAIN, S_FGU, S_FGE1, S_FGE2, S_FGTN, S_FGT1, S_FGS11,
+ S_FGSN1) = range(len(SCALAR_NAMES))
 N_SCALARS = len(SCALAR_NAMES)
 
 # ---- health flag bits (latched until reset) --------------------------------------------------
@@ -150,11 +161,11 @@ SIGNAL_NAMES = (
     "u", "u_pid", "u_unbalance", "u_friction", "u_ff", "error", "kp", "ki", "kd", "gain_scale",
     "tuner_sum", "tuner_training", "ident_y", "ident_error", "ident_sum", "ident_training",
     "ident_ready", "emulator_y", "u_emulator", "emulator_error", "friction_estimate",
-    "friction_training", "health_flags", "supervisor_interventions",
+    "friction_training", "health_flags", "supervisor_interventions", "friction_guard_gain",
 )
 (G_U, G_UPID, G_UUNB, G_UFRIC, G_UFF, G_ERR, G_KP, G_KI, G_KD, G_GSCALE, G_TSUM, G_TTRAIN,
  G_IY, G_IERR, G_ISUM, G_ITRAIN, G_IREADY, G_EY, G_EU, G_EERR, G_FEST, G_FTRAIN, G_FLAGS,
- G_SUPN) = range(len(SIGNAL_NAMES))
+ G_SUPN, G_FGGAIN) = range(len(SIGNAL_NAMES))
 N_FIXED_SIGNALS = len(SIGNAL_NAMES)
 
 
@@ -185,6 +196,7 @@ def field_sizes(p: AxisParams) -> list[int]:
         "m_last": len(INPUT_NAMES),
         "i_p": (2 * r + 2) ** 2 if p.ident_algorithm == "rls" else 0,
         "i_q": 2 * (2 * r + 2) if p.ident_algorithm != "lms" else 0,
+        "f_gu": r + 1 if p.friction_guard else 0, "f_gy": r if p.friction_guard else 0,
     }
     return [sizes[name] for name in FIELD_NAMES]
 

@@ -144,6 +144,19 @@ class AxisParams:
         1.0 * DEG, "rad/s", "relative rate at which the network inputs saturate (the edge of "
         "the training region: the network is not evaluated outside what it learns)"
     )
+    friction_guard: bool = _f(
+        False, "-", "apply the compensation through a gain judged on the identified model "
+        "(off: the thesis' compensator, applied in full)"
+    )
+    friction_guard_tau_s: float = _f(
+        10.0, "s", "forgetting time of the guard's sums (how long an effect is judged over)"
+    )
+    friction_guard_hp_s: float = _f(
+        5.0, "s", "leak time of the guard's pointing errors (slower drifts are not judged)"
+    )
+    friction_guard_slew: float = _f(
+        0.1, "1/s", "fastest rise of the guard's gain (it falls at once)"
+    )
 
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
     ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
@@ -183,7 +196,8 @@ class AxisParams:
             if not getattr(self, lo_name) <= getattr(self, hi_name):
                 raise ValueError(f"AxisParams.{lo_name} must not exceed {hi_name}")
         for name in ("torque_max_nm", "tuner_error_limit", "ident_y_scale",
-                     "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz"):
+                     "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz",
+                     "friction_guard_tau_s", "friction_guard_hp_s", "friction_guard_slew"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
         if not 0.0 < self.supervisor_min_scale < 1.0:

@@ -13,7 +13,8 @@ advances one axis. Order of one axis step ``k``:
 5. identifier: one-step prediction, error, forgetting sum, LMS (eq. 3.31) above the activation
    speed; readiness; emulator (identified model + PID copy) (:mod:`controller.identifier`);
 6. friction network update with ``e~(k) = u(k) - u~(k)`` on the activations of ``k-1``
-   (eq. 3.48) below the activation speed;
+   (eq. 3.48) below the activation speed; with ``friction_guard``, the guard's gain on the
+   compensation of the next step;
 
 then the step's signals (``G_*`` of :mod:`controller.layout`, then the ARX weights).
 """
@@ -24,7 +25,7 @@ import math
 
 from numba import njit
 
-from .friction import friction_forward, friction_update
+from .friction import friction_forward, friction_guard, friction_update
 from .identifier import emulator_step, identifier_step
 from .layout import (
     BLOCK_JIT,
@@ -35,6 +36,7 @@ from .layout import (
     G_EU,
     G_EY,
     G_FEST,
+    G_FGGAIN,
     G_FLAGS,
     G_FTRAIN,
     G_GSCALE,
@@ -144,6 +146,7 @@ def axis_step(buf, off, p, meas, gscale, sig):
 
     # 6. friction network update
     friction_training, flags = friction_update(buf, off, p, sc, rel, emu_err, flags)
+    friction_gain = friction_guard(buf, off, p, sc, e, kpa, kia, kda)
 
     sc[S_FLAGS] = flags
     sc[S_U] = u
@@ -173,6 +176,7 @@ def axis_step(buf, off, p, meas, gscale, sig):
     sig[G_FEST] = f_est
     sig[G_FTRAIN] = friction_training
     sig[G_FLAGS] = flags
+    sig[G_FGGAIN] = friction_gain
     iw = field(buf, off, F_IW)
     for i in range(2 * int(p[P_I_R]) + 1):
         sig[N_FIXED_SIGNALS + i] = iw[i]
