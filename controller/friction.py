@@ -161,7 +161,8 @@ def friction_update(buf, off, p, sc, rel, emu_err, flags):
 @njit(**BLOCK_JIT)
 def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     """The guard's gain on the compensation (not in the thesis; docs/controller.md, reading
-    19); returns the gain :func:`friction_forward` applies from the next step on.
+    19); returns ``(gain, de)``: the gain :func:`friction_forward` applies from the next step
+    on and the correction of ``e~`` that the network trains on.
 
     The identified model in closed loop with a copy of the PID (the emulator's structure),
     driven by the network's full compensation ``-gain * tanh(.)`` alone, gives ``y1``: what the
@@ -172,12 +173,17 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     the least-squares ratio ``<th_n th_1> / <th_1 th_1>``, clipped to [0, 1]. The applied gain
     falls to it at once and rises towards it at most ``friction_guard_slew`` per second.
     Nothing is applied until the identifier is ready.
+
+    The network trains on ``e~`` as if its compensation were applied in full: the PID copy of
+    the response loop is the PID's answer ``u1`` to the full compensation, of which the real
+    PID saw ``g``, so ``de = (1 - g) u1`` (trained on the real ``e~`` with a gain near 0, the
+    network ran into its output limit, as it learns an effect it does not have).
     """
     if not (p[P_F_ON] > 0.5 and p[P_F_GUARD] > 0.5):
-        return 0.0
+        return 0.0, 0.0
     if sc[S_IREADY] < 0.5:
         sc[S_FGGAIN] = 0.0
-        return 0.0
+        return 0.0, 0.0
     r = int(p[P_I_R])
     gu = field(buf, off, F_FGU)
     gy = field(buf, off, F_FGY)
@@ -196,6 +202,7 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
         y1_rad = 0.0
     ec = -y1_rad  # the PID copy holds the response loop at command 0
     sc[S_FGU] += pid_increment(kpa, kia, kda, ec, sc[S_FGE1], sc[S_FGE2])
+    de = (1.0 - g) * sc[S_FGU]
     sc[S_FGE2] = sc[S_FGE1]
     sc[S_FGE1] = ec
     shift_in(gu, r + 1, sc[S_FGU] - p[P_F_GAIN] * field(buf, off, F_FO)[0])
@@ -214,4 +221,4 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     if not math.isfinite(g):
         g = 0.0
     sc[S_FGGAIN] = g
-    return g
+    return g, de

@@ -57,6 +57,7 @@ from .layout import (
     G_UUNB,
     N_FIXED_SIGNALS,
     P_E_ON,
+    P_F_GUARD,
     P_I_ON,
     P_I_R,
     S_E1,
@@ -145,8 +146,12 @@ def axis_step(buf, off, p, meas, gscale, sig):
             sc[S_ERUN] = 0.0
 
     # 6. friction network update
-    friction_training, flags = friction_update(buf, off, p, sc, rel, emu_err, flags)
-    friction_gain = friction_guard(buf, off, p, sc, e, kpa, kia, kda)
+    friction_gain, emu_err_full = friction_guard(buf, off, p, sc, e, kpa, kia, kda)
+    if p[P_F_GUARD] > 0.5:
+        emu_err_full += emu_err
+    else:
+        emu_err_full = emu_err
+    friction_training, flags = friction_update(buf, off, p, sc, rel, emu_err_full, flags)
 
     sc[S_FLAGS] = flags
     sc[S_U] = u
