@@ -60,6 +60,7 @@ from .layout import (
     P_F_ETA,
     P_F_GAIN,
     P_F_GHP,
+    P_F_GLEVEL,
     P_F_GSLEW,
     P_F_GTAU,
     P_F_GUARD,
@@ -69,6 +70,7 @@ from .layout import (
     P_F_TRAIN,
     P_F_VACT,
     P_F_VSCALE,
+    P_I_FTERM,
     P_I_R,
     P_I_YSCALE,
     P_SIGN,
@@ -122,8 +124,26 @@ def friction_forward(buf, off, p, sc, rel):
                 field(buf, off, F_FB2), fh, fo, fnin, int(p[P_F_H]), 1)
     f_est = p[P_F_GAIN] * fo[0]
     if p[P_F_GUARD] > 0.5:
-        f_est *= sc[S_FGGAIN]
+        f_est = sc[S_FGGAIN] * guard_clamp(buf, off, p, f_est)
     return -f_est, f_est
+
+
+@njit(**BLOCK_JIT)
+def guard_clamp(buf, off, p, f_est):
+    """A friction estimate clamped to ``friction_guard_level`` times the Coulomb level in
+    command units that the identifier's offset weight gives, ``|w_off| / |sum a_i|`` (the
+    input that adds ``w_off`` to the rate); unclamped without the offset term or a model."""
+    if not p[P_I_FTERM] > 0.5:
+        return f_est
+    r = int(p[P_I_R])
+    iw = field(buf, off, F_IW)
+    sa = 0.0
+    for i in range(r + 1):
+        sa += iw[i]
+    if not abs(sa) > 0.0:
+        return f_est
+    lim = p[P_F_GLEVEL] * abs(iw[2 * r + 1]) / abs(sa)
+    return clip(f_est, -lim, lim) if math.isfinite(lim) else f_est
 
 
 @njit(**BLOCK_JIT)
@@ -165,7 +185,8 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     on and the correction of ``e~`` that the network trains on.
 
     The identified model in closed loop with a copy of the PID (the emulator's structure),
-    driven by the network's full compensation ``-gain * tanh(.)`` alone, gives ``y1``: what the
+    driven by the network's full compensation ``-gain * tanh(.)`` (clamped, see
+    :func:`guard_clamp`) alone, gives ``y1``: what the
     full compensation adds to the rate. By superposition on the linear model, the loop
     without compensation would have had the error ``e + g y1`` (``g`` the applied gain) and
     with gain ``g'`` it has ``e + (g - g') y1``. Over leaky integrals (pointing errors, the
@@ -205,7 +226,8 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     de = (1.0 - g) * sc[S_FGU]
     sc[S_FGE2] = sc[S_FGE1]
     sc[S_FGE1] = ec
-    shift_in(gu, r + 1, sc[S_FGU] - p[P_F_GAIN] * field(buf, off, F_FO)[0])
+    u_full = -guard_clamp(buf, off, p, p[P_F_GAIN] * field(buf, off, F_FO)[0])
+    shift_in(gu, r + 1, sc[S_FGU] + u_full)
     shift_in(gy, r, y1)
     dt = p[P_DT]
     leak = 1.0 - dt / p[P_F_GHP]

@@ -49,7 +49,7 @@ __all__ = [
     "P_F_TRAIN", "P_F_N", "P_F_H", "P_F_ETA", "P_F_ALPHA", "P_F_GAIN", "P_F_VACT",
     "P_F_VSCALE", "P_FF_ON", "P_FF_GAIN", "P_WMAX", "P_GUNIT", "P_DT", "P_F_CLIP", "P_I_FTERM",
     "P_I_LEAK", "P_T_RANGE", "P_I_ALG", "P_I_NMU", "P_I_RLAM", "P_I_RTRMAX",
-    "P_F_GUARD", "P_F_GTAU", "P_F_GHP", "P_F_GSLEW",
+    "P_F_GUARD", "P_F_GTAU", "P_F_GHP", "P_F_GSLEW", "P_F_GLEVEL",
     # state fields
     "F_SC", "F_TX", "F_TW1", "F_TB1", "F_TW2", "F_TB2", "F_TDW1", "F_TDB1", "F_TDW2", "F_TDB2",
     "F_TH", "F_TO", "F_TD", "F_IU", "F_IY", "F_IW", "F_IDW", "F_EU", "F_EY", "F_FX", "F_FW1",
@@ -90,6 +90,7 @@ PARAM_NAMES = (
     "ident_friction_term", "ident_leakage", "tuner_range_gradient",
     "ident_algorithm", "ident_nlms_mu", "ident_rls_lambda", "ident_rls_trace_max",
     "friction_guard", "friction_guard_tau_s", "friction_guard_hp_s", "friction_guard_slew",
+    "friction_guard_level",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -102,7 +103,7 @@ PARAM_NAMES = (
  P_FF_ON, P_FF_GAIN, P_WMAX, P_GUNIT, P_DT,
  P_F_CLIP, P_I_FTERM, P_I_LEAK,
  P_T_RANGE, P_I_ALG, P_I_NMU, P_I_RLAM, P_I_RTRMAX,
- P_F_GUARD, P_F_GTAU, P_F_GHP, P_F_GSLEW) = range(len(PARAM_NAMES))
+ P_F_GUARD, P_F_GTAU, P_F_GHP, P_F_GSLEW, P_F_GLEVEL) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------

@@ -157,6 +157,10 @@ class AxisParams:
     friction_guard_slew: float = _f(
         0.1, "1/s", "fastest rise of the guard's gain (it falls at once)"
     )
+    friction_guard_level: float = _f(
+        1.0, "-", "with the guard, the compensation is clamped to this times the Coulomb level "
+        "the identifier's offset weight gives (inf: no clamp; needs ident_friction_term)"
+    )
 
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
     ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
@@ -197,7 +201,8 @@ class AxisParams:
                 raise ValueError(f"AxisParams.{lo_name} must not exceed {hi_name}")
         for name in ("torque_max_nm", "tuner_error_limit", "ident_y_scale",
                      "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz",
-                     "friction_guard_tau_s", "friction_guard_hp_s", "friction_guard_slew"):
+                     "friction_guard_tau_s", "friction_guard_hp_s", "friction_guard_slew",
+                     "friction_guard_level"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"AxisParams.{name}: expected > 0, got {getattr(self, name)!r}")
         if not 0.0 < self.supervisor_min_scale < 1.0:
