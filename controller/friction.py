@@ -33,16 +33,17 @@ import math
 import numpy as np
 from numba import njit
 
+from .identifier import arx_predict
 from .layout import (
     BLOCK_JIT,
     F_FB1,
     F_FB2,
-    F_FGU,
-    F_FGY,
     F_FDB1,
     F_FDB2,
     F_FDW1,
     F_FDW2,
+    F_FGU,
+    F_FGY,
     F_FH,
     F_FHP,
     F_FO,
@@ -89,7 +90,6 @@ from .layout import (
     S_IREADY,
     field,
 )
-from .identifier import arx_predict
 from .low_level import clip, copy_into, pid_increment, shift_in
 from .networks import mlp_forward, mlp_update
 

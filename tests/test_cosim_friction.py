@@ -1,21 +1,74 @@
-"""Thesis 5.1.2 on the built-in plant: the friction compensator improves the accuracy.
+"""The friction compensator on the built-in plant: thesis 5.1.2, and the guard's do-no-harm.
 
-Full-length (350 s) elevation runs on the APG course with the same seed, once with the neural
-friction compensator and once without; the last quarter of the run (after the compensator has
-learnt the friction) must be more accurate with it.
+Thesis 5.1.2: full-length (350 s) elevation runs on the APG course with the same seed, once
+with the neural friction compensator and once without; the last quarter of the run (after the
+compensator has learnt the friction) must be more accurate with it.
+
+The guard (``[controller.<axis>.friction] guard = true``, docs/controller.md, reading 19):
+compensator off against on over the friction laws of the plant, judged as
+``benchmarks/friction_harm.py`` does (30 s windows slid by 5 s from the start of acting, ratio
+of the accuracies on / off). At 2 % of the maximum torque, where the thesis' compensator makes
+some windows several times worse, the guarded one stays within 2 % of "off" in every window;
+at 10-25 % it still helps.
 """
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import pytest
 
 from cosim import config, scenario
 
-EXAMPLE = Path(__file__).parent.parent / "examples" / "elevation_apg_friction.toml"
+ROOT = Path(__file__).parent.parent
+EXAMPLE = ROOT / "examples" / "elevation_apg_friction.toml"
 FAST = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
         "recording.every=50"]
+
+
+def _harm():
+    spec = importlib.util.spec_from_file_location("friction_harm",
+                                                  ROOT / "benchmarks" / "friction_harm.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _figures(tmp_path, axis, law, level, variant, stop):
+    """Window figures of one variant against the compensator off (same plant, same seed)."""
+    fh = _harm()
+    base = fh.plant_overrides(axis, law, level)
+
+    def keys(v):
+        return [f"controller.{axis}.friction.{k}={x}" for k, x in fh.VARIANTS[v].items()]
+
+    err_off, dt, _ = fh.run_error(axis, base + keys("off"), stop, tmp_path / "off")
+    err_on, _, start = fh.run_error(axis, base + keys(variant), stop, tmp_path / variant)
+    assert start is not None and start < 30.0, start  # the compensator starts acting
+    return fh.cell_figures(err_on, err_off, dt, start)
+
+
+@pytest.mark.parametrize("law", [0, 1, 2])
+def test_guarded_compensator_does_no_harm_at_2_percent(tmp_path, law):
+    fig = _figures(tmp_path, "elevation", law, 2.0, "guarded", 120.0)
+    assert fig["worst"] <= 1.02, fig
+
+
+def test_thesis_compensator_harms_at_2_percent(tmp_path):
+    """The case the guard is for: with Stribeck friction at 2 %, the thesis' compensator makes
+    a 30 s window far worse than the loop without it (measured: 9 x)."""
+    fig = _figures(tmp_path, "elevation", 1, 2.0, "thesis", 120.0)
+    assert fig["worst"] > 1.5, fig
+
+
+@pytest.mark.parametrize(("axis", "law", "level"), [("elevation", 0, 25.0),
+                                                     ("elevation", 1, 10.0),
+                                                     ("traverse", 2, 10.0)])
+def test_guarded_compensator_still_helps_at_10_to_25_percent(tmp_path, axis, law, level):
+    fig = _figures(tmp_path, axis, law, level, "guarded", 150.0)
+    assert fig["worst"] <= 1.02, fig
+    assert fig["final"] < 0.8, fig  # the last window at least 20 % better than without
 
 
 @pytest.mark.slow
