@@ -24,6 +24,9 @@ readings 10 to 12):
   ``e~(k)`` is known only after the PID and the emulator of step k.
 - Health guard: an update producing non-finite or huge weights is refused and the network
   frozen at its last good weights (flagged); the compensation continues with them.
+- ``friction_guard`` (off by default; reading 17): the compensation is clamped to the Coulomb
+  level the identifier found and applied through a gain judged on the identified model
+  (:func:`friction_guard`), and the network trains as if it were applied in full.
 """
 
 from __future__ import annotations
@@ -181,7 +184,7 @@ def friction_update(buf, off, p, sc, rel, emu_err, flags):
 @njit(**BLOCK_JIT)
 def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     """The guard's gain on the compensation (not in the thesis; docs/controller.md, reading
-    19); returns ``(gain, de)``: the gain :func:`friction_forward` applies from the next step
+    17); returns ``(gain, de)``: the gain :func:`friction_forward` applies from the next step
     on and the correction of ``e~`` that the network trains on.
 
     The identified model in closed loop with a copy of the PID (the emulator's structure),

@@ -27,18 +27,19 @@ def mlp_forward(x, w1, b1, w2, b2, h, o, nin, nh, nout):
     ``h[i] = tanh(b1[i] + sum_j w1[i*nin + j] x[j])``,
     ``o[m] = tanh(b2[m] + sum_i w2[m*nh + i] h[i])``.
     """
-    for i in range(nh):
-        s = b1[i]
+    _tanh_layer(x, w1, b1, h, nin, nh)
+    _tanh_layer(h, w2, b2, o, nh, nout)
+
+
+@njit(cache=True, inline="always")
+def _tanh_layer(x, w, b, out, nin, nout):
+    """``out[i] = tanh(b[i] + sum_j w[i*nin + j] x[j])`` for ``i < nout``."""
+    for i in range(nout):
+        s = b[i]
         row = i * nin
         for j in range(nin):
-            s += w1[row + j] * x[j]
-        h[i] = math.tanh(s)
-    for m in range(nout):
-        s = b2[m]
-        row = m * nh
-        for i in range(nh):
-            s += w2[row + i] * h[i]
-        o[m] = math.tanh(s)
+            s += w[row + j] * x[j]
+        out[i] = math.tanh(s)
 
 
 @njit(cache=True)

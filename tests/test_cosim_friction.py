@@ -4,7 +4,7 @@ Thesis 5.1.2: full-length (350 s) elevation runs on the APG course with the same
 with the neural friction compensator and once without; the last quarter of the run (after the
 compensator has learnt the friction) must be more accurate with it.
 
-The guard (``[controller.<axis>.friction] guard = true``, docs/controller.md, reading 19):
+The guard (``[controller.<axis>.friction] guard = true``, docs/controller.md, reading 17):
 compensator off against on over the friction laws of the plant, judged as
 ``benchmarks/friction_harm.py`` does (30 s windows slid by 5 s from the start of acting, ratio
 of the accuracies on / off). At 2 % of the maximum torque, where the thesis' compensator makes

@@ -1,4 +1,4 @@
-"""The friction guard's gain and clamp in the compiled step (docs/controller.md, reading 19)."""
+"""The friction guard's gain and clamp in the compiled step (docs/controller.md, reading 17)."""
 
 from __future__ import annotations
 
