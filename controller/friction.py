@@ -24,13 +24,19 @@ readings 10 to 12):
   ``e~(k)`` is known only after the PID and the emulator of step k.
 - Health guard: an update producing non-finite or huge weights is refused and the network
   frozen at its last good weights (flagged); the compensation continues with them.
+- ``friction_guard`` (off by default; reading 17): the compensation is clamped to the Coulomb
+  level the identifier found and applied through a gain judged on the identified model
+  (:func:`friction_guard`), and the network trains as if it were applied in full.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
+from .identifier import arx_predict
 from .layout import (
     BLOCK_JIT,
     F_FB1,
@@ -39,6 +45,8 @@ from .layout import (
     F_FDB2,
     F_FDW1,
     F_FDW2,
+    F_FGU,
+    F_FGY,
     F_FH,
     F_FHP,
     F_FO,
@@ -47,28 +55,48 @@ from .layout import (
     F_FW2,
     F_FX,
     F_FXP,
+    F_IW,
     FLAG_FRICTION,
+    P_DT,
+    P_E_YLIM,
     P_F_ALPHA,
     P_F_CLIP,
     P_F_ETA,
     P_F_GAIN,
+    P_F_GHP,
+    P_F_GLEVEL,
+    P_F_GSLEW,
+    P_F_GTAU,
+    P_F_GUARD,
     P_F_H,
     P_F_N,
     P_F_ON,
     P_F_TRAIN,
     P_F_VACT,
     P_F_VSCALE,
+    P_I_FTERM,
+    P_I_R,
+    P_I_YSCALE,
     P_SIGN,
     P_WMAX,
     S_ERUN,
     S_FFROZEN,
+    S_FGE1,
+    S_FGE2,
+    S_FGGAIN,
+    S_FGS11,
+    S_FGSN1,
+    S_FGT1,
+    S_FGTN,
+    S_FGU,
     S_FPREV,
+    S_IREADY,
     field,
 )
-from .low_level import clip, copy_into, shift_in
+from .low_level import clip, copy_into, pid_increment, shift_in
 from .networks import mlp_forward, mlp_update
 
-__all__ = ["friction_forward", "friction_update"]
+__all__ = ["friction_forward", "friction_guard", "friction_update"]
 
 _ONE = np.ones(1)  # d f~/d out of the single output: the common term is f'(n) (eq. 3.44)
 
@@ -98,7 +126,27 @@ def friction_forward(buf, off, p, sc, rel):
     mlp_forward(fx, field(buf, off, F_FW1), field(buf, off, F_FB1), field(buf, off, F_FW2),
                 field(buf, off, F_FB2), fh, fo, fnin, int(p[P_F_H]), 1)
     f_est = p[P_F_GAIN] * fo[0]
+    if p[P_F_GUARD] > 0.5:
+        f_est = sc[S_FGGAIN] * guard_clamp(buf, off, p, f_est)
     return -f_est, f_est
+
+
+@njit(**BLOCK_JIT)
+def guard_clamp(buf, off, p, f_est):
+    """A friction estimate clamped to ``friction_guard_level`` times the Coulomb level in
+    command units that the identifier's offset weight gives, ``|w_off| / |sum a_i|`` (the
+    input that adds ``w_off`` to the rate); unclamped without the offset term or a model."""
+    if not p[P_I_FTERM] > 0.5:
+        return f_est
+    r = int(p[P_I_R])
+    iw = field(buf, off, F_IW)
+    sa = 0.0
+    for i in range(r + 1):
+        sa += iw[i]
+    if not abs(sa) > 0.0:
+        return f_est
+    lim = p[P_F_GLEVEL] * abs(iw[2 * r + 1]) / abs(sa)
+    return clip(f_est, -lim, lim) if math.isfinite(lim) else f_est
 
 
 @njit(**BLOCK_JIT)
@@ -131,3 +179,71 @@ def friction_update(buf, off, p, sc, rel, emu_err, flags):
                 flags |= FLAG_FRICTION
         sc[S_FPREV] = 1.0
     return training, flags
+
+
+@njit(**BLOCK_JIT)
+def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
+    """The guard's gain on the compensation (not in the thesis; docs/controller.md, reading
+    17); returns ``(gain, de)``: the gain :func:`friction_forward` applies from the next step
+    on and the correction of ``e~`` that the network trains on.
+
+    The identified model in closed loop with a copy of the PID (the emulator's structure),
+    driven by the network's full compensation ``-gain * tanh(.)`` (clamped, see
+    :func:`guard_clamp`) alone, gives ``y1``: what the
+    full compensation adds to the rate. By superposition on the linear model, the loop
+    without compensation would have had the error ``e + g y1`` (``g`` the applied gain) and
+    with gain ``g'`` it has ``e + (g - g') y1``. Over leaky integrals (pointing errors, the
+    quantity of eq. 3.26) and forgetting sums, the ``g'`` that minimises the pointing error is
+    the least-squares ratio ``<th_n th_1> / <th_1 th_1>``, clipped to [0, 1]. The applied gain
+    falls to it at once and rises towards it at most ``friction_guard_slew`` per second.
+    Nothing is applied until the identifier is ready.
+
+    The network trains on ``e~`` as if its compensation were applied in full: the PID copy of
+    the response loop is the PID's answer ``u1`` to the full compensation, of which the real
+    PID saw ``g``, so ``de = (1 - g) u1`` (trained on the real ``e~`` with a gain near 0, the
+    network ran into its output limit, as it learns an effect it does not have).
+    """
+    if not (p[P_F_ON] > 0.5 and p[P_F_GUARD] > 0.5):
+        return 0.0, 0.0
+    if sc[S_IREADY] < 0.5:
+        sc[S_FGGAIN] = 0.0
+        return 0.0, 0.0
+    r = int(p[P_I_R])
+    gu = field(buf, off, F_FGU)
+    gy = field(buf, off, F_FGY)
+    g = sc[S_FGGAIN]
+    y1 = arx_predict(field(buf, off, F_IW), gu, gy, r)
+    y1_rad = y1 * p[P_I_YSCALE]
+    if not (math.isfinite(y1_rad) and abs(y1_rad) <= p[P_E_YLIM]):  # start the loop anew
+        for i in range(r + 1):
+            gu[i] = 0.0
+            if i < r:
+                gy[i] = 0.0
+        sc[S_FGU] = 0.0
+        sc[S_FGE1] = 0.0
+        sc[S_FGE2] = 0.0
+        y1 = 0.0
+        y1_rad = 0.0
+    ec = -y1_rad  # the PID copy holds the response loop at command 0
+    sc[S_FGU] += pid_increment(kpa, kia, kda, ec, sc[S_FGE1], sc[S_FGE2])
+    de = (1.0 - g) * sc[S_FGU]
+    sc[S_FGE2] = sc[S_FGE1]
+    sc[S_FGE1] = ec
+    u_full = -guard_clamp(buf, off, p, p[P_F_GAIN] * field(buf, off, F_FO)[0])
+    shift_in(gu, r + 1, sc[S_FGU] + u_full)
+    shift_in(gy, r, y1)
+    dt = p[P_DT]
+    leak = 1.0 - dt / p[P_F_GHP]
+    sc[S_FGTN] = leak * sc[S_FGTN] + (e + g * y1_rad) * dt
+    sc[S_FGT1] = leak * sc[S_FGT1] + y1_rad * dt
+    lam = 1.0 - dt / p[P_F_GTAU]
+    sc[S_FGS11] = lam * sc[S_FGS11] + sc[S_FGT1] * sc[S_FGT1]
+    sc[S_FGSN1] = lam * sc[S_FGSN1] + sc[S_FGTN] * sc[S_FGT1]
+    target = 0.0
+    if sc[S_FGS11] > 0.0:
+        target = clip(sc[S_FGSN1] / sc[S_FGS11], 0.0, 1.0)
+    g = min(target, g + p[P_F_GSLEW] * dt)
+    if not math.isfinite(g):
+        g = 0.0
+    sc[S_FGGAIN] = g
+    return g, de

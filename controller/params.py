@@ -161,6 +161,23 @@ class AxisParams:
         1.0 * DEG, "rad/s", "relative rate at which the network inputs saturate (the edge of "
         "the training region: the network is not evaluated outside what it learns)"
     )
+    friction_guard: bool = _f(
+        False, "-", "apply the compensation through a gain judged on the identified model "
+        "(off: the thesis' compensator, applied in full)"
+    )
+    friction_guard_tau_s: float = _f(
+        10.0, "s", "forgetting time of the guard's sums (how long an effect is judged over)"
+    )
+    friction_guard_hp_s: float = _f(
+        5.0, "s", "leak time of the guard's pointing errors (slower drifts are not judged)"
+    )
+    friction_guard_slew: float = _f(
+        0.1, "1/s", "fastest rise of the guard's gain (it falls at once)"
+    )
+    friction_guard_level: float = _f(
+        1.0, "-", "with the guard, the compensation is clamped to this times the Coulomb level "
+        "the identifier's offset weight gives (inf: no clamp; needs ident_friction_term)"
+    )
 
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
     ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
@@ -222,7 +239,8 @@ class AxisParams:
                 raise ParamError(lo_name, f"must not exceed {hi_name}")
         for name in ("torque_max_nm", "tuner_error_limit", "ident_y_scale",
                      "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz",
-                     "dob_inertia_kgm2", "dob_cutoff_hz"):
+                     "dob_inertia_kgm2", "dob_cutoff_hz", "friction_guard_tau_s",
+                     "friction_guard_hp_s", "friction_guard_slew", "friction_guard_level"):
             if not getattr(self, name) > 0:
                 raise ParamError(name, f"expected > 0, got {getattr(self, name)!r}")
         if not 0.0 < self.supervisor_min_scale < 1.0:

@@ -15,7 +15,8 @@ advances one axis. Order of one axis step ``k``:
 5. identifier: one-step prediction, error, forgetting sum, LMS (eq. 3.31) above the activation
    speed; readiness; emulator (identified model + PID copy) (:mod:`controller.identifier`);
 6. friction network update with ``e~(k) = u(k) - u~(k)`` on the activations of ``k-1``
-   (eq. 3.48) below the activation speed;
+   (eq. 3.48) below the activation speed; with ``friction_guard``, the guard's gain on the
+   compensation of the next step;
 
 then the step's signals (``G_*`` of :mod:`controller.layout`, then the ARX weights).
 """
@@ -27,7 +28,7 @@ import math
 from numba import njit
 
 from .disturbance import dob_command, dob_record, ff_gain
-from .friction import friction_forward, friction_update
+from .friction import friction_forward, friction_guard, friction_update
 from .identifier import emulator_step, identifier_step
 from .layout import (
     BLOCK_JIT,
@@ -39,6 +40,7 @@ from .layout import (
     G_EY,
     G_FEST,
     G_FFGAIN,
+    G_FGGAIN,
     G_FLAGS,
     G_FTRAIN,
     G_GSCALE,
@@ -61,6 +63,7 @@ from .layout import (
     N_FIXED_SIGNALS,
     P_D_ON,
     P_E_ON,
+    P_F_GUARD,
     P_FF_ON,
     P_I_ON,
     P_I_R,
@@ -158,7 +161,12 @@ def axis_step(buf, off, p, meas, gscale, sig):
             sc[S_ERUN] = 0.0
 
     # 6. friction network update
-    friction_training, flags = friction_update(buf, off, p, sc, rel, emu_err, flags)
+    friction_gain, emu_err_full = friction_guard(buf, off, p, sc, e, kpa, kia, kda)
+    if p[P_F_GUARD] > 0.5:
+        emu_err_full += emu_err
+    else:
+        emu_err_full = emu_err
+    friction_training, flags = friction_update(buf, off, p, sc, rel, emu_err_full, flags)
 
     sc[S_FLAGS] = flags
     sc[S_U] = u
@@ -190,6 +198,7 @@ def axis_step(buf, off, p, meas, gscale, sig):
     sig[G_FLAGS] = flags
     sig[G_UDOB] = u_dob
     sig[G_FFGAIN] = kff if p[P_FF_ON] > 0.5 else 0.0
+    sig[G_FGGAIN] = friction_gain
     iw = field(buf, off, F_IW)
     for i in range(2 * int(p[P_I_R]) + 1):
         sig[N_FIXED_SIGNALS + i] = iw[i]
