@@ -23,8 +23,8 @@ Integer layout ``ix`` (int64)::
     measurement sources (naxes*5), gyro slots (naxes), signal slots (naxes), signal counts
     (naxes), recorded columns.
 
-Context ``ctx`` (int64): function addresses, instance, value-reference arrays, counts and the
-frame's address; ``ctx[CTX_WARN]`` counts Warning statuses.
+Context ``ctx`` (int64): the FMU's fields (:data:`FMU_FIELDS`: instance, function addresses,
+value-reference arrays, counts; ``ctx[F_WARN]`` counts Warning statuses), the frame's address.
 
 Return value of the post functions: 0, or ``call * 8 + status`` for the first call that returned
 worse than Warning (call 1 = set inputs, 2 = doStep, 3 = get outputs), or 32 when an FMI 3
@@ -38,50 +38,55 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-__all__ = ["gather", "actuate", "store_sample", "post_fmi2", "post_fmi3", "new_context",
-           "warm_up", "outputs_finite", "call_getset2", "call_getset3", "call_step2",
-           "call_step3", "CALL_NAMES", "CTX_WARN", "CTX_SIZE", "NONFINITE"]
+__all__ = ["gather", "actuate", "store_sample", "post_fmu", "post_fmi2", "post_fmi3",
+           "new_context", "warm_up", "outputs_finite", "scaled", "call_getset", "call_getset2",
+           "call_getset3", "call_step2", "call_step3", "checked", "step_fmu", "FMU_FIELDS",
+           "F_WARN", "CALL_NAMES", "CTX_SIZE", "NONFINITE"]
 
-(CTX_GET, CTX_SET, CTX_STEP, CTX_COMP, CTX_VR_OUT, CTX_N_OUT, CTX_VR_IN, CTX_N_IN,
- CTX_FRAME, CTX_WARN, CTX_FLAGS, CTX_FLAGBYTES, CTX_LASTTIME) = range(13)
-#: ctx[CTX_FLAGBYTES] holds fmi3DoStep's three bool outputs, ctx[CTX_LASTTIME] its double;
+#: the fields of one FMU as :func:`step_fmu` reads them from an int64 array, at ``F_*`` past a
+#: base index (the plant's context holds them at 0, a system's context one row per instance)
+FMU_FIELDS = ("comp", "set", "step", "get", "vr_in", "n_in", "vr_out", "n_out", "warnings")
+F_COMP, F_SET, F_STEP, F_GET, F_VRIN, F_NIN, F_VROUT, F_NOUT, F_WARN = range(len(FMU_FIELDS))
+#: after the FMU's fields, the plant's context holds the frame's address, then
+#: ctx[CTX_FLAGBYTES] fmi3DoStep's three bool outputs, ctx[CTX_LASTTIME] its double;
 #: ctx[CTX_FLAGS] is the address of ctx[CTX_FLAGBYTES]
-CTX_SIZE = 13
+CTX_FRAME, CTX_FLAGS, CTX_FLAGBYTES, CTX_LASTTIME = range(len(FMU_FIELDS), len(FMU_FIELDS) + 4)
+CTX_SIZE = CTX_LASTTIME + 1
 CALL_NAMES = {1: "set inputs", 2: "doStep", 3: "get outputs"}
 #: return code of the post functions when an output just read is NaN or infinite
 NONFINITE = 40
 
 
-@intrinsic
-def call_getset2(typingctx, fp, comp, vr, n, vals):
-    """fmi2Status f(fmi2Component, const vr*, size_t, double*) through an address."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
+def _getset_codegen(fmi3: bool):
+    """Code of ``status f(instance, const vr*, size_t nvr, double* values)`` called through an
+    address; FMI 3.0's get and set take the values' count too (``nvr`` again, all scalars)."""
 
     def codegen(context, builder, signature, args):
         f_, c_, v_, n_, x_ = args
         i8p = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.IntType(32), [i8p, i8p, ir.IntType(64), i8p])
+        i64 = ir.IntType(64)
+        fnty = ir.FunctionType(ir.IntType(32), [i8p, i8p, i64, i8p] + [i64] * fmi3)
         f = builder.inttoptr(f_, fnty.as_pointer())
         return builder.call(f, [builder.inttoptr(c_, i8p), builder.inttoptr(v_, i8p), n_,
-                                builder.inttoptr(x_, i8p)])
+                                builder.inttoptr(x_, i8p)] + [n_] * fmi3)
 
-    return sig, codegen
+    return codegen
+
+
+#: (function address, instance, value references, count, values) -> status
+_GETSET_SIG = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
+
+
+@intrinsic
+def call_getset2(typingctx, fp, comp, vr, n, vals):
+    """fmi2Status f(fmi2Component, const vr*, size_t, double*) through an address."""
+    return _GETSET_SIG, _getset_codegen(fmi3=False)
 
 
 @intrinsic
 def call_getset3(typingctx, fp, comp, vr, n, vals):
     """fmi3Status f(fmi3Instance, const vr*, size_t, double*, size_t) through an address."""
-    sig = types.int32(types.int64, types.int64, types.int64, types.int64, types.int64)
-
-    def codegen(context, builder, signature, args):
-        f_, c_, v_, n_, x_ = args
-        i8p = ir.IntType(8).as_pointer()
-        fnty = ir.FunctionType(ir.IntType(32), [i8p, i8p, ir.IntType(64), i8p, ir.IntType(64)])
-        f = builder.inttoptr(f_, fnty.as_pointer())
-        return builder.call(f, [builder.inttoptr(c_, i8p), builder.inttoptr(v_, i8p), n_,
-                                builder.inttoptr(x_, i8p), n_])
-
-    return sig, codegen
+    return _GETSET_SIG, _getset_codegen(fmi3=True)
 
 
 @intrinsic
@@ -129,42 +134,38 @@ def call_step3(typingctx, fp, comp, t, h, flags):
 
 
 @njit(cache=True)
-def gather(frame, ts, ix, fs, k):
-    """Commands of period k into the frame and the measurement matrix from the frame.
+def scaled(v, g, o):
+    """``g * v + o``, or ``v`` itself when ``g``, ``o`` are 1, 0: an unscaled signal keeps its
+    exact bits (also the sign of a zero)."""
+    if g != 1.0 or o != 0.0:
+        return g * v + o
+    return v
 
-    A measurement with a gain or offset other than 1 / 0 is ``gain * value + offset``; the
-    others are copied, so an unscaled signal keeps its exact bits (also the sign of a zero).
-    """
+
+@njit(cache=True)
+def gather(frame, ts, ix, fs, k):
+    """Commands of period k into the frame and the measurement matrix from the frame (each
+    measurement :func:`scaled` by its gain and offset)."""
     naxes = ix[0]
     cmd0 = ix[2]
     meas0 = ix[4]
-    nm = naxes * 5
+    half = fs.shape[0] // 2
     for a in range(naxes):
         frame[cmd0 + a] = ts[k, a]
-    for j in range(nm):
-        v = frame[ix[6 + j]]
-        g = fs[j]
-        o = fs[fs.shape[0] // 2 + j]
-        if g != 1.0 or o != 0.0:
-            v = g * v + o
-        frame[meas0 + j] = v
+    for j in range(naxes * 5):
+        frame[meas0 + j] = scaled(frame[ix[6 + j]], fs[j], fs[half + j])
 
 
 @njit(cache=True)
 def actuate(frame, ix, fs, u):
-    """The controller's commands ``u`` into the plant's input slots (the mapping's gain and
-    offset applied where they are not 1 / 0)."""
+    """The controller's commands ``u`` into the plant's input slots (:func:`scaled` by the
+    mapping's gain and offset)."""
     naxes = ix[0]
     u0 = ix[3]
     half = fs.shape[0] // 2
     j0 = naxes * 6  # after the measurement and gyro scales
     for a in range(naxes):
-        g = fs[j0 + a]
-        o = fs[half + j0 + a]
-        v = u[a]
-        if g != 1.0 or o != 0.0:
-            v = g * v + o
-        frame[u0 + a] = v
+        frame[u0 + a] = scaled(u[a], fs[j0 + a], fs[half + j0 + a])
 
 
 @njit(cache=True)
@@ -177,15 +178,11 @@ def store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record):
     s0 = g0 + naxes
     c0 = s0 + naxes
     r0 = c0 + naxes
+    j0 = naxes * 5  # after the measurement scales
     half = fs.shape[0] // 2
     actuate(frame, ix, fs, u)
     for a in range(naxes):
-        v = frame[ix[g0 + a]]
-        g = fs[naxes * 5 + a]
-        o = fs[half + naxes * 5 + a]
-        if g != 1.0 or o != 0.0:
-            v = g * v + o
-        ts[k, naxes + a] = v
+        ts[k, naxes + a] = scaled(frame[ix[g0 + a]], fs[j0 + a], fs[half + j0 + a])
     if record:
         frame[0] = t
         for a in range(naxes):
@@ -208,28 +205,69 @@ def outputs_finite(frame, first, n):
 
 
 @njit(cache=True)
-def post_fmi2(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
-    """Write u, record period k, doStep, read the outputs and gather period k+1 (FMI 2)."""
+def call_getset(v3, fp, comp, vr, n, vals):
+    """:func:`call_getset3` for an FMI 3.0 FMU (``v3``), else :func:`call_getset2`."""
+    if v3:
+        return call_getset3(fp, comp, vr, n, vals)
+    return call_getset2(fp, comp, vr, n, vals)
+
+
+@njit(cache=True)
+def checked(ctx, r, call, st):
+    """0 when the FMI status ``st`` of ``call`` (1 set, 2 doStep, 3 get) is OK or Warning (a
+    Warning counted in ``ctx[r + F_WARN]``), else the return code ``call * 8 + st``."""
+    if st == 1:
+        ctx[r + F_WARN] += 1
+    if st > 1:
+        return call * 8 + st
+    return 0
+
+
+@njit(cache=True)
+def step_fmu(ctx, r, v3, x_in, x_out, t, h, fb, flags):
+    """One period of the FMU whose :data:`FMU_FIELDS` start at ``ctx[r]``: its inputs set from
+    the address ``x_in``, doStep, its outputs got to the address ``x_out`` (a set or get of no
+    values is not called).
+
+    Returns 0, the :func:`checked` code of the first call worse than Warning, or 32 when an
+    FMI 3.0 step requests termination; ``fmi3DoStep`` writes its outputs to ``ctx[fb]`` and
+    on, at the address ``flags``.
+    """
+    comp = ctx[r + F_COMP]
+    n = ctx[r + F_NIN]
+    if n > 0:
+        code = checked(ctx, r, 1, call_getset(v3, ctx[r + F_SET], comp, ctx[r + F_VRIN], n,
+                                              x_in))
+        if code:
+            return code
+    if v3:
+        ctx[fb] = 0
+        st = call_step3(ctx[r + F_STEP], comp, t, h, flags)
+    else:
+        st = call_step2(ctx[r + F_STEP], comp, t, h)
+    code = checked(ctx, r, 2, st)
+    if code:
+        return code
+    if v3 and (ctx[fb] >> 8) & 0xFF:
+        return 32
+    n = ctx[r + F_NOUT]
+    if n > 0:
+        return checked(ctx, r, 3, call_getset(v3, ctx[r + F_GET], comp, ctx[r + F_VROUT], n,
+                                              x_out))
+    return 0
+
+
+@njit(cache=True)
+def post_fmu(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record, v3):
+    """Write u, record period k, :func:`step_fmu`, check the outputs just read and gather
+    period k+1."""
     store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record)
     fr = ctx[CTX_FRAME]
-    st = call_getset2(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
-                       fr + 8 * ix[3])
-    if st > 1:
-        return 8 + st
-    if st == 1:
-        ctx[CTX_WARN] += 1
-    st = call_step2(ctx[CTX_STEP], ctx[CTX_COMP], t, h)
-    if st > 1:
-        return 16 + st
-    if st == 1:
-        ctx[CTX_WARN] += 1
-    st = call_getset2(ctx[CTX_GET], ctx[CTX_COMP], ctx[CTX_VR_OUT], ctx[CTX_N_OUT],
-                       fr + 8 * ix[5])
-    if st > 1:
-        return 24 + st
-    if st == 1:
-        ctx[CTX_WARN] += 1
-    if not outputs_finite(frame, ix[5], ctx[CTX_N_OUT]):
+    code = step_fmu(ctx, 0, v3, fr + 8 * ix[3], fr + 8 * ix[5], t, h, CTX_FLAGBYTES,
+                    ctx[CTX_FLAGS])
+    if code:
+        return code
+    if not outputs_finite(frame, ix[5], ctx[F_NOUT]):
         return NONFINITE
     if k + 1 < ts.shape[0]:
         gather(frame, ts, ix, fs, k + 1)
@@ -237,35 +275,15 @@ def post_fmi2(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
 
 
 @njit(cache=True)
+def post_fmi2(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
+    """:func:`post_fmu` for FMI 2.0 (``fmi2SetReal`` / ``fmi2DoStep`` / ``fmi2GetReal``)."""
+    return post_fmu(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record, False)
+
+
+@njit(cache=True)
 def post_fmi3(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
-    """As :func:`post_fmi2` for FMI 3.0 (``fmi3SetFloat64`` / ``fmi3DoStep`` / ...)."""
-    store_sample(frame, ts, ix, fs, u, buf, sig, k, row, t, record)
-    fr = ctx[CTX_FRAME]
-    st = call_getset3(ctx[CTX_SET], ctx[CTX_COMP], ctx[CTX_VR_IN], ctx[CTX_N_IN],
-                       fr + 8 * ix[3])
-    if st > 1:
-        return 8 + st
-    if st == 1:
-        ctx[CTX_WARN] += 1
-    ctx[CTX_FLAGBYTES] = 0
-    st = call_step3(ctx[CTX_STEP], ctx[CTX_COMP], t, h, ctx[CTX_FLAGS])
-    if st > 1:
-        return 16 + st
-    if st == 1:
-        ctx[CTX_WARN] += 1
-    if (ctx[CTX_FLAGBYTES] >> 8) & 0xFF:
-        return 32
-    st = call_getset3(ctx[CTX_GET], ctx[CTX_COMP], ctx[CTX_VR_OUT], ctx[CTX_N_OUT],
-                       fr + 8 * ix[5])
-    if st > 1:
-        return 24 + st
-    if st == 1:
-        ctx[CTX_WARN] += 1
-    if not outputs_finite(frame, ix[5], ctx[CTX_N_OUT]):
-        return NONFINITE
-    if k + 1 < ts.shape[0]:
-        gather(frame, ts, ix, fs, k + 1)
-    return 0
+    """:func:`post_fmu` for FMI 3.0 (``fmi3SetFloat64`` / ``fmi3DoStep`` / ...)."""
+    return post_fmu(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record, True)
 
 
 def new_context() -> np.ndarray:

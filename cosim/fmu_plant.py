@@ -343,8 +343,8 @@ class FmuPlant(PlantBase):
         fastpath.warm_up((self.fmi_version,))
 
     def fast_finish(self, ctx: np.ndarray, t: float) -> None:
-        w = int(ctx[fastpath.CTX_WARN])
-        ctx[fastpath.CTX_WARN] = 0
+        w = int(ctx[fastpath.F_WARN])
+        ctx[fastpath.F_WARN] = 0
         self.fast_status(0, t, w)
 
     def fast_context(self, frame: np.ndarray, out_slot: int, in_slot: int) -> np.ndarray | None:
@@ -358,15 +358,15 @@ class FmuPlant(PlantBase):
             return None
         addr = ctypes.cast
         ctx = fastpath.new_context()
-        ctx[fastpath.CTX_GET] = addr(self._reader.function, c_void_p).value
-        ctx[fastpath.CTX_SET] = addr(self._writer.function, c_void_p).value
-        ctx[fastpath.CTX_STEP] = addr(inst.functions["fmi2DoStep" if self.fmi_version == 2
+        ctx[fastpath.F_GET] = addr(self._reader.function, c_void_p).value
+        ctx[fastpath.F_SET] = addr(self._writer.function, c_void_p).value
+        ctx[fastpath.F_STEP] = addr(inst.functions["fmi2DoStep" if self.fmi_version == 2
                                               else "fmi3DoStep"], c_void_p).value
-        ctx[fastpath.CTX_COMP] = int(inst.component)
-        ctx[fastpath.CTX_VR_OUT] = ctypes.addressof(self._reader.vrs)
-        ctx[fastpath.CTX_N_OUT] = len(self.outputs)
-        ctx[fastpath.CTX_VR_IN] = ctypes.addressof(self._writer.vrs)
-        ctx[fastpath.CTX_N_IN] = len(self.inputs)
+        ctx[fastpath.F_COMP] = int(inst.component)
+        ctx[fastpath.F_VROUT] = ctypes.addressof(self._reader.vrs)
+        ctx[fastpath.F_NOUT] = len(self.outputs)
+        ctx[fastpath.F_VRIN] = ctypes.addressof(self._writer.vrs)
+        ctx[fastpath.F_NIN] = len(self.inputs)
         ctx[fastpath.CTX_FRAME] = frame.ctypes.data
         self._fast_frame, self._fast_out = frame, out_slot  # alive while the addresses are used
         return ctx
@@ -376,7 +376,7 @@ class FmuPlant(PlantBase):
         return ``code`` into the PlantError :meth:`advance` would raise.
 
         The master calls this with the code of every failing period, and once with code 0
-        and ``ctx[CTX_WARN]`` when the loop ends.
+        and ``ctx[F_WARN]`` when the loop ends.
         """
         warnings = int(warnings)
         if warnings:

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from cosim import fastpath
-from cosim.fastpath import call_getset2, call_getset3, call_step2, call_step3
+from cosim.fastpath import FMU_FIELDS, scaled, step_fmu
 
 __all__ = ["NCOL", "apply_links", "new_context", "post_system",
            "read_outputs", "step_all", "values_of", "warm_up", "ROW_FIELDS"]
@@ -34,11 +34,10 @@ __all__ = ["NCOL", "apply_links", "new_context", "post_system",
 (H_NINST, H_NLINK, H_NVALS, H_NSYSIN, H_NOUT, H_ROWS, H_LINKS, H_COEF, H_VALS, H_OUTIDX,
  H_VALSADDR, H_FLAGBYTES, H_LASTTIME, H_FLAGS) = range(14)
 HEADER = 16
-#: columns of an instance row
-ROW_FIELDS = ("version", "comp", "set", "step", "get", "vr_in", "n_in", "in_off", "vr_out",
-              "n_out", "out_off", "link_lo", "link_hi", "index", "warnings")
-(R_VER, R_COMP, R_SET, R_STEP, R_GET, R_VRIN, R_NIN, R_INOFF, R_VROUT, R_NOUT, R_OUTOFF, R_LO,
- R_HI, R_INDEX, R_WARN) = range(len(ROW_FIELDS))
+#: columns of an instance row: the FMU's fields as :func:`cosim.fastpath.step_fmu` reads them,
+#: then the system's
+ROW_FIELDS = FMU_FIELDS + ("version", "in_off", "out_off", "link_lo", "link_hi", "index")
+R_VER, R_INOFF, R_OUTOFF, R_LO, R_HI, R_INDEX = range(len(FMU_FIELDS), len(ROW_FIELDS))
 NCOL = len(ROW_FIELDS)
 
 
@@ -71,12 +70,7 @@ def apply_links(ctx, r):
     li = ctx[H_LINKS]
     base = ctx[H_ROWS] + r * NCOL
     for j in range(ctx[base + R_LO], ctx[base + R_HI]):
-        v = vals[ctx[li + 2 * j]]
-        a = coef[2 * j]
-        b = coef[2 * j + 1]
-        if a != 1.0 or b != 0.0:
-            v = a * v + b
-        vals[ctx[li + 2 * j + 1]] = v
+        vals[ctx[li + 2 * j + 1]] = scaled(vals[ctx[li + 2 * j]], coef[2 * j], coef[2 * j + 1])
 
 
 @njit(cache=True)
@@ -101,42 +95,10 @@ def step_all(ctx, t, h):
     for r in range(ctx[H_NINST]):
         apply_links(ctx, r)
         base = ctx[H_ROWS] + r * NCOL
-        code = (r + 1) * 256
-        v3 = ctx[base + R_VER] == 3
-        comp = ctx[base + R_COMP]
-        n = ctx[base + R_NIN]
-        if n > 0:
-            x = va + 8 * ctx[base + R_INOFF]
-            if v3:
-                st = call_getset3(ctx[base + R_SET], comp, ctx[base + R_VRIN], n, x)
-            else:
-                st = call_getset2(ctx[base + R_SET], comp, ctx[base + R_VRIN], n, x)
-            if st > 1:
-                return code + 8 + st
-            if st == 1:
-                ctx[base + R_WARN] += 1
-        if v3:
-            ctx[H_FLAGBYTES] = 0
-            st = call_step3(ctx[base + R_STEP], comp, t, h, ctx[H_FLAGS])
-        else:
-            st = call_step2(ctx[base + R_STEP], comp, t, h)
-        if st > 1:
-            return code + 16 + st
-        if st == 1:
-            ctx[base + R_WARN] += 1
-        if v3 and (ctx[H_FLAGBYTES] >> 8) & 0xFF:
-            return code + 32
-        n = ctx[base + R_NOUT]
-        if n > 0:
-            x = va + 8 * ctx[base + R_OUTOFF]
-            if v3:
-                st = call_getset3(ctx[base + R_GET], comp, ctx[base + R_VROUT], n, x)
-            else:
-                st = call_getset2(ctx[base + R_GET], comp, ctx[base + R_VROUT], n, x)
-            if st > 1:
-                return code + 24 + st
-            if st == 1:
-                ctx[base + R_WARN] += 1
+        code = step_fmu(ctx, base, ctx[base + R_VER] == 3, va + 8 * ctx[base + R_INOFF],
+                        va + 8 * ctx[base + R_OUTOFF], t, h, H_FLAGBYTES, ctx[H_FLAGS])
+        if code:
+            return (r + 1) * 256 + code
     return 0
 
 

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ConfigError, PlantError
+from cosim.fastpath import F_WARN
 from cosim.fmi import FmuCallError, VariableProblem
 from cosim.fmi.variables import FLOAT_TYPES, Element, start_as_float
 from cosim.fmu_section import raise_all
@@ -349,7 +350,7 @@ class FmuSystem(PlantBase):
         if self.ctx is None:
             return
         for r, k in enumerate(self.order):
-            at = int(self.ctx[fastpath.H_ROWS]) + r * fastpath.NCOL + fastpath.R_WARN
+            at = int(self.ctx[fastpath.H_ROWS]) + r * fastpath.NCOL + F_WARN
             n, self.ctx[at] = int(self.ctx[at]), 0
             ins = self.instances[k]
             if n and ins.fmu is not None:
