@@ -73,6 +73,24 @@ def _save(fig, path: Path, title: str | None = None) -> Path:
     return path
 
 
+def _finish(ax, ylabel: str, title: str | None = None) -> None:
+    """Dress a time plot the way every figure of the set is: title, axis labels, grid,
+    legend."""
+    if title is not None:
+        ax.set_title(title)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+
+
+def _mark_events(ax, run) -> None:
+    """A dotted red line at every plant event of the run."""
+    for e in run.summary.get("events", []):
+        if e.get("kind") == "plant" and e.get("time_s") is not None:
+            ax.axvline(e["time_s"], color="r", ls=":", lw=0.8)
+
+
 def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
     """Draw the figure set of a run directory.
 
@@ -128,10 +146,7 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                     a_.plot(t[sel], cmd[sel], lw=0.7, label="command")
                 a_.set_title(f"{lo:.0f}-{hi:.0f} s")
             for a_ in ax:
-                a_.set_xlabel("time [s]")
-                a_.set_ylabel("rate [rad/s]")
-                a_.grid(True, alpha=0.3)
-                a_.legend(loc="upper right", fontsize=8)
+                _finish(a_, "rate [rad/s]")
             paths.append(_save(fig, out_dir / f"{axis}_gyro.png", title))
 
             if cmd is not None:
@@ -150,15 +165,10 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                 if fs is not None:
                     ax.axvline(fs, color="k", ls="--", lw=0.8,
                                label="friction compensator on")
-                for e in run.summary.get("events", []):
-                    if e.get("kind") == "plant" and e.get("time_s") is not None:
-                        ax.axvline(e["time_s"], color="r", ls=":", lw=0.8)
+                _mark_events(ax, run)
                 ax.set_title(f"{lab}: stabilization error (eq. 3.26)\n" + "; ".join(txt),
                              fontsize=9)
-                ax.set_xlabel("time [s]")
-                ax.set_ylabel("pointing error [mrad]")
-                ax.grid(True, alpha=0.3)
-                ax.legend(loc="upper right", fontsize=8)
+                _finish(ax, "pointing error [mrad]")
                 paths.append(_save(fig, out_dir / f"{axis}_stab_error.png", title))
 
         hname = m.get("hull_rate") if isinstance(m.get("hull_rate"), str) else None
@@ -167,14 +177,8 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
             fig, ax = plt.subplots(figsize=(9, 3.5))
             tt, hh = _thin(t, hull)
             ax.plot(tt, hh, lw=0.5, color="tab:gray", label=f"hull rate ({hname})")
-            for e in run.summary.get("events", []):
-                if e.get("kind") == "plant" and e.get("time_s") is not None:
-                    ax.axvline(e["time_s"], color="r", ls=":", lw=0.8)
-            ax.set_title(f"{lab}: disturbance (hull rate about the axis)")
-            ax.set_xlabel("time [s]")
-            ax.set_ylabel("rate [rad/s]")
-            ax.grid(True, alpha=0.3)
-            ax.legend(loc="upper right", fontsize=8)
+            _mark_events(ax, run)
+            _finish(ax, "rate [rad/s]", f"{lab}: disturbance (hull rate about the axis)")
             paths.append(_save(fig, out_dir / f"{axis}_disturbance.png", title))
 
         if all(f"{axis}.{g}" in s for g in ("kp", "ki", "kd")):
@@ -206,11 +210,8 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                     tt2, tr = _thin(t[sel], truth[sel])
                     ax.plot(tt2, tr, lw=0.5, color="tab:blue", alpha=0.7,
                             label=f"true friction ({ft} / torque_max)")
-                ax.set_title(f"{lab}: Coulomb friction, estimate vs truth ({span})")
-                ax.set_xlabel("time [s]")
-                ax.set_ylabel("friction [command units, -]")
-                ax.grid(True, alpha=0.3)
-                ax.legend(loc="upper right", fontsize=8)
+                _finish(ax, "friction [command units, -]",
+                        f"{lab}: Coulomb friction, estimate vs truth ({span})")
             paths.append(_save(fig, out_dir / f"{axis}_friction.png", title))
 
         ie = s.get(f"{axis}.ident_error")
@@ -222,11 +223,7 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
             if rd is not None and np.any(rd > 0.5):
                 ax.axvline(t[np.argmax(rd > 0.5)], color="k", ls="--", lw=0.8,
                            label="identifier ready (emulator starts)")
-            ax.set_title(f"{lab}: neural linear system identifier error")
-            ax.set_xlabel("time [s]")
-            ax.set_ylabel("error [deg/s]")
-            ax.grid(True, alpha=0.3)
-            ax.legend(loc="upper right", fontsize=8)
+            _finish(ax, "error [deg/s]", f"{lab}: neural linear system identifier error")
             paths.append(_save(fig, out_dir / f"{axis}_identifier.png", title))
 
         up, ue = s.get(f"{axis}.u_pid"), s.get(f"{axis}.u_emulator")
@@ -238,10 +235,7 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                 tt, a1, a2 = _thin(t[sel], up[sel], ue[sel])
                 ax.plot(tt, a1, lw=0.5, label="PID output, real system")
                 ax.plot(tt, a2, lw=0.5, label="PID output, emulated linear system")
-                ax.set_title(f"{lab}: PID outputs of the real and the emulated loop ({span})")
-                ax.set_xlabel("time [s]")
-                ax.set_ylabel("command u [-]")
-                ax.grid(True, alpha=0.3)
-                ax.legend(loc="upper right", fontsize=8)
+                _finish(ax, "command u [-]",
+                        f"{lab}: PID outputs of the real and the emulated loop ({span})")
             paths.append(_save(fig, out_dir / f"{axis}_pid_outputs.png", title))
     return paths
