@@ -53,6 +53,7 @@ from cosim.validation import (
     get_number,
     get_str,
     get_table,
+    get_table_array,
     join_path,
     type_name,
 )
@@ -307,17 +308,8 @@ _EVENT_KINDS = ("plant", "controller", "command")
 
 
 def _events(cfg: dict, axes: list[str]) -> list[EventSpec]:
-    if "events" not in cfg:
-        return []
-    ev = cfg["events"]
-    if not isinstance(ev, list):
-        raise ConfigError("events", f"expected an array of tables ([[events]]), found "
-                          f"{type_name(ev)}")
     out = []
-    for i, e in enumerate(ev):
-        p = f"events[{i}]"
-        if not isinstance(e, dict):
-            raise ConfigError(p, f"expected a table, found {type_name(e)}")
+    for p, e in get_table_array(cfg, "events", ""):
         check_keys(e, _EVENT_KEYS + _RESOLVED_EVENT_KEYS, p)
         time_s = get_number(e, "time_s", p, minimum=0)  # events after the stop never fire
         kinds = [k for k in _EVENT_KINDS if k in e]
@@ -393,15 +385,8 @@ def _metrics(cfg: dict, stop: float) -> MetricsSpec:
     t = get_table(cfg, "metrics", "")
     p = "metrics"
     check_keys(t, ("windows", "last_fraction", "settle_s"), p)
-    wins = t.get("windows", [])
-    if not isinstance(wins, list):
-        raise ConfigError(f"{p}.windows", f"expected an array of tables, found "
-                          f"{type_name(wins)}")
     out_w = []
-    for i, w in enumerate(wins):
-        wp = f"{p}.windows[{i}]"
-        if not isinstance(w, dict):
-            raise ConfigError(wp, f"expected a table, found {type_name(w)}")
+    for wp, w in get_table_array(t, "windows", p):
         check_keys(w, ("name", "start_s", "stop_s"), wp)
         start = get_number(w, "start_s", wp, 0.0, minimum=0)
         end = get_number(w, "stop_s", wp, stop, minimum=0)

@@ -17,7 +17,7 @@ from cosim.errors import ConfigError
 
 __all__ = [
     "MISSING", "suggestions", "did_you_mean", "closest", "type_name", "join_path",
-    "check_keys", "get_table", "get_number", "get_bool", "get_str", "check_like",
+    "check_keys", "get_table", "get_table_array", "get_number", "get_bool", "get_str", "check_like",
 ]
 
 #: default for "the key is required"
@@ -94,15 +94,38 @@ def get_table(cfg: dict, key: str, path: str, required: bool = False) -> dict:
     return v
 
 
+def _given(t: dict, key: str, p: str, default: Any, kind: str) -> bool:
+    """Whether ``t`` has ``key`` (key path ``p``); a missing key with no default is an error
+    (``missing key: expected <kind>``)."""
+    if key in t:
+        return True
+    if default is MISSING:
+        raise ConfigError(p, f"missing key: expected {kind}")
+    return False
+
+
+def get_table_array(parent: dict, key: str, path: str) -> list[tuple[str, dict]]:
+    """The array of tables ``[[key]]`` (empty when absent) as (key path, table) pairs."""
+    p = join_path(path, key)
+    v = parent.get(key, [])
+    if not isinstance(v, list):
+        raise ConfigError(p, f"expected an array of tables ([[{p}]]), found {type_name(v)}")
+    out = []
+    for i, t in enumerate(v):
+        tp = join_path(p, i)
+        if not isinstance(t, dict):
+            raise ConfigError(tp, f"expected a table, found {type_name(t)}")
+        out.append((tp, t))
+    return out
+
+
 def get_number(t: dict, key: str, path: str, default: Any = MISSING, *, minimum=None,
                exclusive_min: bool = False, maximum=None, integer: bool = False,
                nonzero: bool = False):
     """A finite number (or an integer) within the given bounds."""
     p = join_path(path, key)
     kind = "an integer" if integer else "a number"
-    if key not in t:
-        if default is MISSING:
-            raise ConfigError(p, f"missing key: expected {kind}")
+    if not _given(t, key, p, default, kind):
         return default
     v = t[key]
     if isinstance(v, bool) or not isinstance(v, int | float) or (integer and
@@ -132,9 +155,7 @@ def _num(x: float) -> str:
 def get_bool(t: dict, key: str, path: str, default: Any = MISSING) -> bool:
     """A boolean (true/false)."""
     p = join_path(path, key)
-    if key not in t:
-        if default is MISSING:
-            raise ConfigError(p, "missing key: expected a boolean")
+    if not _given(t, key, p, default, "a boolean"):
         return default
     v = t[key]
     if not isinstance(v, bool):
@@ -145,9 +166,7 @@ def get_bool(t: dict, key: str, path: str, default: Any = MISSING) -> bool:
 def get_str(t: dict, key: str, path: str, default: Any = MISSING, choices=None) -> str:
     """A string, optionally one of ``choices``."""
     p = join_path(path, key)
-    if key not in t:
-        if default is MISSING:
-            raise ConfigError(p, "missing key: expected a string")
+    if not _given(t, key, p, default, "a string"):
         return default
     v = t[key]
     if not isinstance(v, str):
