@@ -23,7 +23,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from cosim.validation import closest
+from cosim.validation import closest, type_name
 
 #: integer types and their ranges (FMI 2.0 Integer is a 32-bit int)
 INT_RANGES = {
@@ -78,20 +78,13 @@ class Element:
 
 
 def describe(value: Any) -> str:
-    """How a config value reads in a message: ``number 1.5``, ``string 'x'``, ``true``..."""
-    if isinstance(value, bool):
-        return "boolean " + ("true" if value else "false")
-    if isinstance(value, int):
-        return f"integer {value}"
-    if isinstance(value, float):
-        return f"number {value:g}"
-    if isinstance(value, str):
-        return f"string {value!r}"
+    """How a config value reads in a message: :func:`cosim.validation.type_name` (``number
+    1.5``, ``string 'x'``...), a list or tuple with its length (``a list of 3``)."""
     if isinstance(value, list | tuple):
         return f"a list of {len(value)}"
     if isinstance(value, Mapping):
         return "a table"
-    return type(value).__name__
+    return type_name(value)
 
 
 def _variable(v: Any) -> Variable:
