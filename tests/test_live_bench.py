@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import io
-import threading
 from functools import partial
 from pathlib import Path
 
 import pytest
-from support_live import wait_for
+from support_live import held_run, wait_for
 
-from cosim import config, scenario
-from cosim.live.monitor import LiveMonitor
+from cosim import config
 from cosim.live.probe import api_call as _call
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,12 +20,7 @@ SETS = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
 @pytest.mark.slow
 def test_bench_page_holds_the_start_and_stops_safely(tmp_path):
     sc = config.load(ROOT / "examples" / "bench_traverse_sinus30.toml", SETS, 120.0)
-    mon = LiveMonitor(sc, wait_start=True, stream=io.StringIO())
-    out: dict = {}
-    th = threading.Thread(target=lambda: out.setdefault(
-        "o", scenario.run(sc, tmp_path / "run", progress=False, monitor=mon)), daemon=True)
-    th.start()
-    try:
+    with held_run(sc, tmp_path / "run") as (mon, th, out):
         st = _wait(lambda: (s := _call(mon, "/api/state"))["loop"] == "waiting for start" and s,
                    "the held start")
         assert st["safety"] == "outputs safe (loop not started)"
@@ -45,8 +37,6 @@ def test_bench_page_holds_the_start_and_stops_safely(tmp_path):
         th.join(60)
         st = _wait(lambda: (s := _call(mon, "/api/state")).get("status") and s, "the end")
         assert st["safety"] == "outputs safe (run ended)"
-    finally:
-        mon.close(0)
     s = out["o"].summary
     assert s["status"] == "interrupted" and s["interrupted_by"] == "safe stop from the live page"
     assert s["simulated_s"] < 120.0

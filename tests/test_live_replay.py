@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-import io
-import threading
 import tomllib
 from functools import partial
 from pathlib import Path
 
-from support_live import wait_for
+from support_live import held_run, wait_for
 
 from cosim import config, scenario
-from cosim.live.monitor import LiveMonitor
 from cosim.live.probe import api_call as _call
 from cosim.live.replay import REPLAY_FILE
 from cosim.recording import read_data
@@ -23,12 +20,7 @@ QUIET = ["recording.plots=false", "recording.csv=false", "recording.mat=false"]
 
 def test_live_changes_replay_bit_for_bit(tmp_path):
     sc = config.load(ROOT / "examples" / "elevation_apg_tuner.toml", QUIET, 2000.0)
-    mon = LiveMonitor(sc, wait_start=True, stream=io.StringIO())
-    out: dict = {}
-    th = threading.Thread(target=lambda: out.setdefault(
-        "o", scenario.run(sc, tmp_path / "live", progress=False, monitor=mon)), daemon=True)
-    th.start()
-    try:
+    with held_run(sc, tmp_path / "live") as (mon, th, out):
         _wait(lambda: _call(mon, "/api/state")["loop"] == "waiting for start", "the wait")
         _call(mon, "/api/change", {"type": "start"})
         _wait(lambda: _call(mon, "/api/state")["t"] > 2.0, "two simulated seconds")
@@ -42,8 +34,6 @@ def test_live_changes_replay_bit_for_bit(tmp_path):
         _wait(lambda: _call(mon, "/api/state")["t"] > t_last + 1.0, "a second after them")
         _call(mon, "/api/change", {"type": "stop"})
         th.join(60)
-    finally:
-        mon.close(0)
     live = out["o"]
     assert live.result.status == "interrupted"
     fired = [e for e in live.summary["events"] if e["origin"] == "live"]
