@@ -126,20 +126,10 @@ def frd_from_dict(d: dict[str, Any]) -> control.FrequencyResponseData:
 
 
 def measure_frequency_response(
-    plant,
-    *,
-    dt: float,
-    input_name: str,
-    output_name: str,
-    excitation: Multisine,
-    periods: int = 4,
-    settle_s: float = 1.0,
-    bias_rate: float = 0.0,
-    kp: float = 2.0,
-    ki: float = 0.02,
-    extra_inputs: dict[str, float] | None = None,
-    aux_outputs: Sequence[str] = (),
-    start_time: float = 0.0,
+    plant, *, dt: float, input_name: str, output_name: str, excitation: Multisine,
+    periods: int = 4, settle_s: float = 1.0, bias_rate: float = 0.0, kp: float = 2.0,
+    ki: float = 0.02, extra_inputs: dict[str, float] | None = None,
+    aux_outputs: Sequence[str] = (), start_time: float = 0.0,
 ) -> FrequencyExperiment:
     """Run the multisine experiment on ``plant`` (Plant protocol) and return the FRD.
 

@@ -260,12 +260,8 @@ def margins(L: control.TransferFunction, *, omega: np.ndarray | None = None) -> 
         (math.inf if gm == math.inf else math.nan),
         pm_deg=float(pm),
         sm=float(sm) if math.isfinite(sm) else 1.0 / ms,
-        w_pc=float(wpc),
-        w_gc=float(wgc),
-        w_sm=float(wms),
-        ms=ms,
-        w_ms=wms_grid,
-        bandwidth_rad_s=bw,
+        w_pc=float(wpc), w_gc=float(wgc), w_sm=float(wms),
+        ms=ms, w_ms=wms_grid, bandwidth_rad_s=bw,
         gm_up_db=20 * math.log10(gm_up) if math.isfinite(gm_up) else math.inf,
         pm_min_deg=math.degrees(pm_min) if math.isfinite(pm_min) else math.inf,
     )
@@ -359,20 +355,9 @@ class LoopAnalysis:
         }
 
 
-def analyze_loop(
-    a,
-    b,
-    kp: float,
-    ki: float,
-    kd: float,
-    dt: float,
-    *,
-    scale: float = 1.0,
-    delay: int = 1,
-    y_scale: float = 1.0,
-    omega: np.ndarray | None = None,
-    G: control.TransferFunction | None = None,
-) -> LoopAnalysis:
+def analyze_loop(a, b, kp: float, ki: float, kd: float, dt: float, *, scale: float = 1.0,
+                 delay: int = 1, y_scale: float = 1.0, omega: np.ndarray | None = None,
+                 G: control.TransferFunction | None = None) -> LoopAnalysis:
     """Analyse the loop ``L = C G`` of the incremental PID (eq. 3.1) and the ARX model (eq. 3.27).
 
     Parameters
@@ -406,23 +391,11 @@ def analyze_loop(
     rho = float(np.max(np.abs(cl))) if len(cl) else 0.0
     gp = G.poles()
     return LoopAnalysis(
-        dt=dt,
-        kp=float(kp),
-        ki=float(ki),
-        kd=float(kd),
-        scale=float(scale),
-        G=G,
-        C=C,
-        L=L,
-        T=T,
-        S=S,
-        plant_poles=gp,
-        plant_zeros=G.zeros(),
-        plant_dc_gain=dc_gain(G),
+        dt=dt, kp=float(kp), ki=float(ki), kd=float(kd), scale=float(scale),
+        G=G, C=C, L=L, T=T, S=S,
+        plant_poles=gp, plant_zeros=G.zeros(), plant_dc_gain=dc_gain(G),
         plant_time_constants=time_constants(gp, dt),
-        cl_poles=cl,
-        spectral_radius=rho,
-        stable=bool(rho < 1.0 - STABILITY_TOL),
+        cl_poles=cl, spectral_radius=rho, stable=bool(rho < 1.0 - STABILITY_TOL),
         margins=margins(L, omega=omega),
     )
 
