@@ -152,29 +152,31 @@ def _num(x: float) -> str:
     return str(x) if isinstance(x, int) and not isinstance(x, bool) else f"{x:g}"
 
 
-def get_bool(t: dict, key: str, path: str, default: Any = MISSING) -> bool:
-    """A boolean (true/false)."""
+def _get_typed(t: dict, key: str, path: str, default: Any, typ: type, kind: str,
+               expected: str | None = None) -> Any:
+    """``t[key]`` when it is a ``typ`` (``kind`` in a message, ``expected`` in the one for the
+    wrong type), ``default`` when absent."""
     p = join_path(path, key)
-    if not _given(t, key, p, default, "a boolean"):
+    if not _given(t, key, p, default, kind):
         return default
     v = t[key]
-    if not isinstance(v, bool):
-        raise ConfigError(p, f"expected a boolean (true/false), found {type_name(v)}")
+    if not isinstance(v, typ):
+        raise ConfigError(p, f"expected {expected or kind}, found {type_name(v)}")
     return v
+
+
+def get_bool(t: dict, key: str, path: str, default: Any = MISSING) -> bool:
+    """A boolean (true/false)."""
+    return _get_typed(t, key, path, default, bool, "a boolean", "a boolean (true/false)")
 
 
 def get_str(t: dict, key: str, path: str, default: Any = MISSING, choices=None) -> str:
     """A string, optionally one of ``choices``."""
-    p = join_path(path, key)
-    if not _given(t, key, p, default, "a string"):
-        return default
-    v = t[key]
-    if not isinstance(v, str):
-        raise ConfigError(p, f"expected a string, found {type_name(v)}")
-    if choices is not None and v not in choices:
+    v = _get_typed(t, key, path, default, str, "a string")
+    if choices is not None and key in t and v not in choices:
         raise ConfigError(
-            p, f"expected one of {', '.join(repr(c) for c in choices)}, found {v!r}"
-            f"{did_you_mean(v, choices)}"
+            join_path(path, key), f"expected one of {', '.join(repr(c) for c in choices)}, "
+            f"found {v!r}{did_you_mean(v, choices)}"
         )
     return v
 
