@@ -41,7 +41,7 @@ from numba.extending import intrinsic
 __all__ = ["gather", "actuate", "store_sample", "post_fmu", "post_fmi2", "post_fmi3",
            "new_context", "warm_up", "outputs_finite", "scaled", "call_getset", "call_getset2",
            "call_getset3", "call_step2", "call_step3", "checked", "step_fmu", "FMU_FIELDS",
-           "F_WARN", "CALL_NAMES", "CTX_SIZE", "NONFINITE"]
+           "F_WARN", "CALL_NAMES", "failure", "CTX_SIZE", "NONFINITE"]
 
 #: the fields of one FMU as :func:`step_fmu` reads them from an int64 array, at ``F_*`` past a
 #: base index (the plant's context holds them at 0, a system's context one row per instance)
@@ -284,6 +284,23 @@ def post_fmi2(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
 def post_fmi3(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record):
     """:func:`post_fmu` for FMI 3.0 (``fmi3SetFloat64`` / ``fmi3DoStep`` / ...)."""
     return post_fmu(ctx, frame, ts, ix, fs, u, buf, sig, k, row, t, h, record, True)
+
+
+def failure(code: int, inst, t: float) -> str:
+    """What a failure code of :func:`step_fmu` (``call * 8 + status``, or 32) says about FMU
+    instance ``inst`` (:class:`cosim.fmi.FmuInstance`), with its last log lines; a failed
+    status is kept on the instance (after Error only freeing is called)."""
+    from cosim.fmi import FmuCallError
+
+    lines = inst.log.tail()
+    tail = ("; FMU log: " + " | ".join(lines)) if lines else ""
+    if code == 32:
+        return "the FMU requested termination (terminateSimulation)" + tail
+    call, st = divmod(code, 8)
+    if call == 2 and st == 2 and inst.terminated():
+        return "the FMU terminated the simulation (fmi2Terminated)" + tail
+    inst.failed_status = max(inst.failed_status, st)
+    return str(FmuCallError(CALL_NAMES.get(call, "call"), st, lines, t))
 
 
 def new_context() -> np.ndarray:

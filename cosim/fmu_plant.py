@@ -52,7 +52,8 @@ from cosim.fmi import (
     VariableProblem,
     WritePlan,
 )
-from cosim.fmi.model_exchange import fixed_step
+from cosim.fmi.instance import close_all
+from cosim.fmi.model_exchange import start_integrator
 from cosim.fmi.variables import FLOAT_TYPES, start_as_float
 from cosim.fmu_section import raise_all, read_section, resolve_fmu_path
 from cosim.plant import PlantBase
@@ -221,11 +222,9 @@ class FmuPlant(PlantBase):
             self.write(self._zero_in)
             inst.exit_initialization_mode(start_time)
             if self.interface == "me":
-                step = self.max_step_s if self.solver == "cvode" else \
-                    fixed_step(1.0 / self.rate_hz, self.max_step_s)
-                self._me = MeIntegrator(inst, solver=self.solver, rel_tol=self.rel_tol,
-                                        abs_tol=self.abs_tol, max_step=step)
-                self._me.start(start_time)
+                self._me = start_integrator(inst, start_time, 1.0 / self.rate_hz,
+                                            solver=self.solver, rel_tol=self.rel_tol,
+                                            abs_tol=self.abs_tol, max_step_s=self.max_step_s)
         except FmuCallError as exc:
             raise PlantError(f"FMU initialization failed: {exc}", start_time) from None
         self._active = True
@@ -237,13 +236,18 @@ class FmuPlant(PlantBase):
             at = f" at t = {t:.6g} s" if t is not None else ""
             self.first_warning = f"{call}{at}" + (f": {logs[0]}" if logs else "")
 
-    def read(self, out: np.ndarray) -> None:
-        """Fill ``out`` with the configured outputs; a NaN or infinity raises PlantError."""
+    def _io(self, call: str, plan_call, values: np.ndarray) -> None:
+        """``plan_call(values)`` of a read or write plan: a Warning counted, a failure raised
+        as PlantError."""
         try:
-            if self._reader.read(out):
-                self._warn("get outputs", self._t)
+            if plan_call(values):
+                self._warn(call, self._t)
         except FmuCallError as exc:
             raise PlantError(str(exc), self._t) from None
+
+    def read(self, out: np.ndarray) -> None:
+        """Fill ``out`` with the configured outputs; a NaN or infinity raises PlantError."""
+        self._io("get outputs", self._reader.read, out)
         s = out.sum()
         if s - s != 0.0:
             self._check_finite(out, self._t)
@@ -257,11 +261,7 @@ class FmuPlant(PlantBase):
 
     def write(self, values: np.ndarray) -> None:
         """Apply ``values`` to the configured inputs (one set per type group)."""
-        try:
-            if self._writer.write(values):
-                self._warn("set inputs", self._t)
-        except FmuCallError as exc:
-            raise PlantError(str(exc), self._t) from None
+        self._io("set inputs", self._writer.write, values)
 
     def advance(self, t: float, h: float) -> None:
         """``doStep(t, h)``, or integrate a model-exchange FMU over the period."""
@@ -317,12 +317,8 @@ class FmuPlant(PlantBase):
 
     def close(self) -> None:
         """Terminate and free the instance, remove the extracted FMU. Safe to call again."""
-        if self._me is not None:
-            self._me.close()
-            self._me = None
-        inst, self._fmu = self._fmu, None
-        if inst is not None:
-            inst.close()
+        me, inst, self._me, self._fmu = self._me, self._fmu, None, None
+        close_all(me, inst)
         self.archive.cleanup()
 
     def unit(self, name: str) -> Unit | None:
@@ -384,26 +380,11 @@ class FmuPlant(PlantBase):
             self.warnings += warnings - 1
         if not code:
             return
-        if code == 32:
-            raise PlantError("the FMU requested termination (terminateSimulation)"
-                             + self._log_tail(), t)
         if code == NONFINITE_CODE:
             y = self._fast_frame[self._fast_out:self._fast_out + len(self.outputs)]
             self._check_finite(y, t + 1.0 / self.rate_hz)
-        call, st = divmod(int(code), 8)
-        inst = self._fmu
-        if call == 2 and st == 2 and inst.terminated():
-            raise PlantError("the FMU terminated the simulation (fmi2Terminated)"
-                             + self._log_tail(), t)
-        inst.failed_status = max(inst.failed_status, st)
-        try:
-            inst.check(fastpath.CALL_NAMES.get(call, "call"), st, t)
-        except FmuCallError as exc:
-            raise PlantError(str(exc), t) from None
-
-    def _log_tail(self) -> str:
-        lines = self._fmu.log.tail() if self._fmu is not None else []
-        return ("; FMU log: " + " | ".join(lines)) if lines else ""
+            return
+        raise PlantError(fastpath.failure(int(code), self._fmu, t), t)
 
     # -- reports ----------------------------------------------------------------------------
 

@@ -82,17 +82,7 @@ def _one_case(md, unzip: str, k: int, case: dict) -> dict:  # noqa: ANN001
 
         slave.instantiate(logMessage=log3)
     else:
-        from ctypes import byref
-
-        from fmpy.fmi2 import (
-            calloc,
-            fmi2CallbackAllocateMemoryTYPE,
-            fmi2CallbackFreeMemoryTYPE,
-            fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
-            free,
-        )
-        from fmpy.logging import addLoggerProxy
+        from cosim.fmi.instance import fmi2_callbacks
 
         def log2(env, name, status, category, message):  # noqa: ANN001 - ctypes callback
             messages.append(message.decode("utf-8", "replace"))
@@ -100,11 +90,7 @@ def _one_case(md, unzip: str, k: int, case: dict) -> dict:  # noqa: ANN001
         slave = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
                           modelIdentifier=md.coSimulation.modelIdentifier,
                           instanceName="ranges")
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(log2)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        addLoggerProxy(byref(cb))
+        cb = fmi2_callbacks(log2)
         slave.instantiate(callbacks=cb)
         slave.setupExperiment(startTime=0.0)
 
@@ -384,4 +370,5 @@ def test_restored_state_with_an_absurd_parameter_is_refused(version):
 
 
 if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT))  # the child imports this checkout's cosim
     _child(sys.argv[1])

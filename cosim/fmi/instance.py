@@ -158,22 +158,7 @@ class FmuInstance:
         fmu = self.fmu
         try:
             if self.fmi_version == 2:
-                from fmpy.fmi2 import (
-                    calloc,
-                    fmi2CallbackAllocateMemoryTYPE,
-                    fmi2CallbackFreeMemoryTYPE,
-                    fmi2CallbackFunctions,
-                    fmi2CallbackLoggerTYPE,
-                    free,
-                )
-                from fmpy.logging import addLoggerProxy
-
-                cb = fmi2CallbackFunctions()
-                cb.logger = fmi2CallbackLoggerTYPE(self.log.fmi2)
-                cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-                cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-                addLoggerProxy(byref(cb))  # formats the printf message with its arguments
-                self._callbacks = cb
+                self._callbacks = cb = fmi2_callbacks(self.log.fmi2)
                 fmu.instantiate(callbacks=cb, loggingOn=logging_on)
             else:
                 fmu.instantiate(loggingOn=logging_on, logMessage=self.log.fmi3)
@@ -349,6 +334,42 @@ class _Group:
         self.v3 = v == 3
         self.variables = variables
 
+    def call(self, c) -> int:
+        """The group's one get or set between instance ``c`` and its buffer; the status."""
+        if self.v3:
+            return self.fn(c, self.vrs, self.n_vr, self.buf, self.n_values)
+        return self.fn(c, self.vrs, self.n_vr, self.buf)
+
+
+def close_all(*parts) -> None:
+    """``close()`` each of ``parts`` that is not None, in order (an integrator before its
+    instance)."""
+    for part in parts:
+        if part is not None:
+            part.close()
+
+
+def fmi2_callbacks(logger):
+    """FMI 2.0 callbacks with FMPy's memory functions and ``logger(env, name, status, category,
+    message)``, which receives the message formatted with its printf arguments (FMPy's native
+    proxy); keep the returned structure alive as long as the instance."""
+    from fmpy.fmi2 import (
+        calloc,
+        fmi2CallbackAllocateMemoryTYPE,
+        fmi2CallbackFreeMemoryTYPE,
+        fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE,
+        free,
+    )
+    from fmpy.logging import addLoggerProxy
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    addLoggerProxy(byref(cb))
+    return cb
+
 
 def _groups(inst: FmuInstance, elements: Sequence[Element], verb: str) -> list[_Group]:
     by_kind: dict[str, list[tuple[int, Element]]] = {}
@@ -362,48 +383,58 @@ def _direct(inst: FmuInstance, elements: Sequence[Element]) -> bool:
     return all(not e.var.is_array and e.var.type in ("Real", "Float64") for e in elements)
 
 
-class ReadPlan:
+class _Plan:
+    """What the read and the write plan share: the elements' type groups, and for the usual
+    all-Float64 scalar case one get or set straight between the FMU and the caller's array."""
+
+    def __init__(self, inst: FmuInstance, elements: Sequence[Element], verb: str):
+        self.inst, self.n = inst, len(elements)
+        self.direct = _direct(inst, elements)
+        self.groups = [] if self.direct else _groups(inst, elements, verb)
+        self.function = inst.functions[f"fmi2{verb}Real" if inst.fmi_version == 2
+                                       else f"fmi3{verb}Float64"]
+        self.vrs = (c_uint * max(1, self.n))(*[e.var.vr for e in elements])
+        self._arr: np.ndarray | None = None
+        self._ptr = None
+
+    def _call_direct(self, arr: np.ndarray, what: str) -> int:
+        """The one call of the direct case on ``arr`` (contiguous float64); its status."""
+        if arr is not self._arr:
+            if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+                raise TypeError(f"{what}: expected a contiguous float64 array")
+            self._arr, self._ptr = arr, arr.ctypes.data_as(POINTER(c_double))
+        c = self.inst.component
+        if self.inst.fmi_version == 2:
+            st = self.function(c, self.vrs, self.n, self._ptr)
+        else:
+            st = self.function(c, self.vrs, self.n, self._ptr, self.n)
+        return self.inst.check(what, st) if st else 0
+
+
+class ReadPlan(_Plan):
     """Reads fixed numeric elements into a float64 array: one get per type group present.
 
     For the usual all-Float64 scalar case the get writes straight into the destination array.
     """
 
     def __init__(self, inst: FmuInstance, elements: Sequence[Element]):
-        self.inst, self.n = inst, len(elements)
-        self.direct = _direct(inst, elements)
-        self.groups = [] if self.direct else _groups(inst, elements, "Get")
-        f = inst.functions
-        self.function = f["fmi2GetReal" if inst.fmi_version == 2 else "fmi3GetFloat64"]
-        self.vrs = (c_uint * max(1, self.n))(*[e.var.vr for e in elements])
-        self._arr: np.ndarray | None = None
-        self._ptr = None
+        super().__init__(inst, elements, "Get")
 
     def read(self, out: np.ndarray) -> int:
         """Fill ``out`` (contiguous float64); returns the worst status (<= Warning)."""
-        c = self.inst.component
         if self.direct:
-            if out is not self._arr:
-                if out.dtype != np.float64 or not out.flags.c_contiguous:
-                    raise TypeError("plant outputs must go to a contiguous float64 array")
-                self._arr, self._ptr = out, out.ctypes.data_as(POINTER(c_double))
-            if self.inst.fmi_version == 2:
-                st = self.function(c, self.vrs, self.n, self._ptr)
-            else:
-                st = self.function(c, self.vrs, self.n, self._ptr, self.n)
-            return self.inst.check("get outputs", st) if st else 0
+            return self._call_direct(out, "get outputs")
+        c = self.inst.component
         worst = 0
         for g in self.groups:
-            if g.v3:
-                st = g.fn(c, g.vrs, g.n_vr, g.buf, g.n_values)
-            else:
-                st = g.fn(c, g.vrs, g.n_vr, g.buf)
+            st = g.call(c)
             if st:
                 worst = max(worst, self.inst.check("get outputs", st))
             out[g.dst] = g.view[g.src]
         return worst
 
 
-class WritePlan:
+class WritePlan(_Plan):
     """Writes a float64 array to fixed Real/Float elements: one set per type group present.
 
     Array elements are set by writing their whole array from a buffer that starts at the
@@ -414,9 +445,7 @@ class WritePlan:
         bad = [e.name for e in elements if e.var.type not in FLOAT_TYPES]
         if bad:
             raise ValueError(f"write plans take Real/Float elements only: {bad}")
-        self.inst, self.n = inst, len(elements)
-        self.direct = _direct(inst, elements)
-        self.groups = [] if self.direct else _groups(inst, elements, "Set")
+        super().__init__(inst, elements, "Set")
         for g in self.groups:
             k = 0
             for var in g.variables:
@@ -424,11 +453,6 @@ class WritePlan:
                     s = start_as_float(var, i)
                     g.view[k] = s if s is not None else 0.0
                     k += 1
-        f = inst.functions
-        self.function = f["fmi2SetReal" if inst.fmi_version == 2 else "fmi3SetFloat64"]
-        self.vrs = (c_uint * max(1, self.n))(*[e.var.vr for e in elements])
-        self._arr: np.ndarray | None = None
-        self._ptr = None
 
     def note(self, el: Element, value: float) -> None:
         """An element of a planned array was set elsewhere: keep the buffer in step."""
@@ -441,26 +465,17 @@ class WritePlan:
 
     def write(self, values: np.ndarray) -> int:
         """Apply ``values`` (contiguous float64); returns the worst status (<= Warning)."""
-        c = self.inst.component
         if self.direct:
-            if values is not self._arr:
-                if values.dtype != np.float64 or not values.flags.c_contiguous:
-                    raise TypeError("plant inputs must be a contiguous float64 array")
-                self._arr, self._ptr = values, values.ctypes.data_as(POINTER(c_double))
-            if self.inst.fmi_version == 2:
-                st = self.function(c, self.vrs, self.n, self._ptr)
-            else:
-                st = self.function(c, self.vrs, self.n, self._ptr, self.n)
-            return self.inst.check("set inputs", st) if st else 0
+            return self._call_direct(values, "set inputs")
+        c = self.inst.component
         worst = 0
         for g in self.groups:
             g.view[g.src] = values[g.dst]
-            st = g.fn(c, g.vrs, g.n_vr, g.buf, g.n_values) if g.v3 else \
-                g.fn(c, g.vrs, g.n_vr, g.buf)
+            st = g.call(c)
             if st:
                 worst = max(worst, self.inst.check("set inputs", st))
         return worst
 
 
 __all__ = ["STATUS_NAMES", "FmuCallError", "FmuInstance", "FmuLog", "ReadPlan", "WritePlan",
-           "access_type"]
+           "access_type", "close_all", "fmi2_callbacks"]

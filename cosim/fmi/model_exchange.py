@@ -440,4 +440,19 @@ def fixed_step(h: float, max_step: float) -> float:
     return h / max(1, math.ceil(h / step - 1e-9))
 
 
-__all__ = ["SOLVERS", "MeIntegrator", "fixed_step"]
+def start_integrator(inst: FmuInstance, t0: float, period: float, *, solver: str,
+                     rel_tol: float, abs_tol: float, max_step_s: float) -> MeIntegrator:
+    """An integrator of ``inst`` started at ``t0`` for communication periods of ``period``:
+    CVode with at most ``max_step_s`` (0: its own choice), a fixed-step solver at
+    :func:`fixed_step`."""
+    step = max_step_s if solver == "cvode" else fixed_step(period, max_step_s)
+    me = MeIntegrator(inst, solver=solver, rel_tol=rel_tol, abs_tol=abs_tol, max_step=step)
+    try:
+        me.start(t0)
+    except BaseException:
+        me.close()
+        raise
+    return me
+
+
+__all__ = ["SOLVERS", "MeIntegrator", "fixed_step", "start_integrator"]

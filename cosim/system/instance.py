@@ -19,8 +19,10 @@ from ctypes import c_void_p
 import numpy as np
 
 from cosim.errors import ConfigError, PlantConfigError, PlantError
+from cosim.fastpath import failure
 from cosim.fmi import FmuCallError, FmuFileError, FmuInstance, MeIntegrator, ReadPlan, WritePlan
-from cosim.fmi.model_exchange import fixed_step
+from cosim.fmi.instance import close_all
+from cosim.fmi.model_exchange import start_integrator
 from cosim.fmi.variables import FLOAT_TYPES, Element, start_as_float
 from cosim.fmu_section import FmuSection, read_section
 from cosim.system import fastpath
@@ -29,8 +31,6 @@ from cosim.system.spec import InstanceSpec
 from cosim.system.typed import TypedWriter
 
 __all__ = ["SystemInstance", "build_context"]
-
-CALL_NAMES = {1: "set inputs", 2: "doStep", 3: "get outputs"}
 
 
 class SystemInstance:
@@ -137,11 +137,9 @@ class SystemInstance:
             self.push(ctx, vals, row)
             self.fmu.exit_initialization_mode(t0)
             if me:
-                step = c.max_step_s if c.solver == "cvode" else \
-                    fixed_step(1.0 / rate_hz, c.max_step_s)
-                self.me = MeIntegrator(self.fmu, solver=c.solver, rel_tol=c.rel_tol,
-                                       abs_tol=c.abs_tol, max_step=step)
-                self.me.start(t0)
+                self.me = start_integrator(self.fmu, t0, 1.0 / rate_hz, solver=c.solver,
+                                           rel_tol=c.rel_tol, abs_tol=c.abs_tol,
+                                           max_step_s=c.max_step_s)
             self.pull(t0)
         except FmuCallError as exc:
             raise PlantError(f"{self.name}: FMU initialization failed: {exc}", t0) from None
@@ -155,26 +153,11 @@ class SystemInstance:
 
     def fast_error(self, rest: int, t: float) -> PlantError:
         """The PlantError of a compiled-path code (``call * 8 + status``, or 32)."""
-        fmu = self.fmu
-        tail = ("; FMU log: " + " | ".join(fmu.log.tail())) if fmu.log.lines else ""
-        if rest == 32:
-            return PlantError(f"{self.name}: the FMU requested termination "
-                              f"(terminateSimulation){tail}", t)
-        call, st = divmod(rest, 8)
-        if call == 2 and st == 2 and fmu.terminated():
-            return PlantError(f"{self.name}: the FMU terminated the simulation "
-                              f"(fmi2Terminated){tail}", t)
-        fmu.failed_status = max(fmu.failed_status, st)
-        exc = FmuCallError(CALL_NAMES.get(call, "call"), st, fmu.log.tail(), t)
-        return PlantError(f"{self.name}: {exc}", t)
+        return PlantError(f"{self.name}: {failure(rest, self.fmu, t)}", t)
 
     def close(self) -> None:
-        if self.me is not None:
-            self.me.close()
-            self.me = None
-        inst, self.fmu = self.fmu, None
-        if inst is not None:
-            inst.close()
+        me, inst, self.me, self.fmu = self.me, self.fmu, None, None
+        close_all(me, inst)
         self.cfg.archive.cleanup()
 
     # -- reports ---------------------------------------------------------------------------

@@ -110,20 +110,22 @@ class FmuSystem(PlantBase):
 
     # -- names ------------------------------------------------------------------------------
 
+    def _names(self, causality: str, **kw) -> list[str]:
+        """``instance.element`` of every instance's elements of ``causality``."""
+        return [f"{i.name}.{n}" for i in self.instances
+                for n in i.table.element_names(causality, **kw)]
+
     @property
     def output_names(self) -> list[str]:
-        return [f"{i.name}.{n}" for i in self.instances
-                for n in i.table.element_names("output", numeric=True)]
+        return self._names("output", numeric=True)
 
     @property
     def input_names(self) -> list[str]:
-        return [f"{i.name}.{n}" for i in self.instances for n in i.table.element_names("input")
-                if f"{i.name}.{n}" not in self._fed]
+        return [n for n in self._names("input") if n not in self._fed]
 
     @property
     def not_recorded(self) -> list[str]:
-        return [f"{i.name}.{n}" for i in self.instances
-                for n in i.table.element_names("output", numeric=False)]
+        return self._names("output", numeric=False)
 
     @property
     def step_order_names(self) -> list[str]:
