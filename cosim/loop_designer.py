@@ -35,17 +35,18 @@ __all__ = ["DesignSettings", "LoopDesigner", "MonitorGroup"]
 class DesignSettings:
     """One axis' design settings (the scenario's ``[controller.<axis>.design]`` table)."""
 
-    rate_hz: float = 0.5
+    rate_hz: float = 0.5  # how often to redesign
+    # the constraints, met on every corner of the uncertainty
     gm_min_db: float = 6.0
     pm_min_deg: float = 45.0
     ms_max: float = 2.0
-    gain_uncertainty: float = 0.3
-    extra_delay: int = 1
-    kinds: tuple[str, ...] = ("PI", "PID")
-    min_change: float = 0.1
-    model_pole_tol: float = 1e-3
-    n_grid: int = 9
-    n_omega: int = 300
+    gain_uncertainty: float = 0.3  # the model's gain times (1 +- this)
+    extra_delay: int = 1  # and up to this many more samples of delay
+    kinds: tuple[str, ...] = ("PI", "PID")  # PID only where it is 0.5 dB better
+    min_change: float = 0.1  # hand over only when a gain changes by more than this fraction
+    model_pole_tol: float = 1e-3  # skip a model with a pole outside radius 1 + this
+    n_grid: int = 9  # search grid points per gain
+    n_omega: int = 300  # frequency points
 
 
 class LoopDesigner:

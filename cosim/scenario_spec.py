@@ -188,9 +188,11 @@ class RecordingSpec:
 
 @dataclass(frozen=True)
 class MetricsWindow:
-    name: str
+    """One extra accuracy window of ``[[metrics.windows]]``, in simulated seconds."""
+
+    name: str  # its key in the summary's windows
     start_s: float
-    stop_s: float
+    stop_s: float  # > start_s
 
 
 @dataclass(frozen=True)
