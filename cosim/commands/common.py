@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-__all__ = ["add_scenario_arguments", "add_out_argument", "add_quiet_argument", "check_stop_time"]
+__all__ = ["add_scenario_arguments", "add_stop_time_argument", "add_output_arguments",
+           "check_stop_time"]
 
 
 def add_scenario_arguments(parser: argparse.ArgumentParser, what: str = "scenario config (TOML),"
@@ -24,13 +25,12 @@ def add_stop_time_argument(parser: argparse.ArgumentParser) -> None:
                         help="override simulation.stop_time_s")
 
 
-def add_out_argument(parser: argparse.ArgumentParser, default: str) -> None:
+def add_output_arguments(parser: argparse.ArgumentParser, default: str, quiet: str) -> None:
+    """``--out DIR`` (``default`` says where it goes without one) and ``--quiet`` (``quiet``
+    says what it silences)."""
     parser.add_argument("--out", type=Path, default=None, metavar="DIR",
                         help=f"output directory (default {default})")
-
-
-def add_quiet_argument(parser: argparse.ArgumentParser, what: str) -> None:
-    parser.add_argument("--quiet", "-q", action="store_true", help=what)
+    parser.add_argument("--quiet", "-q", action="store_true", help=quiet)
 
 
 def check_stop_time(value: float | None) -> None:

@@ -10,23 +10,18 @@ from __future__ import annotations
 import argparse
 import sys
 
-from cosim.commands.common import (
-    add_out_argument,
-    add_quiet_argument,
-    add_scenario_arguments,
-    check_stop_time,
-)
+from cosim.commands.common import add_output_arguments, add_scenario_arguments, check_stop_time
 
 __all__ = ["add_arguments", "main"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_scenario_arguments(parser)
-    add_out_argument(parser, "runs/<config stem>-<timestamp>")
+    add_output_arguments(parser, "runs/<config stem>-<timestamp>",
+                         "no progress bar and no summary table")
     parser.add_argument("--force", action="store_true",
                         help="allow --out to point at a directory that holds a previous run")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
-    add_quiet_argument(parser, "no progress bar and no summary table")
     from cosim.live import add_live_arguments
 
     add_live_arguments(parser)

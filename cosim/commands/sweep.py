@@ -10,12 +10,7 @@ import argparse
 import time
 from pathlib import Path
 
-from cosim.commands.common import (
-    add_out_argument,
-    add_quiet_argument,
-    add_stop_time_argument,
-    check_stop_time,
-)
+from cosim.commands.common import add_output_arguments, add_stop_time_argument, check_stop_time
 
 __all__ = ["add_arguments", "main"]
 
@@ -29,8 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--workers", type=int, default=None, metavar="N",
                         help="local pool size (default: number of CPUs)")
     add_stop_time_argument(parser)
-    add_out_argument(parser, "runs/<sweep stem>-<timestamp>")
-    add_quiet_argument(parser, "no per-run lines")
+    add_output_arguments(parser, "runs/<sweep stem>-<timestamp>", "no per-run lines")
 
 
 def main(args: argparse.Namespace) -> int:
