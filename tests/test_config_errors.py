@@ -70,27 +70,36 @@ CASES = [
      "kinds = ['PD']\n", "controller.elevation.design.kinds", ["'PI' and/or 'PID'"]),
 ]
 
+
+def _mapping(key: str, name: str) -> str:
+    """BASE with ``[plant.mapping.elevation] key = 'name'``."""
+    return BASE + f"[plant.mapping.elevation]\n{key} = '{name}'\n"
+
+
+def _event(plant: str, value: str) -> str:
+    """BASE with one plant event at 10 ms setting ``plant`` to ``value`` (TOML)."""
+    return BASE + f"[[events]]\ntime_s = 0.01\nplant = '{plant}'\nvalue = {value}\n"
+
+
 # checks that need the FMU (reported before the run starts, with the closest names)
 FMU_CASES = [
-    ("unknown_fmu_variable", BASE + "[plant.mapping.elevation]\nfeedback = 'gyro_elx'\n",
-     "plant.mapping.elevation.feedback", ["no variable 'gyro_elx'", "closest", "'gyro_el'"]),
-    ("output_used_as_input", BASE + "[plant.mapping.elevation]\nu = 'gyro_el'\n",
-     "plant.mapping.elevation.u", ["'gyro_el'", "causality 'output'", "expected 'input'",
-                                   "'u_el'"]),
-    ("input_used_as_output", BASE + "[plant.mapping.elevation]\nhull_rate = 'speed_kmh'\n",
+    ("unknown_fmu_variable", _mapping("feedback", "gyro_elx"), "plant.mapping.elevation.feedback",
+     ["no variable 'gyro_elx'", "closest", "'gyro_el'"]),
+    ("output_used_as_input", _mapping("u", "gyro_el"), "plant.mapping.elevation.u",
+     ["'gyro_el'", "causality 'output'", "expected 'input'", "'u_el'"]),
+    ("input_used_as_output", _mapping("hull_rate", "speed_kmh"),
      "plant.mapping.elevation.hull_rate", ["causality 'input'", "expected 'output'"]),
-    ("integer_as_signal", BASE + "[plant.mapping.elevation]\nrel_rate = 'seed'\n",
-     "plant.mapping.elevation.rel_rate", ["causality 'parameter'"]),
+    ("integer_as_signal", _mapping("rel_rate", "seed"), "plant.mapping.elevation.rel_rate",
+     ["causality 'parameter'"]),
     ("unknown_fmu_parameter", BASE + "[plant.parameters]\nfriction_el_nmm = 3.0\n",
      "plant.parameters.friction_el_nmm", ["no variable", "'friction_el_nm'"]),
-    ("event_fixed_parameter", BASE + "[[events]]\ntime_s = 0.01\nplant = 'gun_mass_kg'\n"
-     "value = 2.0\n", "events[0].plant", ["'gun_mass_kg'", "cannot be changed during a run"]),
-    ("event_actuator_input", BASE + "[[events]]\ntime_s = 0.01\nplant = 'u_el'\nvalue = 0.5\n",
-     "events[0].plant", ["actuator input"]),
-    ("event_value_type", BASE + "[[events]]\ntime_s = 0.01\nplant = 'speed_kmh'\nvalue = 'x'\n",
-     "events[0].value", ["expected a number", "string 'x'"]),
-    ("event_unknown_variable", BASE + "[[events]]\ntime_s = 0.01\nplant = 'sped_kmh'\n"
-     "value = 20.0\n", "events[0].plant", ["no variable 'sped_kmh'", "'speed_kmh'"]),
+    ("event_fixed_parameter", _event("gun_mass_kg", "2.0"), "events[0].plant",
+     ["'gun_mass_kg'", "cannot be changed during a run"]),
+    ("event_actuator_input", _event("u_el", "0.5"), "events[0].plant", ["actuator input"]),
+    ("event_value_type", _event("speed_kmh", "'x'"), "events[0].value",
+     ["expected a number", "string 'x'"]),
+    ("event_unknown_variable", _event("sped_kmh", "20.0"), "events[0].plant",
+     ["no variable 'sped_kmh'", "'speed_kmh'"]),
 ]
 
 

@@ -16,8 +16,9 @@ MAX_LINES = 420
 LONG_REASON = "Why this module is long:"
 
 
-def _modules(package: str) -> list[Path]:
-    return sorted(p for p in (ROOT / package).rglob("*.py"))
+def _modules(*packages: str) -> list[Path]:
+    """The Python files of ``packages`` (default: every one of PACKAGES)."""
+    return sorted(p for package in packages or PACKAGES for p in (ROOT / package).rglob("*.py"))
 
 
 def _imports(path: Path) -> list[tuple[str, list[str], int]]:
@@ -46,49 +47,39 @@ FORBIDDEN = {
 
 @pytest.mark.parametrize("package", sorted(FORBIDDEN))
 def test_import_direction(package):
-    bad = []
-    for path in _modules(package):
-        for mod, _, line in _imports(path):
-            top = mod.split(".")[0]
-            if top in FORBIDDEN[package]:
-                bad.append(f"{path.relative_to(ROOT)}:{line} imports {mod}")
+    bad = [f"{path.relative_to(ROOT)}:{line} imports {mod}"
+           for path in _modules(package) for mod, _, line in _imports(path)
+           if mod.split(".")[0] in FORBIDDEN[package]]
     assert not bad, "\n".join(bad)
 
 
 def test_no_private_names_imported_across_modules():
-    bad = []
-    for package in PACKAGES:
-        for path in _modules(package):
-            for mod, names, line in _imports(path):
-                if mod.split(".")[0] not in PACKAGES:
-                    continue
-                for n in names:
-                    if n.startswith("_") and not n.startswith("__"):
-                        bad.append(f"{path.relative_to(ROOT)}:{line} imports {mod}.{n}")
+    bad = [f"{path.relative_to(ROOT)}:{line} imports {mod}.{n}"
+           for path in _modules() for mod, names, line in _imports(path)
+           if mod.split(".")[0] in PACKAGES
+           for n in names if n.startswith("_") and not n.startswith("__")]
     assert not bad, "\n".join(bad)
 
 
 def test_every_module_declares_its_public_names():
     missing = []
-    for package in PACKAGES:
-        for path in _modules(package):
-            if path.name in ("__init__.py", "__main__.py"):
-                continue
-            text = path.read_text(encoding="utf-8")
-            if not re.search(r"^__all__\s*=", text, re.M):
-                missing.append(str(path.relative_to(ROOT)))
+    for path in _modules():
+        if path.name in ("__init__.py", "__main__.py"):
+            continue
+        text = path.read_text(encoding="utf-8")
+        if not re.search(r"^__all__\s*=", text, re.M):
+            missing.append(str(path.relative_to(ROOT)))
     assert not missing, "no __all__ in: " + ", ".join(missing)
 
 
 def test_long_modules_say_why():
     long = []
-    for package in PACKAGES:
-        for path in _modules(package):
-            text = path.read_text(encoding="utf-8")
-            n = text.count("\n")
-            doc = ast.get_docstring(ast.parse(text)) or ""
-            if n > MAX_LINES and LONG_REASON not in doc:
-                long.append(f"{path.relative_to(ROOT)} ({n} lines)")
+    for path in _modules():
+        text = path.read_text(encoding="utf-8")
+        n = text.count("\n")
+        doc = ast.get_docstring(ast.parse(text)) or ""
+        if n > MAX_LINES and LONG_REASON not in doc:
+            long.append(f"{path.relative_to(ROOT)} ({n} lines)")
     assert not long, f"over {MAX_LINES} lines without '{LONG_REASON}' in the docstring: " \
         + ", ".join(long)
 
@@ -102,12 +93,11 @@ BAD_TAGS = [
 
 def test_one_equation_tag_format():
     bad = []
-    for package in PACKAGES:
-        for path in _modules(package):
-            for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
-                for rx, what in BAD_TAGS:
-                    if rx.search(line):
-                        bad.append(f"{path.relative_to(ROOT)}:{i}: {what}: {line.strip()}")
+    for path in _modules():
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            for rx, what in BAD_TAGS:
+                if rx.search(line):
+                    bad.append(f"{path.relative_to(ROOT)}:{i}: {what}: {line.strip()}")
     assert not bad, "\n".join(bad[:40])
 
 
