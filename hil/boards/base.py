@@ -91,6 +91,8 @@ class Board:
     max_rate_hz: float | None = None
     #: keys of the backend's option table ``[hil.<kind>]`` (see :meth:`read_options`)
     option_keys: tuple[str, ...] = ()
+    #: the driver's handle of the open device, for a board that keeps one (None: closed)
+    handle: Any = None
 
     def __init__(self, device: str, options: dict, *, path: str = "hil"):
         self.device = device
@@ -134,7 +136,18 @@ class Board:
             self.write(self.safe_volts)
 
     def close(self) -> None:
-        """Release the device. Safe to call more than once."""
+        """Release the device (a board with one driver handle: the safe voltages written, then
+        :meth:`release`). Safe to call more than once."""
+        if self.handle is None:
+            return
+        self.write_safe()
+        try:
+            self.release(self.handle)
+        finally:
+            self.handle = None
+
+    def release(self, handle) -> None:
+        """Close the driver's ``handle`` (boards that keep one)."""
 
     # ---- optional ----------------------------------------------------------------------
     def applied_volts(self) -> np.ndarray | None:

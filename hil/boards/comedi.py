@@ -65,7 +65,6 @@ class ComediBoard(Board):
         self.batch = opt.boolean("batch", True)
         self.c = import_comedi(path)
         self._read_list = self._write_list = None
-        self.dev = None
         self._ai: list[tuple[int, int, object, int]] = []  # (chan, range index, range, maxdata)
         self._ao: list[tuple[int, int, object, int]] = []
 
@@ -78,9 +77,9 @@ class ComediBoard(Board):
         return PlantError(f"comedi {self.device}: {what} failed: {msg}")
 
     def open(self) -> None:
-        self.dev = self.c.comedi_open(self.device)
-        if not self.dev:
-            self.dev = None
+        self.handle = self.c.comedi_open(self.device)
+        if not self.handle:
+            self.handle = None
             raise PlantConfigError(f"{self.path}.device",
                                    f"cannot open Comedi device {self.device!r} (is the driver "
                                    f"loaded and the device readable?)")
@@ -89,12 +88,12 @@ class ComediBoard(Board):
         c = self.c
         stype = getattr(c, f"COMEDI_SUBD_{kind.upper()}")
         if given >= 0:
-            if c.comedi_get_subdevice_type(self.dev, given) != stype:
+            if c.comedi_get_subdevice_type(self.handle, given) != stype:
                 raise PlantConfigError(f"{self.path}.comedi.{kind}_subdevice",
                                        f"subdevice {given} of {self.device} is not an "
                                        f"analog {'input' if kind == 'ai' else 'output'}")
             return given
-        sub = c.comedi_find_subdevice_by_type(self.dev, stype, 0)
+        sub = c.comedi_find_subdevice_by_type(self.handle, stype, 0)
         if sub < 0:
             raise PlantConfigError(f"{self.path}.board", f"{self.device} has no analog "
                                    f"{'input' if kind == 'ai' else 'output'} subdevice")
@@ -102,7 +101,7 @@ class ComediBoard(Board):
 
     def _setup(self, channels, kind: str, sub: int):
         c = self.c
-        n = c.comedi_get_n_channels(self.dev, sub)
+        n = c.comedi_get_n_channels(self.handle, sub)
         avail = [f"{kind}{i}" for i in range(n)]
         out = []
         for ch in channels:
@@ -110,13 +109,13 @@ class ComediBoard(Board):
             if idx is None or not 0 <= idx < n:
                 raise self.unknown_channel(ch, avail)
             lo, hi = ch.volt_range
-            r = c.comedi_find_range(self.dev, sub, idx, c.UNIT_volt, lo, hi)
+            r = c.comedi_find_range(self.handle, sub, idx, c.UNIT_volt, lo, hi)
             if r < 0:
                 raise PlantConfigError(f"{ch.path}.volt_range",
                                        f"{self.device} {kind}{idx} has no range covering "
                                        f"[{lo:g}, {hi:g}] V")
-            out.append((idx, r, c.comedi_get_range(self.dev, sub, idx, r),
-                        c.comedi_get_maxdata(self.dev, sub, idx)))
+            out.append((idx, r, c.comedi_get_range(self.handle, sub, idx, r),
+                        c.comedi_get_maxdata(self.handle, sub, idx)))
         return out
 
     def configure(self, inputs, outputs, rate_hz, safe_volts) -> None:
@@ -160,7 +159,7 @@ class ComediBoard(Board):
 
     def _do(self, lst, what: str) -> None:
         il = lst[0]
-        ret = self.c.comedi_do_insnlist(self.dev, il)
+        ret = self.c.comedi_do_insnlist(self.handle, il)
         if ret != il.n_insns:
             raise self._error(what)
 
@@ -172,7 +171,7 @@ class ComediBoard(Board):
                                                                    strict=True)):
                 volts[i] = c.comedi_to_phys(d[0], rng, maxdata)
             return
-        dev, sub, aref = self.dev, self.ai_sub, self.aref
+        dev, sub, aref = self.handle, self.ai_sub, self.aref
         for i, (chan, r, rng, maxdata) in enumerate(self._ai):
             res = c.comedi_data_read(dev, sub, chan, r, aref)
             ret, data = res if isinstance(res, list | tuple) else (0, res)
@@ -188,7 +187,7 @@ class ComediBoard(Board):
                 d[0] = c.comedi_from_phys(float(v), rng, maxdata)
             self._do(self._write_list, "writing the outputs (comedi_do_insnlist)")
             return
-        dev, sub, aref = self.dev, self.ao_sub, self.aref
+        dev, sub, aref = self.handle, self.ao_sub, self.aref
         for v, (chan, r, rng, maxdata) in zip(volts, self._ao, strict=True):
             data = c.comedi_from_phys(float(v), rng, maxdata)
             ret = c.comedi_data_write(dev, sub, chan, r, aref, data)
@@ -198,18 +197,12 @@ class ComediBoard(Board):
                 raise self._error(f"writing ao{chan}")
 
     def write_safe(self) -> None:
-        if self.dev is None or not self._ao:
+        if self.handle is None or not self._ao:
             return
         try:
             self.write(self.safe_volts)
         except Exception:  # noqa: BLE001 - best effort
             pass
 
-    def close(self) -> None:
-        if self.dev is None:
-            return
-        self.write_safe()
-        try:
-            self.c.comedi_close(self.dev)
-        finally:
-            self.dev = None
+    def release(self, handle) -> None:
+        self.c.comedi_close(handle)

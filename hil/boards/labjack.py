@@ -70,7 +70,6 @@ class LabJackBoard(Board):
                 raise ConfigError("simulation.rate_hz", msg)
             warnings.warn(f"labjack: {msg}", RuntimeWarning, stacklevel=2)
         self.ljm = import_ljm(path)
-        self.handle = None
 
     def _check_name(self, ch, pattern: str, example: str) -> None:
         if not re.fullmatch(pattern, ch.physical):
@@ -154,11 +153,5 @@ class LabJackBoard(Board):
         except Exception:  # noqa: BLE001 - best effort
             pass
 
-    def close(self) -> None:
-        if self.handle is None:
-            return
-        self.write_safe()
-        try:
-            self.ljm.close(self.handle)
-        finally:
-            self.handle = None
+    def release(self, handle) -> None:
+        self.ljm.close(handle)
