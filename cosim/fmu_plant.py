@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from cosim import fastpath
-from cosim.errors import ConfigError, PlantConfigError, PlantError
+from cosim.errors import ConfigError, PlantError
 from cosim.fmi import (
     FmuCallError,
     FmuFileError,
@@ -55,7 +55,7 @@ from cosim.fmi import (
 from cosim.fmi.instance import close_all
 from cosim.fmi.model_exchange import start_integrator
 from cosim.fmi.variables import FLOAT_TYPES, start_as_float
-from cosim.fmu_section import raise_all, read_section, resolve_fmu_path
+from cosim.fmu_section import raise_all, read_section, resolve_fmu_path, set_parameter
 from cosim.plant import PlantBase
 from cosim.units import Unit, unit_definition
 
@@ -198,17 +198,8 @@ class FmuPlant(PlantBase):
         self._zero_in = np.zeros(len(self.inputs))
 
     def _set_parameter(self, name: str) -> None:
-        vals = self.parameters[name]
-        try:
-            var = self.table.by_name.get(name)
-            if var is not None and (var.is_array or len(vals) != 1):
-                self._fmu.set_variable(var, vals)
-            else:
-                self._fmu.set_element(self.table.resolve(name), vals[0])
-        except FmuCallError as exc:
-            raise PlantConfigError(f"{self.path}.parameters.{name}",
-                                   f"the FMU rejected {vals if len(vals) > 1 else vals[0]!r}: "
-                                   f"{exc}") from None
+        set_parameter(self._fmu, self.table, name, self.parameters[name],
+                      f"{self.path}.parameters.{name}")
 
     def activate(self, start_time: float) -> None:
         """Initialize the FMU at ``start_time`` with zero commands on the mapped inputs."""

@@ -19,11 +19,20 @@ from pathlib import Path
 from typing import Any
 
 from cosim.errors import ConfigError, PlantConfigError
-from cosim.fmi import SOLVERS, FmuArchive, FmuFileError, VariableProblem, VariableTable
+from cosim.fmi import (
+    SOLVERS,
+    FmuArchive,
+    FmuCallError,
+    FmuFileError,
+    FmuInstance,
+    VariableProblem,
+    VariableTable,
+)
 from cosim.fmi.variables import describe
 from cosim.validation import closest
 
-__all__ = ["SECTION_KEYS", "FmuSection", "raise_all", "read_section", "resolve_fmu_path"]
+__all__ = ["SECTION_KEYS", "FmuSection", "raise_all", "read_section", "resolve_fmu_path",
+           "set_parameter"]
 
 SECTION_KEYS = ("kind", "fmu", "fmi_version", "parameters", "mapping", "instance_name",
                 "interface", "solver", "rel_tol", "abs_tol", "max_step_s")
@@ -152,3 +161,18 @@ def _parameters(params: dict, table: VariableTable, path: str) -> dict[str, list
             problems.append((f"{path}.parameters.{name}", str(exc)))
     raise_all(problems)
     return out
+
+
+def set_parameter(inst: FmuInstance, table: VariableTable, name: str, vals: list,
+                  where: str) -> None:
+    """Set the checked ``vals`` of parameter ``name`` on ``inst`` (a whole variable, or one
+    element ``x[i]``); the FMU refusing it is a PlantConfigError at key path ``where``."""
+    try:
+        var = table.by_name.get(name)
+        if var is not None and (var.is_array or len(vals) != 1):
+            inst.set_variable(var, vals)
+        else:
+            inst.set_element(table.resolve(name), vals[0])
+    except FmuCallError as exc:
+        raise PlantConfigError(where, f"the FMU rejected {vals if len(vals) > 1 else vals[0]!r}: "
+                               f"{exc}") from None

@@ -388,7 +388,7 @@ class _Plan:
     all-Float64 scalar case one get or set straight between the FMU and the caller's array."""
 
     def __init__(self, inst: FmuInstance, elements: Sequence[Element], verb: str):
-        self.inst, self.n = inst, len(elements)
+        self.inst, self.n, self.sets = inst, len(elements), verb == "Set"
         self.direct = _direct(inst, elements)
         self.groups = [] if self.direct else _groups(inst, elements, verb)
         self.function = inst.functions[f"fmi2{verb}Real" if inst.fmi_version == 2
@@ -397,18 +397,30 @@ class _Plan:
         self._arr: np.ndarray | None = None
         self._ptr = None
 
-    def _call_direct(self, arr: np.ndarray, what: str) -> int:
-        """The one call of the direct case on ``arr`` (contiguous float64); its status."""
-        if arr is not self._arr:
-            if arr.dtype != np.float64 or not arr.flags.c_contiguous:
-                raise TypeError(f"{what}: expected a contiguous float64 array")
-            self._arr, self._ptr = arr, arr.ctypes.data_as(POINTER(c_double))
+    def _exchange(self, arr: np.ndarray) -> int:
+        """Get into or set from ``arr`` (contiguous float64); the worst status (<= Warning)."""
+        what = "set inputs" if self.sets else "get outputs"
         c = self.inst.component
-        if self.inst.fmi_version == 2:
-            st = self.function(c, self.vrs, self.n, self._ptr)
-        else:
-            st = self.function(c, self.vrs, self.n, self._ptr, self.n)
-        return self.inst.check(what, st) if st else 0
+        if self.direct:
+            if arr is not self._arr:
+                if arr.dtype != np.float64 or not arr.flags.c_contiguous:
+                    raise TypeError(f"{what}: expected a contiguous float64 array")
+                self._arr, self._ptr = arr, arr.ctypes.data_as(POINTER(c_double))
+            if self.inst.fmi_version == 2:
+                st = self.function(c, self.vrs, self.n, self._ptr)
+            else:
+                st = self.function(c, self.vrs, self.n, self._ptr, self.n)
+            return self.inst.check(what, st) if st else 0
+        worst = 0
+        for g in self.groups:
+            if self.sets:
+                g.view[g.src] = arr[g.dst]
+            st = g.call(c)
+            if st:
+                worst = max(worst, self.inst.check(what, st))
+            if not self.sets:
+                arr[g.dst] = g.view[g.src]
+        return worst
 
 
 class ReadPlan(_Plan):
@@ -422,16 +434,7 @@ class ReadPlan(_Plan):
 
     def read(self, out: np.ndarray) -> int:
         """Fill ``out`` (contiguous float64); returns the worst status (<= Warning)."""
-        if self.direct:
-            return self._call_direct(out, "get outputs")
-        c = self.inst.component
-        worst = 0
-        for g in self.groups:
-            st = g.call(c)
-            if st:
-                worst = max(worst, self.inst.check("get outputs", st))
-            out[g.dst] = g.view[g.src]
-        return worst
+        return self._exchange(out)
 
 
 class WritePlan(_Plan):
@@ -465,16 +468,7 @@ class WritePlan(_Plan):
 
     def write(self, values: np.ndarray) -> int:
         """Apply ``values`` (contiguous float64); returns the worst status (<= Warning)."""
-        if self.direct:
-            return self._call_direct(values, "set inputs")
-        c = self.inst.component
-        worst = 0
-        for g in self.groups:
-            g.view[g.src] = values[g.dst]
-            st = g.call(c)
-            if st:
-                worst = max(worst, self.inst.check("set inputs", st))
-        return worst
+        return self._exchange(values)
 
 
 __all__ = ["STATUS_NAMES", "FmuCallError", "FmuInstance", "FmuLog", "ReadPlan", "WritePlan",

@@ -18,13 +18,13 @@ from ctypes import c_void_p
 
 import numpy as np
 
-from cosim.errors import ConfigError, PlantConfigError, PlantError
+from cosim.errors import ConfigError, PlantError
 from cosim.fastpath import failure
 from cosim.fmi import FmuCallError, FmuFileError, FmuInstance, MeIntegrator, ReadPlan, WritePlan
 from cosim.fmi.instance import close_all
 from cosim.fmi.model_exchange import start_integrator
 from cosim.fmi.variables import FLOAT_TYPES, Element, start_as_float
-from cosim.fmu_section import FmuSection, read_section
+from cosim.fmu_section import FmuSection, read_section, set_parameter
 from cosim.system import fastpath
 from cosim.system.graph import Link
 from cosim.system.spec import InstanceSpec
@@ -76,17 +76,8 @@ class SystemInstance:
                 self._set_parameter(name)
 
     def _set_parameter(self, name: str) -> None:
-        vals = self.cfg.parameters[name]
-        try:
-            var = self.table.by_name.get(name)
-            if var is not None and (var.is_array or len(vals) != 1):
-                self.fmu.set_variable(var, vals)
-            else:
-                self.fmu.set_element(self.table.resolve(name), vals[0])
-        except FmuCallError as exc:
-            where = self.spec.param_paths.get(name, f"{self.path}.parameters.{name}")
-            raise PlantConfigError(where, f"the FMU rejected "
-                                   f"{vals if len(vals) > 1 else vals[0]!r}: {exc}") from None
+        set_parameter(self.fmu, self.table, name, self.cfg.parameters[name],
+                      self.spec.param_paths.get(name, f"{self.path}.parameters.{name}"))
 
     def plans(self, vals: np.ndarray, o0: int, f0: int, others: Sequence[int]) -> dict:
         """Read and write plans on the value slots; the compiled row's fields (empty when the
