@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from cosim import fastpath
-from cosim.errors import ConfigError, PlantConfigError, PlantError
+from cosim.errors import ConfigError, PlantError
 from cosim.fmi import (
     FmuCallError,
     FmuFileError,
@@ -52,9 +52,10 @@ from cosim.fmi import (
     VariableProblem,
     WritePlan,
 )
-from cosim.fmi.model_exchange import fixed_step
+from cosim.fmi.instance import close_all
+from cosim.fmi.model_exchange import start_integrator
 from cosim.fmi.variables import FLOAT_TYPES, start_as_float
-from cosim.fmu_section import raise_all, read_section, resolve_fmu_path
+from cosim.fmu_section import raise_all, read_section, resolve_fmu_path, set_parameter
 from cosim.plant import PlantBase
 from cosim.units import Unit, unit_definition
 
@@ -197,17 +198,8 @@ class FmuPlant(PlantBase):
         self._zero_in = np.zeros(len(self.inputs))
 
     def _set_parameter(self, name: str) -> None:
-        vals = self.parameters[name]
-        try:
-            var = self.table.by_name.get(name)
-            if var is not None and (var.is_array or len(vals) != 1):
-                self._fmu.set_variable(var, vals)
-            else:
-                self._fmu.set_element(self.table.resolve(name), vals[0])
-        except FmuCallError as exc:
-            raise PlantConfigError(f"{self.path}.parameters.{name}",
-                                   f"the FMU rejected {vals if len(vals) > 1 else vals[0]!r}: "
-                                   f"{exc}") from None
+        set_parameter(self._fmu, self.table, name, self.parameters[name],
+                      f"{self.path}.parameters.{name}")
 
     def activate(self, start_time: float) -> None:
         """Initialize the FMU at ``start_time`` with zero commands on the mapped inputs."""
@@ -221,11 +213,9 @@ class FmuPlant(PlantBase):
             self.write(self._zero_in)
             inst.exit_initialization_mode(start_time)
             if self.interface == "me":
-                step = self.max_step_s if self.solver == "cvode" else \
-                    fixed_step(1.0 / self.rate_hz, self.max_step_s)
-                self._me = MeIntegrator(inst, solver=self.solver, rel_tol=self.rel_tol,
-                                        abs_tol=self.abs_tol, max_step=step)
-                self._me.start(start_time)
+                self._me = start_integrator(inst, start_time, 1.0 / self.rate_hz,
+                                            solver=self.solver, rel_tol=self.rel_tol,
+                                            abs_tol=self.abs_tol, max_step_s=self.max_step_s)
         except FmuCallError as exc:
             raise PlantError(f"FMU initialization failed: {exc}", start_time) from None
         self._active = True
@@ -237,13 +227,18 @@ class FmuPlant(PlantBase):
             at = f" at t = {t:.6g} s" if t is not None else ""
             self.first_warning = f"{call}{at}" + (f": {logs[0]}" if logs else "")
 
-    def read(self, out: np.ndarray) -> None:
-        """Fill ``out`` with the configured outputs; a NaN or infinity raises PlantError."""
+    def _io(self, call: str, plan_call, values: np.ndarray) -> None:
+        """``plan_call(values)`` of a read or write plan: a Warning counted, a failure raised
+        as PlantError."""
         try:
-            if self._reader.read(out):
-                self._warn("get outputs", self._t)
+            if plan_call(values):
+                self._warn(call, self._t)
         except FmuCallError as exc:
             raise PlantError(str(exc), self._t) from None
+
+    def read(self, out: np.ndarray) -> None:
+        """Fill ``out`` with the configured outputs; a NaN or infinity raises PlantError."""
+        self._io("get outputs", self._reader.read, out)
         s = out.sum()
         if s - s != 0.0:
             self._check_finite(out, self._t)
@@ -257,11 +252,7 @@ class FmuPlant(PlantBase):
 
     def write(self, values: np.ndarray) -> None:
         """Apply ``values`` to the configured inputs (one set per type group)."""
-        try:
-            if self._writer.write(values):
-                self._warn("set inputs", self._t)
-        except FmuCallError as exc:
-            raise PlantError(str(exc), self._t) from None
+        self._io("set inputs", self._writer.write, values)
 
     def advance(self, t: float, h: float) -> None:
         """``doStep(t, h)``, or integrate a model-exchange FMU over the period."""
@@ -317,12 +308,8 @@ class FmuPlant(PlantBase):
 
     def close(self) -> None:
         """Terminate and free the instance, remove the extracted FMU. Safe to call again."""
-        if self._me is not None:
-            self._me.close()
-            self._me = None
-        inst, self._fmu = self._fmu, None
-        if inst is not None:
-            inst.close()
+        me, inst, self._me, self._fmu = self._me, self._fmu, None, None
+        close_all(me, inst)
         self.archive.cleanup()
 
     def unit(self, name: str) -> Unit | None:
@@ -343,8 +330,8 @@ class FmuPlant(PlantBase):
         fastpath.warm_up((self.fmi_version,))
 
     def fast_finish(self, ctx: np.ndarray, t: float) -> None:
-        w = int(ctx[fastpath.CTX_WARN])
-        ctx[fastpath.CTX_WARN] = 0
+        w = int(ctx[fastpath.F_WARN])
+        ctx[fastpath.F_WARN] = 0
         self.fast_status(0, t, w)
 
     def fast_context(self, frame: np.ndarray, out_slot: int, in_slot: int) -> np.ndarray | None:
@@ -358,15 +345,15 @@ class FmuPlant(PlantBase):
             return None
         addr = ctypes.cast
         ctx = fastpath.new_context()
-        ctx[fastpath.CTX_GET] = addr(self._reader.function, c_void_p).value
-        ctx[fastpath.CTX_SET] = addr(self._writer.function, c_void_p).value
-        ctx[fastpath.CTX_STEP] = addr(inst.functions["fmi2DoStep" if self.fmi_version == 2
+        ctx[fastpath.F_GET] = addr(self._reader.function, c_void_p).value
+        ctx[fastpath.F_SET] = addr(self._writer.function, c_void_p).value
+        ctx[fastpath.F_STEP] = addr(inst.functions["fmi2DoStep" if self.fmi_version == 2
                                               else "fmi3DoStep"], c_void_p).value
-        ctx[fastpath.CTX_COMP] = int(inst.component)
-        ctx[fastpath.CTX_VR_OUT] = ctypes.addressof(self._reader.vrs)
-        ctx[fastpath.CTX_N_OUT] = len(self.outputs)
-        ctx[fastpath.CTX_VR_IN] = ctypes.addressof(self._writer.vrs)
-        ctx[fastpath.CTX_N_IN] = len(self.inputs)
+        ctx[fastpath.F_COMP] = int(inst.component)
+        ctx[fastpath.F_VROUT] = ctypes.addressof(self._reader.vrs)
+        ctx[fastpath.F_NOUT] = len(self.outputs)
+        ctx[fastpath.F_VRIN] = ctypes.addressof(self._writer.vrs)
+        ctx[fastpath.F_NIN] = len(self.inputs)
         ctx[fastpath.CTX_FRAME] = frame.ctypes.data
         self._fast_frame, self._fast_out = frame, out_slot  # alive while the addresses are used
         return ctx
@@ -376,7 +363,7 @@ class FmuPlant(PlantBase):
         return ``code`` into the PlantError :meth:`advance` would raise.
 
         The master calls this with the code of every failing period, and once with code 0
-        and ``ctx[CTX_WARN]`` when the loop ends.
+        and ``ctx[F_WARN]`` when the loop ends.
         """
         warnings = int(warnings)
         if warnings:
@@ -384,26 +371,11 @@ class FmuPlant(PlantBase):
             self.warnings += warnings - 1
         if not code:
             return
-        if code == 32:
-            raise PlantError("the FMU requested termination (terminateSimulation)"
-                             + self._log_tail(), t)
         if code == NONFINITE_CODE:
             y = self._fast_frame[self._fast_out:self._fast_out + len(self.outputs)]
             self._check_finite(y, t + 1.0 / self.rate_hz)
-        call, st = divmod(int(code), 8)
-        inst = self._fmu
-        if call == 2 and st == 2 and inst.terminated():
-            raise PlantError("the FMU terminated the simulation (fmi2Terminated)"
-                             + self._log_tail(), t)
-        inst.failed_status = max(inst.failed_status, st)
-        try:
-            inst.check(fastpath.CALL_NAMES.get(call, "call"), st, t)
-        except FmuCallError as exc:
-            raise PlantError(str(exc), t) from None
-
-    def _log_tail(self) -> str:
-        lines = self._fmu.log.tail() if self._fmu is not None else []
-        return ("; FMU log: " + " | ".join(lines)) if lines else ""
+            return
+        raise PlantError(fastpath.failure(int(code), self._fmu, t), t)
 
     # -- reports ----------------------------------------------------------------------------
 

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from cosim.errors import ConfigError, PlantError
+from cosim.fastpath import F_WARN
 from cosim.fmi import FmuCallError, VariableProblem
 from cosim.fmi.variables import FLOAT_TYPES, Element, start_as_float
 from cosim.fmu_section import raise_all
@@ -109,20 +110,22 @@ class FmuSystem(PlantBase):
 
     # -- names ------------------------------------------------------------------------------
 
+    def _names(self, causality: str, **kw) -> list[str]:
+        """``instance.element`` of every instance's elements of ``causality``."""
+        return [f"{i.name}.{n}" for i in self.instances
+                for n in i.table.element_names(causality, **kw)]
+
     @property
     def output_names(self) -> list[str]:
-        return [f"{i.name}.{n}" for i in self.instances
-                for n in i.table.element_names("output", numeric=True)]
+        return self._names("output", numeric=True)
 
     @property
     def input_names(self) -> list[str]:
-        return [f"{i.name}.{n}" for i in self.instances for n in i.table.element_names("input")
-                if f"{i.name}.{n}" not in self._fed]
+        return [n for n in self._names("input") if n not in self._fed]
 
     @property
     def not_recorded(self) -> list[str]:
-        return [f"{i.name}.{n}" for i in self.instances
-                for n in i.table.element_names("output", numeric=False)]
+        return self._names("output", numeric=False)
 
     @property
     def step_order_names(self) -> list[str]:
@@ -349,7 +352,7 @@ class FmuSystem(PlantBase):
         if self.ctx is None:
             return
         for r, k in enumerate(self.order):
-            at = int(self.ctx[fastpath.H_ROWS]) + r * fastpath.NCOL + fastpath.R_WARN
+            at = int(self.ctx[fastpath.H_ROWS]) + r * fastpath.NCOL + F_WARN
             n, self.ctx[at] = int(self.ctx[at]), 0
             ins = self.instances[k]
             if n and ins.fmu is not None:
