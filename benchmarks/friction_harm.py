@@ -1,24 +1,31 @@
 """Does the friction compensator do harm? Compensator off vs on across the plant's friction family.
 
-For each axis (elevation on the APG course, traverse on the sinus track, both at 10 km/h, from
+For each axis (elevation on the APG course, traverse on the sinus track, from
 ``examples/elevation_apg_friction.toml`` / ``examples/traverse_sinus_friction.toml``), each
 friction law of the built-in plant (0 Coulomb/Karnopp, 1 Stribeck, 2 LuGre; laws 1 and 2 with a
-breakaway 1.5 x the Coulomb level, else Stribeck is Coulomb) and each friction level (in % of
-the axis' maximum torque), the same seed is run with the compensator off and with each
-compensator variant on. From the time the compensator starts acting (the summary's
-``friction_start_s``) to the end, 30 s windows slid by 5 s give the stabilization accuracy
-(eq. 3.26, :func:`controller.metrics.windowed_accuracy_mrad` on the full-rate rate error) of
-each run, and per window the ratio on / off (the hull motion is the same in both runs, so the
-ratio normalises out the course). Reported per cell:
+breakaway 1.5 x the Coulomb level, else Stribeck is Coulomb), each friction level (in % of the
+axis' maximum torque) and each condition (:data:`CONDITIONS`: the example's course at 10 and
+40 km/h, the ISO 8608 terrain at 10 and 40 km/h, a current-loop lag, a gear backlash), the same
+seed is run with the compensator off and with each compensator variant on. From the time the
+compensator starts acting (the summary's ``friction_start_s``) to the end, 30 s windows slid by
+5 s give the stabilization accuracy (eq. 3.26, :func:`controller.metrics.windowed_accuracy_mrad`
+on the full-rate rate error) of each run, and per window the ratio on / off (the hull motion is
+the same in both runs, so the ratio normalises out the course). Reported per cell:
 
 - ``worst``: the largest window ratio (issue: never above 1.02);
-- ``final``: the ratio of the last window;
+- ``final``: the ratio of the last window (a long run, ``--stop-time 300``, tells how final it
+  is);
+- ``r60``: the ratio of the window that ends 60 s after the start of acting;
 - ``conv_s``: time from the start of acting to the end of the first window from which every
   later window's ratio is within 10 % of ``final`` (issue: at most 60 s); 30 is the least.
 
-Usage: ``python benchmarks/friction_harm.py [--stop-time 150] [--axes elevation traverse]
-[--laws 0 1 2] [--levels 2 4 10 25 40] [--variants thesis guarded] [--json out.json]``.
-Ends with one ``RESULT`` line per cell.
+The default run is a short subset (Stribeck at 2 and 10 %, guarded, every condition, both
+axes: a few minutes on 2 cores); ``--full`` runs every law, level, condition and variant.
+Cells run in ``--jobs`` processes.
+
+Usage: ``python benchmarks/friction_harm.py [--full] [--stop-time 150] [--axes elevation
+traverse] [--laws 1] [--levels 2 10] [--conditions ...] [--variants guarded] [--jobs 2]
+[--json out.json]``. Ends with one ``RESULT`` line per cell.
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import tempfile
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -40,9 +48,26 @@ FAST = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
 WINDOW_S = 30.0
 SLIDE_S = 5.0
 #: compensator variants: the [controller.<axis>.friction] keys set on top of the example
-VARIANTS = {"off": {"enabled": "false"}, "thesis": {}, "guarded": {"guard": "true"}}
+#: (``guarded_eta5``: the guarded one with 5 x Table 9's learning rate, reading 17)
+VARIANTS = {"off": {"enabled": "false"}, "thesis": {}, "guarded": {"guard": "true"},
+            "guarded_eta5": {"guard": "true", "eta": "0.015"}}
+#: conditions of the issue's matrix and the drive family: plant parameters per axis suffix
+#: (the lag and the backlash are estimates: a 5 ms current loop, 0.05 deg of backlash)
+CONDITIONS = {
+    "course10": {},
+    "course40": {"speed_kmh": "40.0"},
+    "iso10": {"terrain": "3"},
+    "iso40": {"terrain": "3", "speed_kmh": "40.0"},
+    "lag": {"current_loop_tau_{s}_s": "0.005"},
+    "backlash": {"backlash_{s}_deg": "0.05"},
+}
+#: the default (short) subset and ``--full``
+SHORT = {"laws": [1], "levels": [2.0, 10.0], "variants": ["guarded"], "conditions": list(CONDITIONS)}
+FULL = {"laws": [0, 1, 2], "levels": [2.0, 4.0, 10.0, 25.0, 40.0],
+        "variants": ["thesis", "guarded"], "conditions": list(CONDITIONS)}
 
-__all__ = ["cell_figures", "plant_overrides", "run_error", "window_ratios"]
+__all__ = ["CONDITIONS", "cell_figures", "condition_overrides", "plant_overrides", "run_cell",
+           "run_error", "window_ratios"]
 
 
 def plant_overrides(axis: str, law: int, level_pct: float) -> list[str]:
@@ -53,6 +78,12 @@ def plant_overrides(axis: str, law: int, level_pct: float) -> list[str]:
     if law in (1, 2):
         out.append(f"plant.parameters.stiction_ratio_{s}=1.5")
     return out
+
+
+def condition_overrides(axis: str, condition: str) -> list[str]:
+    """``--set`` entries of one condition of :data:`CONDITIONS` for an axis."""
+    return [f"plant.parameters.{k.format(s=SUFFIX[axis])}={v}"
+            for k, v in CONDITIONS[condition].items()]
 
 
 def run_error(axis: str, overrides: list[str], stop_time: float, out_dir: Path
@@ -85,7 +116,7 @@ def cell_figures(err_on, err_off, dt, start_s) -> dict:
     """worst / final window ratio and the convergence time of one on-run against its off-run."""
     if start_s is None:
         return {"start_s": None, "worst": float("nan"), "final": float("nan"),
-                "conv_s": float("nan")}
+                "r60": float("nan"), "conv_s": float("nan")}
     rel, on, off = window_ratios(err_on, err_off, dt, start_s)
     r = on / off
     final = r[-1]
@@ -93,48 +124,63 @@ def cell_figures(err_on, err_off, dt, start_s) -> dict:
     # the first window from which every later one is within 10 % of the final ratio
     bad = np.flatnonzero(~ok)
     first = bad[-1] + 1 if bad.size else 0
+    at60 = np.flatnonzero(np.isclose(rel + WINDOW_S, 60.0))
     return {"start_s": start_s, "worst": float(r.max()), "final": float(final),
+            "r60": float(r[at60[0]]) if at60.size else float("nan"),
             "conv_s": float(rel[first] + WINDOW_S),
             "off_mrad": float(off[-1]), "on_mrad": float(on[-1])}
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--stop-time", type=float, default=150.0)
-    ap.add_argument("--axes", nargs="+", default=list(EXAMPLES), choices=list(EXAMPLES))
-    ap.add_argument("--laws", nargs="+", type=int, default=[0, 1, 2])
-    ap.add_argument("--levels", nargs="+", type=float, default=[2, 4, 10, 25, 40])
-    ap.add_argument("--variants", nargs="+", default=["thesis", "guarded"],
-                    choices=[v for v in VARIANTS if v != "off"])
-    ap.add_argument("--set", action="append", default=[], help="extra --set for every run")
-    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
-    args = ap.parse_args(argv)
-
+def run_cell(axis: str, law: int, level: float, condition: str, variants: list[str],
+             stop_time: float, extra: list[str]) -> list[dict]:
+    """The off run and each variant of one cell; one row of figures per variant."""
+    base = plant_overrides(axis, law, level) + condition_overrides(axis, condition) + extra
     rows = []
     with tempfile.TemporaryDirectory(prefix="friction_harm_") as tmp:
-        for axis in args.axes:
-            for law in args.laws:
-                for level in args.levels:
-                    base = plant_overrides(axis, law, level) + list(args.set)
+        def run(variant):
+            keys = [f"controller.{axis}.friction.{k}={v}" for k, v in VARIANTS[variant].items()]
+            return run_error(axis, base + keys, stop_time, Path(tmp) / variant)
 
-                    def run(variant, axis=axis, base=base):
-                        keys = [f"controller.{axis}.friction.{k}={v}"
-                                for k, v in VARIANTS[variant].items()]
-                        return run_error(axis, base + keys, args.stop_time,
-                                         Path(tmp) / variant)
+        err_off, dt, _ = run("off")
+        for variant in variants:
+            err_on, _, start = run(variant)
+            rows.append({"axis": axis, "law": law, "level_pct": level, "condition": condition,
+                         "variant": variant, **cell_figures(err_on, err_off, dt, start)})
+    return rows
 
-                    err_off, dt, _ = run("off")
-                    for variant in args.variants:
-                        err_on, _, start = run(variant)
-                        fig = cell_figures(err_on, err_off, dt, start)
-                        row = {"axis": axis, "law": law, "level_pct": level,
-                               "variant": variant, **fig}
-                        rows.append(row)
-                        print(f"RESULT axis={axis} law={law} level={level:g}% "
-                              f"variant={variant} start={fig['start_s']} "
-                              f"worst={fig['worst']:.3f} final={fig['final']:.3f} "
-                              f"conv={fig['conv_s']:.0f}s off={fig.get('off_mrad', 0):.4f} "
-                              f"on={fig.get('on_mrad', 0):.4f}", flush=True)
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--full", action="store_true", help="every law, level, condition, variant")
+    ap.add_argument("--stop-time", type=float, default=150.0)
+    ap.add_argument("--axes", nargs="+", default=list(EXAMPLES), choices=list(EXAMPLES))
+    ap.add_argument("--laws", nargs="+", type=int, default=None)
+    ap.add_argument("--levels", nargs="+", type=float, default=None)
+    ap.add_argument("--conditions", nargs="+", default=None, choices=list(CONDITIONS))
+    ap.add_argument("--variants", nargs="+", default=None,
+                    choices=[v for v in VARIANTS if v != "off"])
+    ap.add_argument("--set", action="append", default=[], help="extra --set for every run")
+    ap.add_argument("--jobs", type=int, default=2, help="cells run in parallel")
+    ap.add_argument("--json", type=Path, default=None, help="write the figures here")
+    args = ap.parse_args(argv)
+    sel = FULL if args.full else SHORT
+    pick = {k: getattr(args, k) if getattr(args, k) is not None else v for k, v in sel.items()}
+
+    cells = [(axis, law, level, cond) for axis in args.axes for law in pick["laws"]
+             for level in pick["levels"] for cond in pick["conditions"]]
+    rows = []
+    with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        futures = [pool.submit(run_cell, *cell, pick["variants"], args.stop_time, args.set)
+                   for cell in cells]
+        for fut in futures:
+            for row in fut.result():
+                rows.append(row)
+                print(f"RESULT axis={row['axis']} law={row['law']} level={row['level_pct']:g}% "
+                      f"condition={row['condition']} variant={row['variant']} "
+                      f"start={row['start_s']} worst={row['worst']:.3f} "
+                      f"final={row['final']:.3f} r60={row['r60']:.3f} conv={row['conv_s']:.0f}s "
+                      f"off={row.get('off_mrad', 0):.4f} on={row.get('on_mrad', 0):.4f}",
+                      flush=True)
     if args.json is not None:
         args.json.write_text(json.dumps(rows, indent=1))
     return 0
