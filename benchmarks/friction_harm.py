@@ -6,7 +6,8 @@ friction law of the built-in plant (0 Coulomb/Karnopp, 1 Stribeck, 2 LuGre; laws
 breakaway 1.5 x the Coulomb level, else Stribeck is Coulomb), each friction level (in % of the
 axis' maximum torque) and each condition (:data:`CONDITIONS`: the example's course at 10 and
 40 km/h, the ISO 8608 terrain at 10 and 40 km/h, a current-loop lag, a gear backlash), the same
-seed is run with the compensator off and with each compensator variant on. From the time the
+seed is run with the compensator off and with each compensator variant on (the traverse
+sees no terrain, only the path's yaw: its ISO cells repeat its course cells). From the time the
 compensator starts acting (the summary's ``friction_start_s``) to the end, 30 s windows slid by
 5 s give the stabilization accuracy (eq. 3.26, :func:`controller.metrics.windowed_accuracy_mrad`
 on the full-rate rate error) of each run, and per window the ratio on / off (the hull motion is
@@ -48,9 +49,7 @@ FAST = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
 WINDOW_S = 30.0
 SLIDE_S = 5.0
 #: compensator variants: the [controller.<axis>.friction] keys set on top of the example
-#: (``guarded_eta5``: the guarded one with 5 x Table 9's learning rate, reading 17)
-VARIANTS = {"off": {"enabled": "false"}, "thesis": {}, "guarded": {"guard": "true"},
-            "guarded_eta5": {"guard": "true", "eta": "0.015"}}
+VARIANTS = {"off": {"enabled": "false"}, "thesis": {}, "guarded": {"guard": "true"}}
 #: conditions of the issue's matrix and the drive family: plant parameters per axis suffix
 #: (the lag and the backlash are estimates: a 5 ms current loop, 0.05 deg of backlash)
 CONDITIONS = {

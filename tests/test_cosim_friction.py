@@ -8,8 +8,8 @@ The guard (``[controller.<axis>.friction] guard = true``, docs/controller.md, re
 compensator off against on over the friction laws of the plant, judged as
 ``benchmarks/friction_harm.py`` does (30 s windows slid by 5 s from the start of acting, ratio
 of the accuracies on / off). At 2 % of the maximum torque, where the thesis' compensator makes
-some windows several times worse, the guarded one stays within 2 % of "off" in every window;
-at 10-25 % it still helps.
+some windows several times worse, the guarded one stays within 2 % of "off" in every window,
+also with the drive family's current-loop lag and gear backlash; at 10-25 % it still helps.
 """
 
 from __future__ import annotations
@@ -35,10 +35,10 @@ def _harm():
     return mod
 
 
-def _figures(tmp_path, axis, law, level, variant, stop):
+def _figures(tmp_path, axis, law, level, variant, stop, condition="course10"):
     """Window figures of one variant against the compensator off (same plant, same seed)."""
     fh = _harm()
-    base = fh.plant_overrides(axis, law, level)
+    base = fh.plant_overrides(axis, law, level) + fh.condition_overrides(axis, condition)
 
     def keys(v):
         return [f"controller.{axis}.friction.{k}={x}" for k, x in fh.VARIANTS[v].items()]
@@ -52,6 +52,13 @@ def _figures(tmp_path, axis, law, level, variant, stop):
 @pytest.mark.parametrize("law", [0, 1, 2])
 def test_guarded_compensator_does_no_harm_at_2_percent(tmp_path, law):
     fig = _figures(tmp_path, "elevation", law, 2.0, "guarded", 120.0)
+    assert fig["worst"] <= 1.02, fig
+
+
+@pytest.mark.parametrize("condition", ["lag", "backlash"])
+def test_guarded_compensator_does_no_harm_with_the_drive_family(tmp_path, condition):
+    """Stribeck at 2 % with a 5 ms current-loop lag or 0.05 deg of gear backlash."""
+    fig = _figures(tmp_path, "elevation", 1, 2.0, "guarded", 120.0, condition)
     assert fig["worst"] <= 1.02, fig
 
 
