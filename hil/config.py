@@ -39,18 +39,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from cosim import validation
 from cosim.errors import ConfigError
-from cosim.validation import (
-    MISSING,
-    check_keys,
-    did_you_mean,
-    get_bool,
-    get_number,
-    get_str,
-    get_table,
-    join_path,
-    type_name,
-)
 
 __all__ = [
     "BOARDS", "OVERRUN_POLICIES", "GC_MODES", "DIRECTIONS", "DEFAULT_DEVICES",
@@ -69,7 +59,7 @@ DIRECTIONS = ("in", "out", "difference")
 
 def _pair(table: dict, key: str, path: str, default: tuple[float, float] | None):
     """``[min, max]``: two finite numbers, min below max."""
-    p = join_path(path, key)
+    p = validation.join_path(path, key)
     if key not in table:
         return default
     value = table[key]
@@ -214,12 +204,12 @@ DEFAULT_DEVICES = {"virtual": "local", "nidaqmx": "Dev1", "comedi": "/dev/comedi
 
 
 def _channel(name: str, channels: dict, path: str) -> ChannelConfig:
-    table = get_table(channels, name, path, required=True)
-    p = join_path(path, name)
-    direction = get_str(table, "direction", p, choices=DIRECTIONS)
-    signal = get_str(table, "signal", p, name)
+    table = validation.get_table(channels, name, path, required=True)
+    p = validation.join_path(path, name)
+    direction = validation.get_str(table, "direction", p, choices=DIRECTIONS)
+    signal = validation.get_str(table, "signal", p, name)
     if direction == "difference":
-        check_keys(table, _DIFF_KEYS, p)
+        validation.check_keys(table, _DIFF_KEYS, p)
         of = table.get("of")
         if (
             not isinstance(of, list)
@@ -229,16 +219,16 @@ def _channel(name: str, channels: dict, path: str) -> ChannelConfig:
             raise ConfigError(f"{p}.of", f"expected two channel names [a, b] (a - b), found "
                                          f"{of!r}")
         return ChannelConfig(name=name, direction=direction, signal=signal, of=(of[0], of[1]))
-    check_keys(table, _IN_KEYS if direction == "in" else _OUT_KEYS, p)
-    physical = get_str(table, "physical", p)
+    validation.check_keys(table, _IN_KEYS if direction == "in" else _OUT_KEYS, p)
+    physical = validation.get_str(table, "physical", p)
     if not physical:
         raise ConfigError(f"{p}.physical", "expected the board's channel (e.g. 'ai0'), found ''")
-    scale = get_number(table, "scale", p, nonzero=True)
-    offset = get_number(table, "offset", p, 0.0)
+    scale = validation.get_number(table, "scale", p, nonzero=True)
+    offset = validation.get_number(table, "offset", p, 0.0)
     volt_range = _pair(table, "volt_range", p, (-10.0, 10.0))
     if direction == "in":
         limits = _pair(table, "range", p, None)
-        stuck = get_number(table, "stuck_time_s", p, 0.5, minimum=0.0)
+        stuck = validation.get_number(table, "stuck_time_s", p, 0.5, minimum=0.0)
         return ChannelConfig(
             name=name, direction=direction, signal=signal, physical=physical, scale=scale,
             offset=offset, volt_range=volt_range, limits=limits, stuck_time_s=stuck,
@@ -246,8 +236,8 @@ def _channel(name: str, channels: dict, path: str) -> ChannelConfig:
     # output: engineering limits default to what the volt range allows
     v_lo, v_hi = volt_range
     e1, e2 = (v_lo - offset) / scale, (v_hi - offset) / scale
-    lo = get_number(table, "min", p, min(e1, e2))
-    hi = get_number(table, "max", p, max(e1, e2))
+    lo = validation.get_number(table, "min", p, min(e1, e2))
+    hi = validation.get_number(table, "max", p, max(e1, e2))
     if lo >= hi:
         raise ConfigError(f"{p}.min", f"expected a value below max ({hi:g}), found {lo:g}")
     for key, val in (("min", lo), ("max", hi)):
@@ -258,8 +248,8 @@ def _channel(name: str, channels: dict, path: str) -> ChannelConfig:
                 f"expected a value inside volt_range [{v_lo:g}, {v_hi:g}] V (scale {scale:g} "
                 f"V per unit, offset {offset:g} V), found {val:g}, which maps to {volts:g} V",
             )
-    slew = get_number(table, "slew_per_s", p, math.inf, minimum=0.0, exclusive_min=True)
-    safe = get_number(table, "safe", p, 0.0)
+    slew = validation.get_number(table, "slew_per_s", p, math.inf, minimum=0.0, exclusive_min=True)
+    safe = validation.get_number(table, "safe", p, 0.0)
     if not lo <= safe <= hi:
         raise ConfigError(f"{p}.safe", f"expected a value inside [min, max] = [{lo:g}, {hi:g}], "
                                        f"found {safe:g}")
@@ -285,23 +275,24 @@ def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 100
         The board the factory expects; ``hil.board`` must agree when given.
     """
     if not isinstance(section, dict):
-        raise ConfigError(path, f"expected a table, found {type_name(section)}")
-    check_keys(section, _TOP_KEYS, path)
-    name = get_str(section, "board", path, MISSING if board is None else board, BOARDS)
+        raise ConfigError(path, f"expected a table, found {validation.type_name(section)}")
+    validation.check_keys(section, _TOP_KEYS, path)
+    name = validation.get_str(section, "board", path,
+                              validation.MISSING if board is None else board, BOARDS)
     if board is not None and name != board:
         raise ConfigError(f"{path}.board", f"{name!r} given to the {board!r} board factory")
     if isinstance(rate_hz, bool) or not isinstance(rate_hz, int | float) or not (
         math.isfinite(rate_hz) and rate_hz > 0
     ):
         raise ConfigError("simulation.rate_hz", f"expected a rate > 0, found {rate_hz!r}")
-    device = get_str(section, "device", path, DEFAULT_DEVICES[name])
-    policy = get_str(section, "overrun_policy", path, "count", OVERRUN_POLICIES)
-    stop_after = get_number(section, "overrun_stop_after", path, 5, minimum=1, maximum=10**9,
-                            integer=True)
+    device = validation.get_str(section, "device", path, DEFAULT_DEVICES[name])
+    policy = validation.get_str(section, "overrun_policy", path, "count", OVERRUN_POLICIES)
+    stop_after = validation.get_number(section, "overrun_stop_after", path, 5, minimum=1,
+                                       maximum=10**9, integer=True)
 
-    rt = get_table(section, "realtime", path)
+    rt = validation.get_table(section, "realtime", path)
     rp = f"{path}.realtime"
-    check_keys(rt, _RT_KEYS, rp)
+    validation.check_keys(rt, _RT_KEYS, rp)
     aff = rt.get("cpu_affinity", [])
     if not isinstance(aff, list) or not all(
         isinstance(c, int) and not isinstance(c, bool) and c >= 0 for c in aff
@@ -310,24 +301,24 @@ def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 100
                                                 f"{aff!r}")
     period_us = 1e6 / rate_hz
     realtime = RealtimeConfig(
-        sched_fifo_priority=get_number(rt, "sched_fifo_priority", rp, 0, minimum=0, maximum=99,
-                                       integer=True),
-        mlockall=get_bool(rt, "mlockall", rp, False),
+        sched_fifo_priority=validation.get_number(rt, "sched_fifo_priority", rp, 0, minimum=0,
+                                                  maximum=99, integer=True),
+        mlockall=validation.get_bool(rt, "mlockall", rp, False),
         cpu_affinity=tuple(aff),
-        spin_us=get_number(rt, "spin_us", rp, min(250.0, 0.5 * period_us), minimum=0.0,
-                           maximum=period_us),
-        gc=get_str(rt, "gc", rp, "freeze", GC_MODES),
+        spin_us=validation.get_number(rt, "spin_us", rp, min(250.0, 0.5 * period_us),
+                                      minimum=0.0, maximum=period_us),
+        gc=validation.get_str(rt, "gc", rp, "freeze", GC_MODES),
     )
 
-    sf = get_table(section, "safety", path)
+    sf = validation.get_table(section, "safety", path)
     sp = f"{path}.safety"
-    check_keys(sf, _SAFETY_KEYS, sp)
+    validation.check_keys(sf, _SAFETY_KEYS, sp)
     safety = SafetyConfig(
-        fault_check=get_bool(sf, "fault_check", sp, True),
-        fault_threshold=get_number(sf, "fault_threshold", sp, 0.9, minimum=0.0,
-                                   exclusive_min=True),
-        fault_time_s=get_number(sf, "fault_time_s", sp, 2.0, minimum=0.0, exclusive_min=True,
-                                maximum=3600.0),
+        fault_check=validation.get_bool(sf, "fault_check", sp, True),
+        fault_threshold=validation.get_number(sf, "fault_threshold", sp, 0.9, minimum=0.0,
+                                              exclusive_min=True),
+        fault_time_s=validation.get_number(sf, "fault_time_s", sp, 2.0, minimum=0.0,
+                                           exclusive_min=True, maximum=3600.0),
     )
 
     ch = section.get("channels")
@@ -354,13 +345,13 @@ def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 100
         if c.direction == "difference":
             for n in c.of:
                 if n not in inputs:
-                    hint = did_you_mean(n, sorted(inputs))
+                    hint = validation.did_you_mean(n, sorted(inputs))
                     raise ConfigError(f"{path}.channels.{c.name}.of",
                                       f"{n!r} is not an input channel{hint}")
     if not any(c.direction == "out" for c in channels):
         raise ConfigError(f"{path}.channels", "no output channel (direction = \"out\")")
 
-    backend = get_table(section, name, path)
+    backend = validation.get_table(section, name, path)
     for other in BOARDS:
         if other != name and other in section:
             raise ConfigError(f"{path}.{other}", f"table for board {other!r}, but hil.board is "
@@ -370,25 +361,3 @@ def parse_bench_config(section: dict, *, path: str = "hil", rate_hz: float = 100
         overrun_policy=policy, overrun_stop_after=stop_after, realtime=realtime, safety=safety,
         backend=dict(backend), path=path,
     )
-
-
-# --------------------------------------------------------------------- hil/boards/virtual.py
-# The virtual board's option parser still imports these four names; once it reads its table with
-# hil.boards.base.BoardOptions like the vendor boards, they go. Nothing else uses them.
-
-
-def _unknown_keys(table: dict, allowed: tuple[str, ...], path: str) -> None:
-    check_keys(table, allowed, path)
-
-
-def _number(table: dict, key: str, path: str, default: Any = MISSING, *, lo=None,
-            hi=None) -> float:
-    return float(get_number(table, key, path, default, minimum=lo, maximum=hi))
-
-
-def _int(table: dict, key: str, path: str, default: int, *, lo: int, hi: int) -> int:
-    return get_number(table, key, path, default, minimum=lo, maximum=hi, integer=True)
-
-
-def _str(table: dict, key: str, path: str, default: Any = MISSING) -> str:
-    return get_str(table, key, path, default)
