@@ -13,7 +13,9 @@ with ``--measure`` the response measured on the FMU at the run's parameters (mul
 ``cosim identify``'s experiment; about 10 s more per run).
 
 Usage: ``python benchmarks/ident_convergence.py [--algorithm rls|nlms|lms] [--stop-time 60]
-[--tol 0.1] [--measure] [--only SUBSTRING]``. Ends with ``RESULT`` lines.
+[--tol 0.1] [--measure] [--only SUBSTRING] [--ident KEY=VALUE ...]`` (``--ident`` sets
+``controller.AXIS.ident.KEY``, e.g. ``rls_p0_high=1e8`` for the uniform prior). Ends with
+``RESULT`` lines.
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ def run_one(axis, overrides, args, out: Path) -> dict:
 
     sets = list(overrides) + [f'controller.{axis}.ident.algorithm="{args.algorithm}"',
                               "recording.every=10"]
+    sets += [f"controller.{axis}.ident.{kv}" for kv in args.ident]
     sc = config.load(ROOT / "examples" / AXES[axis][0], sets, stop_time=args.stop_time)
     outcome = scenario.run(sc, out, progress=False, plots=False)
     if outcome.exit_code != 0:
@@ -86,6 +89,8 @@ def main(argv=None) -> int:
     ap.add_argument("--tol", type=float, default=0.10)
     ap.add_argument("--measure", action="store_true")
     ap.add_argument("--only", default="", help="run only the scenarios whose name has this")
+    ap.add_argument("--ident", action="append", default=[], metavar="KEY=VALUE",
+                    help="set controller.AXIS.ident.KEY in every run (repeatable)")
     args = ap.parse_args(argv)
     rows = []
     t0 = time.perf_counter()

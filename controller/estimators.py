@@ -71,10 +71,21 @@ def nlms_update(w, q, uh, yh, r, err, mu, eps, wmax, q_off=0.0, n_off=0, leak=0.
     return True
 
 
-def rls_init(pmat: np.ndarray, n: int, p0: float) -> None:
-    """Initial covariance ``p0 * I`` of an ``n`` x ``n`` RLS (flat row-major ``pmat``)."""
+def rls_init(pmat: np.ndarray, r: int, p0: float, p0_high: float | None = None) -> None:
+    """Initial covariance of the order-``r`` RLS (flat row-major ``pmat``, ``2r + 2`` square).
+
+    Diagonal: ``p0`` for ``a_0``, ``b_1`` and the offset weight, ``p0_high`` (default ``p0``)
+    for the taps beyond first order ``a_1..a_r``, ``b_2..b_r``. Its inverse is the ridge of
+    the least squares the RLS solves: a weak one on the first-order model, and with a small
+    ``p0_high`` a firm one towards zero on the other taps where the data do not pin them.
+    """
+    n = 2 * r + 2
+    d = np.full(n, p0)
+    if p0_high is not None:
+        d[1: r + 1] = p0_high
+        d[r + 2: 2 * r + 1] = p0_high
     pmat[:] = 0.0
-    pmat[: n * n: n + 1] = p0
+    pmat[: n * n: n + 1] = d
 
 
 @njit(cache=True)

@@ -107,7 +107,7 @@ class MultiAxisController:
             for name in ("f_w1", "f_b1", "f_w2", "f_b2"):
                 st[name][:] = rng.uniform(-fr, fr, st[name].size)
             if p.ident_algorithm == "rls":
-                rls_init(st["i_p"], 2 * p.ident_order + 2, p.ident_rls_p0)
+                rls_init(st["i_p"], p.ident_order, p.ident_rls_p0, p.ident_rls_p0_high)
             sc = st["scalars"]
             sc[S_KP], sc[S_KI], sc[S_KD] = (p.tuner_kp_min, p.tuner_ki_min, p.tuner_kd_min) \
                 if p.tuner_enabled else (p.pid_kp, p.pid_ki, p.pid_kd)

@@ -122,8 +122,13 @@ class AxisParams:
         "the excited directions), 'rls' only"
     )
     ident_rls_p0: float = _f(
-        1e8, "-", "initial RLS covariance P = p0 * I (its inverse is a ridge on the weights: "
-        "large, so that it does not bias the directions the data barely excite), 'rls' only"
+        1e8, "-", "initial RLS covariance of a_0, b_1 and the offset weight (its inverse is a "
+        "ridge on them: large, so that it does not bias them), 'rls' only"
+    )
+    ident_rls_p0_high: float = _f(
+        1.0, "-", "initial RLS covariance of the taps beyond first order (a_1..a_r, b_2..b_r): "
+        "its inverse is a ridge towards the first-order model, kept along the directions the "
+        "data do not excite, 'rls' only"
     )
     ident_rls_trace_max: float = _f(
         1e12, "-", "bound on trace(P): no information forgotten while it is reached, 'rls'"
@@ -263,7 +268,7 @@ class AxisParams:
         if not 0.0 < self.ident_nlms_mu < 2.0:
             raise ParamError("ident_nlms_mu", "expected in (0, 2), got "
                              f"{self.ident_nlms_mu!r}")
-        for name in ("ident_rls_p0", "ident_rls_trace_max"):
+        for name in ("ident_rls_p0", "ident_rls_p0_high", "ident_rls_trace_max"):
             if not getattr(self, name) > 0:
                 raise ParamError(name, f"expected > 0, got {getattr(self, name)!r}")
         if not 0.0 <= self.supervisor_gain_margin_db <= 60.0:

@@ -121,26 +121,29 @@ def test_nlms_stays_bounded_but_is_as_slow_as_lms(errors):
 
 
 def test_rls_equals_batch_least_squares_on_the_same_data():
-    """Without forgetting, RLS from P0 = p0 I is the ridge solution (Q'Q + I/p0)^-1 Q'y on the
-    samples it trained on; replayed through the kernel on the closed-loop regressors."""
+    """Without forgetting, RLS from P0 = diag(p0, p0_high on the taps beyond first order) is
+    the ridge solution (Q'Q + P0^-1)^-1 Q'y on the samples it trained on; replayed through the
+    kernel on the closed-loop regressors."""
     log = []
     run("lms", "traverse", seconds=20.0, log=log)
     u, y, rel, train = (np.array(c) for c in zip(*log))
-    r, n, p0 = 10, 22, 1e4
+    r, n, p0, p0_high = 10, 22, 1e4, 1.0
     y = y / YS
     ks = np.arange(r + 1, len(y))
     q = np.column_stack([u[ks - 1 - i] for i in range(r + 1)]
                         + [-y[ks - 1 - i] for i in range(r)] + [np.sign(rel[ks - 1])])
     m = train[ks] > 0.5
     pm = np.zeros(n * n)
-    rls_init(pm, n, p0)
+    rls_init(pm, r, p0, p0_high)
     w = np.zeros(n)
     sq, pq = np.zeros(n), np.zeros(n)
     for row, target in zip(q[m], y[ks][m]):
         assert rls_update(w, pm, sq, pq, row[:r + 1], -row[r + 1:2 * r + 1], r,
                           target - row @ w, 1.0, 1e12, 1e6, row[-1], 1)
     qm = q[m]
-    batch = np.linalg.solve(qm.T @ qm + np.eye(n) / p0, qm.T @ y[ks][m])
+    prior = np.full(n, p0)
+    prior[np.r_[1:r + 1, r + 2:2 * r + 1]] = p0_high
+    batch = np.linalg.solve(qm.T @ qm + np.diag(1.0 / prior), qm.T @ y[ks][m])
     np.testing.assert_allclose(w, batch, rtol=1e-6, atol=1e-9 * np.abs(batch).max())
 
 
@@ -164,13 +167,33 @@ def test_rls_on_the_built_in_plant_within_10_percent_at_60_s(axis, example, tmp_
     assert fa["t_converged"] <= 60.0, fa["rel_err"]
 
 
+@pytest.mark.slow
+def test_rls_within_10_percent_on_the_lugre_traverse_at_10_kmh(tmp_path):
+    """The cell that missed with a uniform prior (LuGre 10 %, sinus track 10 km/h: -22 %, -37 deg
+    at 60 s): smooth reversals leave the taps beyond first order undetermined by the data."""
+    from cosim import config, scenario
+    from cosim.analysis.model_fit import fit_along
+    from cosim.analysis.report import documented_for_run
+    from cosim.analysis.run import axis_data
+    from cosim.recording import load_run
+
+    sets = ["plant.parameters.friction_law_tr=2", "plant.parameters.friction_tr_nm=4000",
+            'controller.traverse.ident.algorithm="rls"', "recording.every=10"]
+    sc = config.load(ROOT / "examples" / "traverse_sinus_friction.toml", sets, stop_time=60.0)
+    assert scenario.run(sc, tmp_path / "run", progress=False, plots=False).exit_code == 0
+    run_ = load_run(tmp_path / "run")
+    _, g_ref = documented_for_run(run_, "traverse")
+    fa = fit_along(axis_data(run_, "traverse"), g_ref, every_s=5.0)
+    assert np.all(fa["rel_err"][2:] < 0.10), fa["rel_err"]
+
+
 def test_rls_covariance_is_bounded_without_excitation():
     """Regressor zero for a long time: forgetting would wind the covariance up; the trace bound
     holds it, and the weights do not move."""
     r = 2
     n = 2 * r + 2
     pm = np.zeros(n * n)
-    rls_init(pm, n, 100.0)
+    rls_init(pm, r, 100.0)
     w = np.zeros(n)
     q, pq = np.zeros(n), np.zeros(n)
     uh, yh = np.zeros(r + 1), np.zeros(r)
@@ -181,11 +204,13 @@ def test_rls_covariance_is_bounded_without_excitation():
 
 
 def test_rls_recovers_an_arx_model_from_white_input():
+    """Second-order model: the ridge of the default prior on a_1, b_2 does not bias taps the
+    data excite."""
     r = 2
     n = 2 * r + 2
     a_true, b_true = np.array([0.05, 0.02, 0.0]), np.array([-1.5, 0.56])
     pm = np.zeros(n * n)
-    rls_init(pm, n, 1e8)
+    rls_init(pm, r, 1e8, AxisParams.traverse().ident_rls_p0_high)
     w = np.zeros(n)
     q, pq = np.zeros(n), np.zeros(n)
     uh, yh = np.zeros(r + 1), np.zeros(r)
