@@ -11,7 +11,8 @@ the command with little excitation besides the ±F that cancels the friction, an
 converges along the weak directions with a time constant of the order of 10 min (``a_0`` 0.22
 after 350 s against a true 0.032); RLS whitens the regressor. Its forgetting is directional
 (only along the regressor: the directions the data never excite, and closed-loop data leave
-several, keep their covariance instead of winding up) and its prior ``p0 I`` is weak (1e8): a
+several, keep their covariance instead of winding up) and its prior ``p0 I`` is weak (1e8; an
+optional ridge ``p0_high`` on the taps beyond first order, reading 16): a
 ridge of 1/p0 = 0.01 pulled the estimate away from the exact fit along the barely excited
 directions (traverse crossover gain -15 %). Bounds: the covariance is kept symmetric, no
 information is forgotten while its trace is at ``trace_max``, and an update that makes a weight

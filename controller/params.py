@@ -126,9 +126,9 @@ class AxisParams:
         "ridge on them: large, so that it does not bias them), 'rls' only"
     )
     ident_rls_p0_high: float = _f(
-        1.0, "-", "initial RLS covariance of the taps beyond first order (a_1..a_r, b_2..b_r): "
+        1e8, "-", "initial RLS covariance of the taps beyond first order (a_1..a_r, b_2..b_r): "
         "its inverse is a ridge towards the first-order model, kept along the directions the "
-        "data do not excite, 'rls' only"
+        "data do not excite (1: noise-free LuGre traverse at 10 km/h), 'rls' only"
     )
     ident_rls_trace_max: float = _f(
         1e12, "-", "bound on trace(P): no information forgotten while it is reached, 'rls'"

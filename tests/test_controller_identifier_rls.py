@@ -169,8 +169,9 @@ def test_rls_on_the_built_in_plant_within_10_percent_at_60_s(axis, example, tmp_
 
 @pytest.mark.slow
 def test_rls_within_10_percent_on_the_lugre_traverse_at_10_kmh(tmp_path):
-    """The cell that missed with a uniform prior (LuGre 10 %, sinus track 10 km/h: -22 %, -37 deg
-    at 60 s): smooth reversals leave the taps beyond first order undetermined by the data."""
+    """The cell that misses with the uniform prior (LuGre 10 %, sinus track 10 km/h: -22 %,
+    -37 deg at 60 s; smooth reversals leave the taps beyond first order undetermined by the
+    data), with the ridge ``ident_rls_p0_high = 1`` on those taps."""
     from cosim import config, scenario
     from cosim.analysis.model_fit import fit_along
     from cosim.analysis.report import documented_for_run
@@ -178,7 +179,8 @@ def test_rls_within_10_percent_on_the_lugre_traverse_at_10_kmh(tmp_path):
     from cosim.recording import load_run
 
     sets = ["plant.parameters.friction_law_tr=2", "plant.parameters.friction_tr_nm=4000",
-            'controller.traverse.ident.algorithm="rls"', "recording.every=10"]
+            'controller.traverse.ident.algorithm="rls"',
+            "controller.traverse.ident.rls_p0_high=1", "recording.every=10"]
     sc = config.load(ROOT / "examples" / "traverse_sinus_friction.toml", sets, stop_time=60.0)
     assert scenario.run(sc, tmp_path / "run", progress=False, plots=False).exit_code == 0
     run_ = load_run(tmp_path / "run")
@@ -204,13 +206,11 @@ def test_rls_covariance_is_bounded_without_excitation():
 
 
 def test_rls_recovers_an_arx_model_from_white_input():
-    """Second-order model: the ridge of the default prior on a_1, b_2 does not bias taps the
-    data excite."""
     r = 2
     n = 2 * r + 2
     a_true, b_true = np.array([0.05, 0.02, 0.0]), np.array([-1.5, 0.56])
     pm = np.zeros(n * n)
-    rls_init(pm, r, 1e8, AxisParams.traverse().ident_rls_p0_high)
+    rls_init(pm, r, 1e8)
     w = np.zeros(n)
     q, pq = np.zeros(n), np.zeros(n)
     uh, yh = np.zeros(r + 1), np.zeros(r)
