@@ -48,7 +48,7 @@ def scenarios():
                            [f"plant.parameters.friction_law_{sfx}={code}",
                             f"plant.parameters.friction_{sfx}_nm={level * tmax:g}",
                             f"plant.parameters.speed_kmh={v:g}"])
-    for axis, (_, sfx, _, _) in AXES.items():
+    for axis in AXES:
         for v in SPEEDS:
             yield (f"{axis}/ISO8608/coulomb/10%/{v:g}kmh", axis,
                    ["plant.parameters.terrain=3", f"plant.parameters.speed_kmh={v:g}"])

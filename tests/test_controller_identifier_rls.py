@@ -126,7 +126,7 @@ def test_rls_equals_batch_least_squares_on_the_same_data():
     kernel on the closed-loop regressors."""
     log = []
     run("lms", "traverse", seconds=20.0, log=log)
-    u, y, rel, train = (np.array(c) for c in zip(*log))
+    u, y, rel, train = (np.array(c) for c in zip(*log, strict=True))
     r, n, p0, p0_high = 10, 22, 1e4, 1.0
     y = y / YS
     ks = np.arange(r + 1, len(y))
@@ -137,7 +137,7 @@ def test_rls_equals_batch_least_squares_on_the_same_data():
     rls_init(pm, r, p0, p0_high)
     w = np.zeros(n)
     sq, pq = np.zeros(n), np.zeros(n)
-    for row, target in zip(q[m], y[ks][m]):
+    for row, target in zip(q[m], y[ks][m], strict=True):
         assert rls_update(w, pm, sq, pq, row[:r + 1], -row[r + 1:2 * r + 1], r,
                           target - row @ w, 1.0, 1e12, 1e6, row[-1], 1)
     qm = q[m]
