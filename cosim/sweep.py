@@ -21,6 +21,16 @@ Sweep file (TOML)::
     "controller.elevation.tuner.eta" = [0.001, 0.01, 0.025, 0.05]
     "controller.elevation.tuner.alpha" = [0.0, 0.4, 0.9]
 
+A scenario matrix crosses named variant dimensions with the grid (docs/sweep.md)::
+
+    [variants.scenario.apg10]           # dimension "scenario", variant "apg10"
+    base = "elevation_apg_tuner.toml"   # optional: this variant's own scenario
+    "plant.parameters.speed_kmh" = 10.0
+    [variants.controller.pid]
+    "controller.elevation.tuner.enabled" = false
+    [variants.controller.pid.when.scenario.apg10]   # only together with scenario apg10
+    "controller.elevation.pid.kp" = 2.0
+
 Why this module is long: a sweep is one pipeline (file, grid, executors, incremental table,
 summary, figure) and each step is short; the runs themselves are ordinary ``cosim run`` runs.
 """
@@ -32,6 +42,7 @@ import itertools
 import json
 import math
 import os
+import re
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -42,19 +53,36 @@ from typing import Any
 from cosim.errors import ConfigError
 from cosim.recording import jsonable
 from cosim.tomlio import load_toml, toml_value
-from cosim.validation import check_keys, get_number, get_str
+from cosim.validation import check_keys, did_you_mean, get_number, get_str, type_name
 
 __all__ = [
-    "SWEEP_KEYS", "RESULT_FILE", "SUMMARY_FILE", "LEAN", "Sweep", "load_sweep", "point_overrides",
-    "run_point", "metric_of", "run_sweep", "format_table", "progress_printer", "plot_sweep",
+    "SWEEP_KEYS", "RESULT_FILE", "SUMMARY_FILE", "LEAN", "MAX_RUNS", "Variant", "Sweep",
+    "load_sweep", "point_base", "point_overrides", "run_point", "metric_of", "run_sweep",
+    "format_table", "progress_printer", "plot_sweep",
 ]
 
 SWEEP_KEYS = ("title", "base", "stop_time_s", "repeats", "metric", "unstable_above_mrad",
-              "set", "grid")
+              "set", "grid", "variants")
 RESULT_FILE = "sweep.csv"
 SUMMARY_FILE = "sweep.json"
 #: every run in a sweep is lean: no exports or figures per point (the sweep has its own)
 LEAN = ("recording.csv=false", "recording.mat=false", "recording.plots=false")
+#: the most runs one sweep file may ask for (checked before any point list is built)
+MAX_RUNS = 100_000
+#: row columns a variant dimension may not be named after
+RESERVED = ("index", "trial", "status", "metric_mrad", "unstable", "wall_s", "error")
+_DIM_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+
+
+@dataclass
+class Variant:
+    """One named entry of a variant dimension: overrides, an optional own base scenario, and
+    overrides that apply only together with a variant of another dimension (``when``)."""
+
+    name: str
+    overrides: dict[str, Any]
+    base: Path | None = None
+    when: dict[tuple[str, str], dict[str, Any]] = field(default_factory=dict)
 
 
 @dataclass
@@ -62,7 +90,7 @@ class Sweep:
     """A parsed sweep file."""
 
     path: Path
-    base: Path
+    base: Path | None
     title: str
     grid: dict[str, list[Any]]
     fixed: dict[str, Any] = field(default_factory=dict)
@@ -70,19 +98,126 @@ class Sweep:
     stop_time_s: float | None = None
     metric: str | None = None
     unstable_above_mrad: float | None = None
+    #: dimension -> variant name -> variant, in file order
+    variants: dict[str, dict[str, Variant]] = field(default_factory=dict)
 
     @property
     def keys(self) -> list[str]:
-        return list(self.grid)
+        """The row columns that name a point: variant dimensions, then swept keys."""
+        return [*self.variants, *self.grid]
+
+    @property
+    def dimensions(self) -> dict[str, list[Any]]:
+        """Every axis of the sweep and its values (variant names for a dimension)."""
+        return {**{d: list(vs) for d, vs in self.variants.items()}, **self.grid}
 
     def points(self) -> list[dict]:
-        """Every run: grid values x repeats, in a fixed order (the index names the run)."""
+        """Every run: variants x grid values x repeats, in a fixed order (the index names it)."""
         out = []
-        for values in itertools.product(*self.grid.values()):
-            for trial in range(self.repeats):
-                values_by_key = dict(zip(self.keys, values, strict=True))
-                out.append({"index": len(out), "values": values_by_key, "trial": trial})
+        dims = list(self.variants)
+        for names in itertools.product(*self.variants.values()):
+            for values in itertools.product(*self.grid.values()):
+                for trial in range(self.repeats):
+                    out.append({"index": len(out), "variants": dict(zip(dims, names, strict=True)),
+                                "values": dict(zip(self.grid, values, strict=True)),
+                                "trial": trial})
         return out
+
+
+def _flatten(table: dict, prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": 1}}`` -> ``{"a.b": 1}``: bare dotted TOML keys read as key paths."""
+    out: dict[str, Any] = {}
+    for k, v in table.items():
+        key = f"{prefix}.{k}" if prefix else k
+        out.update(_flatten(v, key) if isinstance(v, dict) else {key: v})
+    return out
+
+
+def _load_variants(raw: Any, path: Path) -> dict[str, dict[str, Variant]]:
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise ConfigError("variants", f"expected a table of dimensions, found {type_name(raw)}")
+    out: dict[str, dict[str, Variant]] = {}
+    for dim, table in raw.items():
+        where = f"variants.{dim}"
+        if not _DIM_NAME.match(dim) or dim in RESERVED:
+            raise ConfigError(where, "expected a dimension name (letters, digits, _) other than "
+                              + ", ".join(RESERVED))
+        if not isinstance(table, dict) or not table:
+            raise ConfigError(where, "expected a table of named variants with at least one")
+        out[dim] = {}
+        for name, body in table.items():
+            vpath = f"{where}.{name}"
+            if not isinstance(body, dict):
+                raise ConfigError(vpath, f"expected a table of 'key.path' = value, found "
+                                  f"{type_name(body)}")
+            body = dict(body)
+            base = body.pop("base", None)
+            when = body.pop("when", {})
+            if base is not None:
+                if not isinstance(base, str):
+                    raise ConfigError(f"{vpath}.base", f"expected a string, found "
+                                      f"{type_name(base)}")
+                base = _base_path(path, base, f"{vpath}.base")
+            if not isinstance(when, dict) or not all(isinstance(n, dict) for n in when.values()):
+                raise ConfigError(f"{vpath}.when", "expected tables [..when.<dimension>."
+                                  "<variant>] of 'key.path' = value")
+            out[dim][name] = Variant(name, _flatten(body), base, {
+                (d, n): over for d, names in when.items() for n, over in names.items()})
+    for dim, variants in out.items():  # `when` names variants of other dimensions
+        for v in variants.values():
+            for (d, n), over in v.when.items():
+                wpath = f"variants.{dim}.{v.name}.when.{d}"
+                if d not in out or d == dim:
+                    raise ConfigError(wpath, "expected another variant dimension"
+                                      + did_you_mean(d, [x for x in out if x != dim]))
+                if n not in out[d]:
+                    raise ConfigError(wpath, f"unknown variant {n!r}{did_you_mean(n, out[d])}")
+                if not isinstance(over, dict):
+                    raise ConfigError(f"{wpath}.{n}", "expected a table of 'key.path' = value")
+                v.when[(d, n)] = _flatten(over)
+    return out
+
+
+def _base_path(sweep_path: Path, base: str, where: str) -> Path:
+    base_path = (sweep_path.parent / base).resolve()
+    if not base_path.is_file():
+        raise ConfigError(where, f"scenario file {base!r} not found next to {sweep_path.name}")
+    return base_path
+
+
+def _check_size(grid: dict, variants: dict, repeats: int) -> None:
+    """Bound the number of runs before anything is expanded (a typo must not fill memory)."""
+    sizes = [len(v) for v in variants.values()] + [len(v) for v in grid.values()]
+    n = math.prod(sizes) * repeats
+    if n > MAX_RUNS:
+        where = "repeats" if repeats > MAX_RUNS else ("grid" if grid else "variants")
+        raise ConfigError(where, f"expected at most {MAX_RUNS} runs, found {n} "
+                          f"({' x '.join(map(str, sizes + [repeats]))})")
+
+
+def _check_overlaps(sweep: Sweep) -> None:
+    owner: dict[str, str] = {}
+    base_dims = [d for d, vs in sweep.variants.items() if any(v.base for v in vs.values())]
+    if len(base_dims) > 1:
+        raise ConfigError(f"variants.{base_dims[1]}", f"names a base, as variants."
+                          f"{base_dims[0]} does: only one dimension may name bases")
+    if sweep.base is None and (not base_dims or not all(
+            v.base for v in sweep.variants[base_dims[0]].values())):
+        raise ConfigError("base", "missing key: expected a scenario file (or a base in every "
+                          "variant of one dimension)")
+    for dim, variants in sweep.variants.items():
+        for v in variants.values():
+            keys = set(v.overrides) | {k for over in v.when.values() for k in over}
+            for key in sorted(keys):
+                where = f"variants.{dim}.{v.name}.{key}"
+                if key in sweep.grid:
+                    raise ConfigError(where, "is also swept in [grid]")
+                other = owner.setdefault(key, dim)
+                if other != dim:
+                    raise ConfigError(where, f"is also set by variants of {other!r}: a key "
+                                      "belongs to one dimension")
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -90,14 +225,12 @@ def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     raw = load_toml(path)
     check_keys(raw, SWEEP_KEYS, "")
-    base = get_str(raw, "base", "")
-    base_path = (path.parent / base).resolve()
-    if not base_path.is_file():
-        raise ConfigError("base", f"scenario file {base!r} not found next to {path.name}")
-    grid = raw.get("grid")
-    if not isinstance(grid, dict) or not grid:
+    base = None if "base" not in raw else _base_path(path, get_str(raw, "base", ""), "base")
+    variants = _load_variants(raw.get("variants"), path)
+    grid = raw.get("grid", {})
+    if not isinstance(grid, dict) or not (grid or variants):
         raise ConfigError("grid", "expected a table of 'key.path' = [values...] with at least "
-                          "one swept key")
+                          "one swept key (or a [variants.<dimension>.<name>] table)")
     for key, values in grid.items():
         if not isinstance(values, list) or not values:
             raise ConfigError(f"grid.{key}", f"expected a non-empty array of values, found "
@@ -108,23 +241,66 @@ def load_sweep(path: str | Path) -> Sweep:
     overlap = set(fixed) & set(grid)
     if overlap:
         raise ConfigError(f"set.{sorted(overlap)[0]}", "is also swept in [grid]")
+    repeats = get_number(raw, "repeats", "", 1, minimum=1, integer=True)
+    _check_size(grid, variants, repeats)
     stop = raw.get("stop_time_s")
-    return Sweep(
-        path=path, base=base_path, title=raw.get("title", path.stem), grid=grid, fixed=fixed,
-        repeats=get_number(raw, "repeats", "", 1, minimum=1, integer=True),
+    sweep = Sweep(
+        path=path, base=base, title=raw.get("title", path.stem), grid=grid, fixed=fixed,
+        repeats=repeats,
         stop_time_s=None if stop is None else get_number(raw, "stop_time_s", "", minimum=0,
                                                          exclusive_min=True),
         metric=raw.get("metric"),
         unstable_above_mrad=raw.get("unstable_above_mrad"),
+        variants=variants,
     )
+    _check_overlaps(sweep)
+    return sweep
+
+
+def point_base(sweep: Sweep, point: dict) -> Path:
+    """The scenario file of one run: its variant's own base, else the sweep's."""
+    for dim, name in point.get("variants", {}).items():
+        if sweep.variants[dim][name].base is not None:
+            return sweep.variants[dim][name].base
+    assert sweep.base is not None  # load_sweep checked that every point has a base
+    return sweep.base
+
+
+def _variant_items(sweep: Sweep, point: dict) -> list[tuple[str, str, str, Any]]:
+    """(dimension, variant, key, value) of every variant override of one point, in order."""
+    chosen = point.get("variants", {})
+    out = []
+    for dim, name in chosen.items():
+        v = sweep.variants[dim][name]
+        out += [(dim, name, k, x) for k, x in v.overrides.items()]
+        for (d, n), over in v.when.items():
+            if chosen.get(d) == n:
+                out += [(dim, name, k, x) for k, x in over.items()]
+    return out
 
 
 def point_overrides(sweep: Sweep, point: dict, base_seed: int) -> list[str]:
-    """The ``--set`` overrides of one run."""
-    items = {**sweep.fixed, **point["values"]}
+    """The ``--set`` overrides of one run: [set], its variants, its grid values, its seed."""
+    items = dict(sweep.fixed)
+    items.update({k: x for _, _, k, x in _variant_items(sweep, point)})
+    items.update(point["values"])
     sets = [f"{k}={toml_value(v)}" for k, v in items.items()]
     sets.append(f"simulation.seed={base_seed + point['trial']}")
     return [*LEAN, *sets]
+
+
+def _check_point(sweep: Sweep, point: dict, seed: int) -> None:
+    """Load one point's config; an error in a variant's key names that variant's path."""
+    from cosim import config
+
+    try:
+        config.load(point_base(sweep, point), point_overrides(sweep, point, seed),
+                    sweep.stop_time_s)
+    except ConfigError as exc:
+        for dim, name, key, _ in _variant_items(sweep, point):
+            if exc.path == key or exc.path.startswith(key + "."):
+                raise ConfigError(f"variants.{dim}.{name}.{exc.path}", exc.message) from exc
+        raise
 
 
 def run_point(base: str, overrides: list[str], stop_time_s: float | None, run_dir: str
@@ -175,7 +351,8 @@ def _row(sweep: Sweep, point: dict, summary: dict) -> dict:
     status = summary.get("status", "?")
     unstable = status != "completed" or not math.isfinite(value) or (
         sweep.unstable_above_mrad is not None and value > sweep.unstable_above_mrad)
-    row = {"index": point["index"], **point["values"], "trial": point["trial"],
+    row = {"index": point["index"], **point.get("variants", {}), **point["values"],
+           "trial": point["trial"],
            "status": status, "metric_mrad": value, "unstable": unstable}
     for axis, a in (summary.get("axes") or {}).items():
         for g, v in (a.get("final_gains") or {}).items():
@@ -256,6 +433,15 @@ def _submit_dask(jobs: list[tuple], scheduler: str, timeout_s: float) -> Iterabl
         client.close()
 
 
+def _variant_json(v: Variant) -> dict:
+    out: dict[str, Any] = dict(v.overrides)
+    if v.base is not None:
+        out["base"] = v.base.name
+    for (d, n), over in v.when.items():
+        out.setdefault("when", {}).setdefault(d, {})[n] = over
+    return out
+
+
 def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
               scheduler: str | None = None, base_seed: int | None = None,
               connect_timeout_s: float = 10.0,
@@ -270,14 +456,17 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    # check the base and every override once here, before any worker starts
-    base_cfg = config.load(sweep.base, [f"{k}={toml_value(v)}" for k, v in sweep.fixed.items()],
-                      sweep.stop_time_s)
-    seed = base_cfg.simulation.seed if base_seed is None else base_seed
+    # check every base and every override once here, before any worker starts; trials differ
+    # only in their seed, so one check per point of the grid
     points = sweep.points()
+    first = config.load(point_base(sweep, points[0]), point_overrides(sweep, points[0], 0)[:-1],
+                        sweep.stop_time_s).simulation  # [:-1]: without the trial's seed
+    seed = first.seed if base_seed is None else base_seed
+    stop_s = first.stop_time_s
     for point in points:
-        config.load(sweep.base, point_overrides(sweep, point, seed), sweep.stop_time_s)
-    jobs = [(str(sweep.base), point_overrides(sweep, p, seed), sweep.stop_time_s,
+        if point["trial"] == 0:
+            _check_point(sweep, point, seed)
+    jobs = [(str(point_base(sweep, p)), point_overrides(sweep, p, seed), sweep.stop_time_s,
              str(out_dir / "points" / f"{p['index']:04d}")) for p in points]
     workers = workers or os.cpu_count() or 1
     source = (_submit_dask(jobs, scheduler, connect_timeout_s) if scheduler
@@ -304,9 +493,13 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
         writer.close()
     rows.sort(key=lambda r: r["index"])
     result = {
-        "title": sweep.title, "base": sweep.base.name, "status": status,
+        "title": sweep.title, "base": sweep.base.name if sweep.base else None,
+        "status": status,
         "grid": sweep.grid, "fixed": sweep.fixed, "repeats": sweep.repeats,
-        "stop_time_s": sweep.stop_time_s or base_cfg.simulation.stop_time_s,
+        "variants": {d: {n: _variant_json(v) for n, v in vs.items()}
+                     for d, vs in sweep.variants.items()},
+        "dimensions": sweep.dimensions,
+        "stop_time_s": sweep.stop_time_s or stop_s,
         "metric": sweep.metric or "first axis, last_quarter", "base_seed": seed,
         "executor": f"dask {scheduler}" if scheduler else f"local pool, {workers} processes",
         "runs": len(points), "finished": len(rows), "wall_s": time.perf_counter() - t0,
@@ -320,7 +513,7 @@ def run_sweep(sweep: Sweep, out_dir: Path, *, workers: int | None = None,
 
 def format_table(result: dict) -> str:
     """Mean metric per grid point (over trials), the best point marked."""
-    keys = list(result["grid"])
+    keys = list(result.get("dimensions", result["grid"]))
     groups: dict[tuple, list[dict]] = {}
     for r in result["rows"]:
         groups.setdefault(tuple(r[k] for k in keys), []).append(r)
@@ -355,7 +548,7 @@ def progress_printer(keys: list[str]) -> Callable[[int, int, dict], None]:
 
 
 def _cell_means(result: dict) -> tuple[list[str], dict[tuple, tuple[float, bool]]]:
-    keys = list(result["grid"])
+    keys = list(result.get("dimensions", result["grid"]))
     cells: dict[tuple, list[dict]] = {}
     for r in result["rows"]:
         cells.setdefault(tuple(r[k] for k in keys), []).append(r)
@@ -379,9 +572,10 @@ def plot_sweep(result: dict, out_dir: Path) -> Path:
     import numpy as np
 
     keys, cells = _cell_means(result)
+    dims = result.get("dimensions", result["grid"])
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     if len(keys) == 1:
-        xs = result["grid"][keys[0]]
+        xs = dims[keys[0]]
         ys = [cells.get((x,), (math.nan, True))[0] for x in xs]
         ax.plot(range(len(xs)), ys, "o-", label="mean over trials")
         bad = [i for i, x in enumerate(xs) if cells.get((x,), (0, True))[1]]
@@ -391,7 +585,7 @@ def plot_sweep(result: dict, out_dir: Path) -> Path:
         ax.set_xlabel(keys[0])
         ax.legend()
     else:
-        xs, ys = result["grid"][keys[0]], result["grid"][keys[1]]
+        xs, ys = dims[keys[0]], dims[keys[1]]
         z = np.full((len(ys), len(xs)), np.nan)
         unstable = np.zeros_like(z, dtype=bool)
         for i, y in enumerate(ys):
