@@ -45,34 +45,36 @@ def main(args: argparse.Namespace) -> int:
 
 
 def is_sweep(path) -> bool:
-    """A sweep file names a base scenario and a grid."""
+    """A sweep file names a grid or variant dimensions (docs/sweep.md)."""
     from cosim.tomlio import load_toml
 
     raw = load_toml(path)
-    return "base" in raw and "grid" in raw
+    return "grid" in raw or "variants" in raw
 
 
 def _validate_sweep(args: argparse.Namespace) -> int:
     """The sweep file, its base scenario with the plant, and every variant's config."""
     from cosim import config, scenario
     from cosim.errors import ConfigError
-    from cosim.sweep import load_sweep, point_overrides
+    from cosim.sweep import load_sweep, point_base, point_overrides
     from cosim.tomlio import toml_value
 
     sweep = load_sweep(args.config)
     stop = args.stop_time or sweep.stop_time_s
     fixed = [f"{k}={toml_value(v)}" for k, v in sweep.fixed.items()]
-    base = config.load(sweep.base, [*fixed, *args.overrides], stop)
-    scenario.validate_only(base)
     points = sweep.points()
+    base = config.load(point_base(sweep, points[0]), [*fixed, *args.overrides], stop)
+    scenario.validate_only(base)
     for p in points:
         try:
-            config.load(sweep.base, [*point_overrides(sweep, p, base.simulation.seed),
+            config.load(point_base(sweep, p), [*point_overrides(sweep, p, base.simulation.seed),
                                 *args.overrides], stop)
         except ConfigError as exc:
-            values = ", ".join(f"{k}={toml_value(v)}" for k, v in p["values"].items())
+            values = ", ".join([*(f"{d}={n}" for d, n in p["variants"].items()),
+                                *(f"{k}={toml_value(v)}" for k, v in p["values"].items())])
             raise ConfigError(exc.path, f"{exc.message} (grid point {p['index']}: {values})"
                               ) from None
-    print(f"{args.config}: valid sweep of {len(points)} runs on {sweep.base.name} "
+    print(f"{args.config}: valid sweep of {len(points)} runs on "
+          f"{', '.join(sorted({point_base(sweep, p).name for p in points}))} "
           f"({', '.join(sweep.keys)})")
     return 0
