@@ -30,6 +30,8 @@ VERBS: dict[str, tuple[str, str]] = {
     "analyze": ("cosim.commands.analyze", "linear analysis of the identified models of a run"),
     "identify": ("cosim.commands.identify", "measure a plant's frequency response on the FMU"),
     "sweep": ("cosim.commands.sweep", "run a grid of scenario variants (local pool or Dask)"),
+    "results": ("cosim.commands.results", "run the scenario matrix and the thesis' studies; "
+                "write docs/results.md"),
     "scope": ("cosim.commands.scope", "the live page on a run directory (finished or running)"),
 }
 
