@@ -460,12 +460,12 @@ def _point_metric(out: Path, part: str, fn: Callable[[Any], float]) -> dict | No
 
 def ident_final_sum(run, axis: str = "elevation") -> float:
     """Table 4: the identifier's forgetting sum at the end; NaN ("U") when the learning
-    diverged (non-finite, or the sum's end above twice its minimum over the second half)."""
+    diverged (non-finite, or the sum's end above 1.5 times its minimum over the second half)."""
     x = run.signals.get(f"{axis}.ident_sum")
     if x is None or x.size == 0 or not np.all(np.isfinite(x)):
         return math.nan
     half = x[x.size // 2:]
-    return math.nan if half[-1] > 2.0 * max(half.min(), 1e-12) else float(x[-1])
+    return math.nan if half[-1] > 1.5 * max(half.min(), 1e-12) else float(x[-1])
 
 
 def friction_error(run, axis: str = "elevation") -> float:

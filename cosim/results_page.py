@@ -277,7 +277,7 @@ def render(data: dict, fig_dir: Path) -> str:
                     {None: {"at": (0.03, 0.4), "value": 0.8}}, "final forgetting sum",
                     fig_dir, figures, "table_4", unit="sum",
                     note="Final forgetting sum of the identification errors after 100 s "
-                    "(`elevation.ident_sum`); U: the sum's end above twice its minimum over "
+                    "(`elevation.ident_sum`); U: the sum's end above 1.5 times its minimum over "
                     "the second half (learning diverges), as the thesis marks it.")
     lines += _study("Table 5: friction compensator learning rate x momentum",
                     data.get("friction_eta_alpha"),

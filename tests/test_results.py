@@ -1,0 +1,204 @@
+"""The results page: statistics, verdicts, friction figures and the tables of a real sweep."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from cosim.errors import ConfigError
+from cosim.results import (
+    apply_best_pid,
+    best_by,
+    claims,
+    friction_figures,
+    ident_final_sum,
+    matrix_tables,
+    settling_time,
+    stats,
+    verdict_effect,
+    verdict_value,
+)
+from cosim.results_page import cell_text, md_table, render
+from cosim.sweep import load_sweep, point_overrides, run_sweep
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+TINY = f"""
+base = "{(EXAMPLES / 'elevation_apg_friction.toml').as_posix()}"
+stop_time_s = 2.0
+repeats = 2
+metric = "elevation.whole"
+[variants.scenario.slow]
+"plant.parameters.speed_kmh" = 10.0
+[variants.scenario.fast]
+"plant.parameters.speed_kmh" = 40.0
+[variants.controller.tuner]
+"controller.elevation.friction.enabled" = false
+[variants.controller.thesis]
+"controller.elevation.friction.enabled" = true
+[variants.controller.pid]
+"controller.elevation.tuner.enabled" = false
+"controller.elevation.pid.kp" = 1.0
+"controller.elevation.pid.ki" = 0.1
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A real 2 x 3 x 2-seed matrix of 2 s runs, and its rows as sweep.csv has them."""
+    d = tmp_path_factory.mktemp("tiny")
+    (d / "m.toml").write_text(TINY)
+    result = run_sweep(load_sweep(d / "m.toml"), d / "out", workers=2)
+    with (d / "out" / "sweep.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    return result, rows
+
+
+def test_matrix_table_gives_mean_and_spread_of_each_cell(tiny):
+    result, rows = tiny
+    assert result["finished"] == 12
+    table = matrix_tables(result)
+    assert table["dims"] == ["scenario"] and table["controllers"] == ["tuner", "thesis", "pid"]
+    assert [r["cell"]["scenario"] for r in table["rows"]] == ["slow", "fast"]
+    for r in table["rows"]:
+        means = {}
+        for c in table["controllers"]:
+            vals = [float(x["metric_mrad"]) for x in rows
+                    if x["scenario"] == r["cell"]["scenario"] and x["controller"] == c]
+            assert len(vals) == 2 and vals[0] != vals[1]  # the seeds differ
+            s = r["stats"][c]
+            assert s["mean"] == pytest.approx(np.mean(vals))
+            assert s["sd"] == pytest.approx(np.std(vals, ddof=1))
+            means[c] = s["mean"]
+        assert r["best"] == min(means, key=means.get)
+        assert r["vs_thesis"] == pytest.approx(means[r["best"]] / means["thesis"] - 1)
+        assert r["compensator_effect"] == pytest.approx(means["thesis"] / means["tuner"] - 1)
+    page = render({"index": {"parts": {}}, "table_elevation": table}, Path("/nonexistent"))
+    first = table["rows"][0]["stats"]["pid"]
+    assert cell_text(first) in page  # the page prints the same mean ± spread
+
+
+def test_best_gains_go_to_the_pid_row_of_each_scenario(tiny, tmp_path):
+    result, rows = tiny
+    best = best_by(result, "scenario", ["controller"])
+    for scen in ("slow", "fast"):
+        mean = {c: np.mean([float(x["metric_mrad"]) for x in rows
+                            if x["scenario"] == scen and x["controller"] == c])
+                for c in ("tuner", "thesis", "pid")}
+        assert best[scen]["controller"] == min(mean, key=mean.get)
+    (tmp_path / "m.toml").write_text(TINY)
+    matrix = load_sweep(tmp_path / "m.toml")
+    apply_best_pid(matrix, {"slow": {"controller.elevation.pid.kp": 2.0, "mean": 0.1},
+                            "fast": {"controller.elevation.pid.kp": 3.0, "mean": 0.2}})
+    fast = next(p for p in matrix.points() if p["variants"] == {"scenario": "fast",
+                                                                 "controller": "pid"})
+    sets = point_overrides(matrix, fast, 1)
+    assert "controller.elevation.pid.kp=3.0" in sets  # the best gain replaces the file's
+    assert "controller.elevation.pid.kp=1.0" not in sets
+    assert "controller.elevation.pid.ki=0.1" in sets  # and the rest stays
+    with pytest.raises(ConfigError) as exc:
+        apply_best_pid(matrix, {"slow": {"mean": 0.1}})
+    assert exc.value.path == "variants.scenario.fast"
+
+
+@pytest.mark.parametrize("thesis, ours, expected", [
+    (0.2, 0.21, "reproduced"), (0.2, 0.1, "better"), (0.2, 0.3, "worse"),
+    (0.2, math.nan, "no data"),
+])
+def test_value_verdict(thesis, ours, expected):
+    assert verdict_value(thesis, ours) == expected
+
+
+@pytest.mark.parametrize("thesis, ours, expected", [
+    (-0.57, -0.40, "holds"), (-0.57, -0.1, "partly"), (-0.57, 0.3, "does not hold"),
+    (3.7, 0.02, "does not hold"), (3.7, 2.0, "holds"),
+])
+def test_effect_verdict(thesis, ours, expected):
+    assert verdict_effect(thesis, ours) == expected
+
+
+def test_stats_count_failed_runs_apart():
+    s = stats([1.0, 3.0, math.nan])
+    assert (s["mean"], s["n"], s["n_bad"]) == (2.0, 2, 1)
+    assert s["sd"] == pytest.approx(math.sqrt(2.0))
+    assert stats([5.0])["sd"] == 0.0 and math.isnan(stats([math.nan])["mean"])
+    assert cell_text(stats([math.nan])) == "failed"
+    assert md_table(["a", "b"], [["1", "2"]]).splitlines() == ["| a | b |", "|---|---|",
+                                                               "| 1 | 2 |"]
+
+
+def test_settling_time_of_a_first_order_response():
+    t = np.arange(0.0, 100.0, 0.5)
+    tau = 7.0
+    level = 1.0 - np.exp(-t / tau)
+    # within 10 % of the final value (the mean of the last fifth, ~1) from t = tau ln 10
+    assert settling_time(t, level, 0.0, 100.0) == pytest.approx(tau * math.log(10), abs=0.6)
+    assert math.isnan(settling_time(t, level, 200.0, 300.0))
+
+
+def _fake_run(truth, est, t, torque_max=100.0, start=None):
+    return SimpleNamespace(
+        time=t, signals={"plant.friction_torque_el": truth * torque_max,
+                         "elevation.friction_estimate": est},
+        config={"controller": {"elevation": {"torque_max_nm": torque_max}}},
+        summary={"axes": {"elevation": {"friction_start_s": start}}})
+
+
+def test_friction_figures_against_a_known_estimate():
+    t = np.arange(0.0, 200.0, 0.01)
+    truth = 0.1 * np.sign(np.sin(2 * np.pi * 0.5 * t))
+    est = truth * 1.1 * (1 - np.exp(-t / 10.0))  # rises with tau 10 s to 110 %
+    f = friction_figures(_fake_run(truth, est, t, start=0.0))
+    assert f["steady_error"] == pytest.approx(10.0, abs=0.5)
+    assert 10.0 < f["rise_s"] < 35.0  # 90 % of the truth near t = 10 ln(11/2) = 17 s
+    assert f["max_error"] == pytest.approx(10.0, abs=1.0)
+
+
+def test_ident_sum_diverging_is_unstable():
+    t = np.linspace(0, 100, 1001)
+    run = SimpleNamespace(signals={"elevation.ident_sum": 1.0 + np.exp(-t / 10)})
+    assert ident_final_sum(run) == pytest.approx(1.0 + math.exp(-10), rel=1e-6)
+    run.signals["elevation.ident_sum"] = 0.5 + 0.05 * t  # rises over the second half
+    assert math.isnan(ident_final_sum(run))
+
+
+def test_claims_without_runs_say_no_data(tmp_path):
+    rows = claims(tmp_path)
+    assert rows and all(r["verdict"] == "no data" for r in rows
+                        if r["verdict"] not in ("reported",))
+
+
+@pytest.mark.parametrize("argv, path", [
+    (["results", "--run", "--only", "matrx_elevation"], "--only"),
+    (["results", "--only", "claims"], "--only"),  # --only without --run
+    (["results", "--out", "/nonexistent/results"], "--out"),
+    (["results", "--run", "--repeats", "0"], "--repeats"),
+])
+def test_results_command_refuses_bad_arguments_with_one_line(argv, path, capsys, tmp_path):
+    from cosim.cli import main
+
+    code = main([*argv, "--page", str(tmp_path / "page.md")])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err.startswith(f"cosim results: error: {path}:") and "\n" not in err
+    assert not (tmp_path / "page.md").exists()
+
+
+@pytest.mark.slow  # nine 1 s runs of a design-study file through the whole driver
+def test_driver_runs_a_part_and_writes_the_page(tmp_path):
+    from cosim.cli import main
+
+    page = tmp_path / "docs" / "results.md"
+    code = main(["results", "--run", "--only", "friction_neurons", "--stop-time", "1",
+                 "--out", str(tmp_path / "runs"), "--page", str(page), "-q", "--workers", "2"])
+    assert code == 0
+    text = page.read_text()
+    assert "| friction_neurons | `sweep_friction_neurons.toml` | 9/9 | 1 | 1 |" in text
+    table6 = text[text.index("### Table 6"):]
+    assert sum(line.startswith(("| 5 |", "| 10 |", "| 15 |")) for line in
+               table6.splitlines()) == 9
+    assert "Not run (`cosim results --run --only matrix_elevation`)" in text
