@@ -8,13 +8,18 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from cosim.results import best_by, group_stats
 
-__all__ = ["fmt", "cell_text", "md_table", "render", "write_page"]
+__all__ = ["Study", "STUDIES", "fmt", "cell_text", "md_table", "render", "write_page"]
 
 LAWS = {0: "Coulomb", 1: "Stribeck", 2: "LuGre"}
+TABLE6_NOTE = (
+    "Thesis optimum: 15 inputs, 3 hidden (6.7 % steady-state error). Ours: {ours}. Levels are "
+    "the rms of the estimate and of the true friction per 5 s window; rise: from the "
+    "compensator's start to 90 % of the true level; settling: to within 10 % of the final "
+    "level; max error: after the rise.")
 
 
 def fmt(x: Any, unit: str = "mrad") -> str:
@@ -214,15 +219,19 @@ def _claims_section(claims: list[dict] | None) -> list[str]:
             "20 km/h.", ""]
     iso = [c for c in claims if "ISO" in c["claim"] and "against frozen" in c["claim"]]
     if iso and iso[0]["verdict"] in ("partly", "does not hold"):
-        g = iso[0].get("gains", {})
-        moved = ", ".join(f"{k.capitalize()} {fmt(a)} at 150 s -> {fmt(b)} at the end"
-                          for k, (a, b) in g.items() if math.isfinite(a) and math.isfinite(b))
+        g = {k: ab for k, ab in iso[0].get("gains", {}).items()
+             if all(math.isfinite(x) for x in ab)}
+        moved = ", ".join(f"{k.capitalize()} {fmt(a)} -> {fmt(b)}" for k, (a, b) in g.items())
+        change = max((abs(b / a - 1) for a, b in g.values() if a), default=math.nan)
+        why = ("so the adaptive run is nearly the frozen run: the tuner finds nothing to "
+               "change at the higher speed within Table 7's ranges" if change < 0.1 else
+               "yet the accuracy does not follow them: the gains the ranges allow do not "
+               "reject the faster disturbance much better than the frozen ones")
         out += [f"**6.2.1 does not hold on the ISO terrain either** ({iso[0]['verdict']}: "
                 f"adaptive against frozen {fmt(iso[0]['ours'], '%')}, thesis "
-                f"{fmt(iso[0]['thesis'], '%')}). The tuner's gains ({moved or 'not recorded'}) "
-                "barely move after the freeze time, so the adaptive run is the frozen run; "
-                "the gains its ranges allow (Table 7, Ki at most 0.5) already hold the faster "
-                "disturbance as well as they can.", ""]
+                f"{fmt(iso[0]['thesis'], '%')}). From the freeze time (150 s) to the end the "
+                f"tuner moves its gains by at most {fmt(change, '%')} ({moved or '—'}), "
+                f"{why}.", ""]
     return out
 
 
@@ -256,39 +265,54 @@ def render(data: dict, fig_dir: Path) -> str:
                                  fig_dir, figures)
     lines += _claims_section(data.get("claims"))
     lines += ["## Design studies of chapter 3", ""]
-    lines += _study("Tables 1-3 and Figure 3.11: tuner input x hidden neurons",
-                    data.get("tuner_neurons"), ["controller.elevation.tuner.inputs",
-                                                "controller.elevation.tuner.hidden"],
-                    {"table1": {"at": (10, 20), "value": 0.1697},
-                     "table2": {"at": (10, 20), "value": 0.1530},
-                     "table3": {"at": (10, 20), "value": 0.1631}},
-                    "accuracy [mrad]", fig_dir, figures, "figure_3_11", split="eta",
-                    note="Learning rate 0.01 (Table 1), 0.02 (Table 2), 0.005 (Table 3), "
-                    "momentum 0.5; U: above 0.3 mrad or failed.")
-    lines += _study("Figures 3.12 and 3.13: tuner learning rate x momentum",
-                    data.get("tuner_eta_alpha"), ["controller.elevation.tuner.eta",
-                                                  "controller.elevation.tuner.alpha"],
-                    {None: {"at": (0.02, 0.4), "value": 0.15}}, "accuracy [mrad]", fig_dir,
-                    figures, "figure_3_12_13", split="trial",
-                    note="The thesis chose eta 0.025, alpha 0.4, between the grid's 0.02 and "
-                    "0.03 (about 0.15 mrad there); 'ours there' is at eta 0.02.")
-    lines += _study("Table 4: identifier learning rate x momentum", data.get("ident_eta_alpha"),
-                    ["controller.elevation.ident.eta", "controller.elevation.ident.alpha"],
-                    {None: {"at": (0.03, 0.4), "value": 0.8}}, "final forgetting sum",
-                    fig_dir, figures, "table_4", unit="sum",
-                    note="Final forgetting sum of the identification errors after 100 s "
-                    "(`elevation.ident_sum`); U: the sum's end above 1.5 times its minimum over "
-                    "the second half (learning diverges), as the thesis marks it.")
-    lines += _study("Table 5: friction compensator learning rate x momentum",
-                    data.get("friction_eta_alpha"),
-                    ["controller.elevation.friction.eta", "controller.elevation.friction.alpha"],
-                    {None: {"at": (0.003, 0.4), "value": 14.0}}, "Coulomb estimate error [%]",
-                    fig_dir, figures, "table_5", unit="pct",
-                    note="Error of the estimated friction level in % over the last quarter of "
-                    "250 s (median over 5 s windows of |rms estimate / rms true friction - 1|, "
-                    "both / torque_max); U: not finite or failed.")
+    for part, st in STUDIES.items():
+        lines += _study(st.title, data.get(part), list(st.keys), st.thesis, st.label, fig_dir,
+                        figures, st.figure, split=st.split, unit=st.unit, note=st.note)
     lines += _table6(data.get("friction_neurons_figures"))
     return "\n".join(lines).rstrip() + "\n"
+
+
+class Study(NamedTuple):
+    """A two-key design study: swept keys, the thesis' optimum (``at`` and ``value`` per group
+    of the ``split`` column), map label, figure name, unit of its figure, note."""
+
+    title: str
+    keys: tuple[str, str]
+    thesis: dict
+    label: str
+    figure: str
+    split: str | None
+    unit: str
+    note: str
+
+
+_T, _I, _F = "controller.elevation.tuner.", "controller.elevation.ident.", \
+    "controller.elevation.friction."
+STUDIES = {
+    "tuner_neurons": Study(
+        "Tables 1-3 and Figure 3.11: tuner input x hidden neurons", (_T + "inputs", _T + "hidden"),
+        {g: {"at": (10, 20), "value": v} for g, v in
+         (("table1", 0.1697), ("table2", 0.1530), ("table3", 0.1631))},
+        "accuracy [mrad]", "figure_3_11", "eta", "mrad", "Learning rate 0.01 (Table 1), 0.02 "
+        "(Table 2), 0.005 (Table 3), momentum 0.5; U: above 0.3 mrad or failed."),
+    "tuner_eta_alpha": Study(
+        "Figures 3.12 and 3.13: tuner learning rate x momentum", (_T + "eta", _T + "alpha"),
+        {None: {"at": (0.02, 0.4), "value": 0.15}}, "accuracy [mrad]", "figure_3_12_13",
+        "trial", "mrad", "The thesis chose eta 0.025, alpha 0.4, between the grid's 0.02 and "
+        "0.03 (about 0.15 mrad there); 'ours there' is at eta 0.02."),
+    "ident_eta_alpha": Study(
+        "Table 4: identifier learning rate x momentum", (_I + "eta", _I + "alpha"),
+        {None: {"at": (0.03, 0.4), "value": 0.8}}, "final forgetting sum", "table_4", None,
+        "sum", "Final forgetting sum of the identification errors after 100 s "
+        "(`elevation.ident_sum`); U: the sum's end above 1.5 times its minimum over the second "
+        "half (learning diverges), as the thesis marks it."),
+    "friction_eta_alpha": Study(
+        "Table 5: friction compensator learning rate x momentum", (_F + "eta", _F + "alpha"),
+        {None: {"at": (0.003, 0.4), "value": 14.0}}, "friction estimate error [%]", "table_5",
+        None, "pct", "Error of the estimated friction level in % over the last quarter of 250 s "
+        "(median over 5 s windows of |rms estimate / rms true friction - 1|, both / "
+        "torque_max); U: not finite or failed."),
+}
 
 
 def _seeds(p: dict) -> str:
@@ -317,11 +341,8 @@ def _table6(rows: list[dict] | None) -> list[str]:
     ok = [r for r in rows if math.isfinite(r.get("steady_error", math.nan))]
     if ok:
         b = min(ok, key=lambda r: r["steady_error"])
-        out += [f"Thesis optimum: 15 inputs, 3 hidden (6.7 % steady-state error). Ours: "
-                f"{b[keys[0]]} inputs, {b[keys[1]]} hidden ({fmt(b['steady_error'], 'pct')} "
-                "%). Levels are the rms of the estimate and of the true friction per 5 s window; "
-                "rise: from the compensator's start to 90 % of the true level; settling: to "
-                "within 10 % of the final level; max error: after the rise.", ""]
+        ours = f"{b[keys[0]]} inputs, {b[keys[1]]} hidden ({fmt(b['steady_error'], 'pct')} %)"
+        out += [TABLE6_NOTE.format(ours=ours), ""]
     return out
 
 
