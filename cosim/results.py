@@ -154,11 +154,11 @@ def run_all(out: Path, *, stop_time_s: float | None = None, repeats: int | None 
     row takes the best gains of its PID search in ``out`` (run first when both are asked).
     """
     names = [*SWEEPS, "claims"]
-    parts = parts or names
-    for p in parts:
+    for p in parts or []:
         if p not in names:
             raise ConfigError("--only", f"unknown part {p!r}; expected one of: "
                               + ", ".join(names))
+    parts = [p for p in names if not parts or p in parts]  # a PID search before its matrix
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     index = _read_index(out)

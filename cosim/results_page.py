@@ -113,13 +113,13 @@ def _heatmap(ax, z, xs, ys, label: str) -> None:
     ax.set_yticks(range(len(ys)), [str(y) for y in ys], fontsize=7)
 
 
-def _figure(path: Path, draw, n: int = 1, title: str = "") -> Path:
+def _figure(path: Path, draw, n: int = 1, title: str = "", height: float = 5.0) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, n, figsize=(6.5 * n, 5.0), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(6.5 * n, height), squeeze=False)
     draw(list(axes[0]))
     if title:
         fig.suptitle(title, fontsize=10)
@@ -143,7 +143,8 @@ def _heatmap_cells(axis: str, table: dict, fig_dir: Path) -> Path | None:
     def draw(axes):
         _heatmap(axes[0], z, ctrls, ys, "accuracy, last quarter [mrad]")
 
-    return _figure(fig_dir / f"matrix_{axis}.png", draw, title=f"Scenario matrix, {axis}")
+    return _figure(fig_dir / f"matrix_{axis}.png", draw, title=f"Scenario matrix, {axis}",
+                   height=max(5.0, 0.25 * len(ys)))
 
 
 def _grid_map(result: dict, keys: list[str], where: dict | None = None) -> tuple:
