@@ -30,7 +30,7 @@ from cosim.sweep import SUMMARY_FILE, Sweep, Variant, load_sweep, run_sweep
 __all__ = [
     "EXAMPLES", "SWEEPS", "CLAIM_RUNS", "INDEX_FILE", "stats", "group_stats", "best_by",
     "apply_best_pid", "claims_sweep", "run_all", "collect", "verdict_value", "verdict_effect",
-    "estimate_levels", "settling_time", "friction_figures", "matrix_tables",
+    "estimate_levels", "settling_time", "friction_figures", "matrix_tables", "hull_rate_growth",
 ]
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -360,6 +360,20 @@ def _segments(summary: dict, axis: str) -> list[float]:
     return [float(s["accuracy_mrad"]) for s in segs]
 
 
+def hull_rate_growth(run, axis: str = "elevation") -> float:
+    """rms of the hull rate on ``axis`` in the last plant-event segment (40 km/h in
+    speed_steps) against the first, minus 1; NaN without events."""
+    x = run.signals.get(f"plant.hull_rate_{'el' if axis == 'elevation' else 'tr'}")
+    cuts = sorted(e["time_s"] for e in run.summary.get("events", []) if e.get("kind") == "plant")
+    if x is None or not cuts:
+        return math.nan
+    t = run.time
+    first, last = x[t < cuts[0]], x[t >= cuts[-1]]
+    if first.size < 2 or last.size < 2:
+        return math.nan
+    return float(np.sqrt(np.mean(last ** 2)) / np.sqrt(np.mean(first ** 2)) - 1.0)
+
+
 def _last(segments: list[float]) -> float:
     """The 40 km/h segment of a 10 -> 30 -> 40 km/h run (NaN when the run is shorter)."""
     return segments[-1] if len(segments) >= 3 else math.nan
@@ -400,6 +414,12 @@ def claims(out: Path) -> list[dict]:
     effect("5.1.2 traverse: compensator's change (0.39 -> 0.04 mrad)", 0.04 / 0.39 - 1,
            _ratio(lq["friction_tr"], lq["tuner_tr"]))
     for course, label in (("iso", "ISO 8608 class D"), ("apg", "APG")):
+        d = _run_dir(out, f"speed_{course}")
+        grow = hull_rate_growth(load_run(d)) if d else math.nan
+        rows.append({"claim": f"6.2.1 {label}: rms hull rate at 40 km/h against 10 km/h "
+                     "(Figure 6.4: grows considerably)", "thesis": math.nan, "ours": grow,
+                     "unit": "%", "verdict": "no data" if not math.isfinite(grow) else
+                     ("grows" if grow > 0.05 else "does not grow")})
         ad = _segments(s[f"speed_{course}"], "elevation")
         fz = _segments(s[f"speed_{course}_frozen"], "elevation")
         effect(f"6.2.1 speed 10 -> 40 km/h, {label}: adaptive change (0.30 -> 0.32)",

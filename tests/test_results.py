@@ -202,3 +202,16 @@ def test_driver_runs_a_part_and_writes_the_page(tmp_path):
     assert sum(line.startswith(("| 5 |", "| 10 |", "| 15 |")) for line in
                table6.splitlines()) == 9
     assert "Not run (`cosim results --run --only matrix_elevation`)" in text
+
+
+def test_hull_rate_growth_compares_the_last_segment_with_the_first():
+    from cosim.results import hull_rate_growth
+
+    t = np.arange(0.0, 30.0, 0.01)
+    amp = np.where(t < 10, 1.0, np.where(t < 20, 2.0, 3.0))
+    run = SimpleNamespace(time=t, signals={"plant.hull_rate_el": amp * np.sin(7 * t)},
+                          summary={"events": [{"kind": "plant", "time_s": 10.0},
+                                              {"kind": "plant", "time_s": 20.0}]})
+    assert hull_rate_growth(run) == pytest.approx(2.0, rel=0.02)  # rms x 3
+    run.summary["events"] = []
+    assert math.isnan(hull_rate_growth(run))
