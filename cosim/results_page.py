@@ -37,7 +37,7 @@ def cell_text(s: dict | None) -> str:
     """``mean ± sd`` of a cell, with the failed runs counted."""
     if not s or s["n"] == 0:
         return "failed" if s else "—"
-    text = f"{fmt(s['mean'])} ± {fmt(s['sd'])}"
+    text = fmt(s["mean"]) if s["n"] == 1 else f"{fmt(s['mean'])} ± {fmt(s['sd'])}"
     return text + (f" ({s['n_bad']} failed)" if s["n_bad"] else "")
 
 
@@ -76,7 +76,7 @@ def _matrix_section(axis: str, table: dict | None, pid: dict | None, fig_dir: Pa
                      fmt(r["compensator_effect"], "%")])
         n += 1
         met30 += r["vs_thesis"] <= -0.3
-        met_pid += r["vs_pid"] < 0 or r["best"] == "pid"
+        met_pid += r["vs_pid"] < 0
         harm += r["compensator_effect"] > 0.02
     out += [md_table(header, rows), ""]
     out += [f"Best configuration at least 30 % better than the thesis row: {met30} of {n} cells; "
@@ -170,9 +170,8 @@ def _study(title: str, result: dict | None, keys: list[str], thesis: dict, label
         return out + ["Not run.", ""]
     if note:
         out += [note, ""]
-    groups = result["dimensions"][split] if split else [None]
-    if split == "trial":
-        groups = list(range(result["repeats"]))
+    groups = (list(range(result["repeats"])) if split == "trial" else
+              result["dimensions"][split] if split else [None])
     rows = []
     maps = []
     for g in groups:
@@ -184,7 +183,7 @@ def _study(title: str, result: dict | None, keys: list[str], thesis: dict, label
         ours_at = group_stats(at, keys) if at else {}
         at_value = next(iter(ours_at.values()))["mean"] if ours_at else math.nan
         short = [k.rsplit(".", 1)[-1] for k in keys]
-        rows.append([str(g) if split else "—",
+        rows.append([_group_label(split, g),
                      ", ".join(f"{s} {v}" for s, v in zip(short, th["at"], strict=True)),
                      fmt(th.get("value"), unit), fmt(at_value, unit),
                      ", ".join(f"{s} {best[k]}" for s, k in zip(short, keys, strict=True))
@@ -203,6 +202,12 @@ def _study(title: str, result: dict | None, keys: list[str], thesis: dict, label
     path = _figure(fig_dir / f"{name}.png", draw, n=len(maps), title=title)
     figures.append(path.name)
     return out + [f"![{title}](results/{path.name})", ""]
+
+
+def _group_label(split: str | None, g: Any) -> str:
+    if split == "trial":  # trials 1 and 2 are the thesis' Figures 3.12 and 3.13
+        return f"{g + 1}" + (f" (Figure 3.1{g + 2})" if g < 2 else "")
+    return str(g) if split else "—"
 
 
 def _claims_section(claims: list[dict] | None) -> list[str]:
