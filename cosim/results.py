@@ -183,6 +183,7 @@ def run_all(out: Path, *, stop_time_s: float | None = None, repeats: int | None 
         index["parts"][part] = {"file": SWEEPS.get(part, "(claim runs)"), "runs": result["runs"],
                                 "finished": result["finished"], "wall_s": result["wall_s"],
                                 "stop_time_s": result["stop_time_s"],
+                                "shortened": stop_time_s is not None,
                                 "repeats": sweep.repeats, "base_seed": result["base_seed"],
                                 "executor": result["executor"], "status": result["status"]}
         _write_index(out, index)

@@ -241,31 +241,41 @@ def _claims_section(claims: list[dict] | None) -> list[str]:
     return out
 
 
+SHORT_NOTE = ("**A short look, not results**: the parts marked *short look* ran with a stop "
+              "time below their files' (`--quick` or `--stop-time`); their figures show the "
+              "start-up only. `cosim results --run` makes the page in full.")
+MATRIX_NOTE = ("Accuracy over the last quarter (mrad, eq. 3.26), mean ± spread (sample "
+               "standard deviation) over the seeds; the best controller of each cell in bold. "
+               "*best vs thesis* / *best vs PID*: the best controller's change against the "
+               "thesis architecture (tuner + identifier + emulator + compensator) and the best "
+               "fixed PID; *compensator*: the thesis row against the tuner alone.")
+
+
+def _header(idx: dict) -> list[str]:
+    """What ran: each part's runs, stop time, seeds, wall time and executor."""
+    rows = []
+    for k, p in idx.items():
+        stop = f"{p['stop_time_s']:g}" + (" (short look)" if p.get("shortened") else "")
+        rows.append([k, f"`{p['file']}`", f"{p['finished']}/{p['runs']}", stop, _seeds(p),
+                     f"{p['wall_s'] / 60:.1f} min", p["executor"]])
+    total = sum(p["wall_s"] for p in idx.values())
+    stops = ", ".join(f"{s:g} s" for s in sorted({p["stop_time_s"] for p in idx.values()}))
+    seeds = ", ".join(_seed_text(*s) for s in
+                      sorted({(p["base_seed"], p["repeats"]) for p in idx.values()}))
+    out = ["# Results", "",
+           "Written by `cosim results` from the runs of `cosim results --run` (every part below "
+           "is an ordinary sweep of the files in `examples/`; docs/sweep.md).", "",
+           md_table(["part", "file", "runs", "stop time [s]", "seeds", "wall time", "executor"],
+                    rows), "",
+           f"In all {sum(p['finished'] for p in idx.values())} runs, {total / 60:.1f} min of "
+           f"wall time; stop times {stops or '—'}; seeds {seeds or '—'}.", ""]
+    return out + ([SHORT_NOTE, ""] if any(p.get("shortened") for p in idx.values()) else [])
+
+
 def render(data: dict, fig_dir: Path) -> str:
     """The whole page (markdown), its figures drawn into ``fig_dir``."""
     figures: list[str] = []
-    idx = data["index"].get("parts", {})
-    total = sum(p["wall_s"] for p in idx.values())
-    runs = sum(p["finished"] for p in idx.values())
-    stops = sorted({p["stop_time_s"] for p in idx.values()})
-    seeds = sorted({(p["base_seed"], p["repeats"]) for p in idx.values()})
-    lines = ["# Results", "",
-             "Written by `cosim results` from the runs of `cosim results --run` (every part "
-             "below is an ordinary sweep of the files in `examples/`; docs/sweep.md).", "",
-             md_table(["part", "file", "runs", "stop time [s]", "seeds", "wall time",
-                       "executor"],
-                      [[k, f"`{p['file']}`", f"{p['finished']}/{p['runs']}",
-                        f"{p['stop_time_s']:g}", _seeds(p), f"{p['wall_s'] / 60:.1f} min",
-                        p["executor"]] for k, p in idx.items()]), "",
-             f"In all {runs} runs, {total / 60:.1f} min of wall time; stop times "
-             f"{', '.join(f'{s:g} s' for s in stops) or '—'}; seeds "
-             f"{', '.join(_seed_text(*s) for s in seeds) or '—'}.", "",
-             "## Scenario matrix", "",
-             "Accuracy over the last quarter (mrad, eq. 3.26), mean ± spread (sample standard "
-             "deviation) over the seeds; the best controller of each cell in bold. *best vs "
-             "thesis* / *best vs PID*: the best controller's change against the thesis "
-             "architecture (tuner + identifier + emulator + compensator) and the best fixed "
-             "PID; *compensator*: the thesis row against the tuner alone.", ""]
+    lines = [*_header(data["index"].get("parts", {})), "## Scenario matrix", "", MATRIX_NOTE, ""]
     for axis in ("elevation", "traverse"):
         lines += _matrix_section(axis, data.get(f"table_{axis}"), data.get(f"pid_{axis}"),
                                  fig_dir, figures)
