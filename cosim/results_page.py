@@ -27,7 +27,7 @@ def fmt(x: Any, unit: str = "mrad") -> str:
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "—"
     if unit == "%":
-        return f"{x * 100:+.0f} %" if abs(x) < 100 else f"{x:+.3g}"
+        return f"{x * 100:+.0f} %"
     if unit in ("s", "pct"):
         return f"{x:.1f}"
     return f"{x:.4f}" if abs(x) < 0.01 else f"{x:.3f}"
@@ -222,22 +222,28 @@ def _claims_section(claims: list[dict] | None) -> list[str]:
             "with the thesis' sign and at least half its size, *partly* with the sign only. "
             "6.2.1 runs on the ISO 8608 class D terrain, whose hull motion grows with speed "
             "(docs/plant.md), as well as on the APG course, whose hull rate falls above "
-            "20 km/h.", ""]
-    iso = [c for c in claims if "ISO" in c["claim"] and "against frozen" in c["claim"]]
-    if iso and iso[0]["verdict"] in ("partly", "does not hold"):
-        g = {k: ab for k, ab in iso[0].get("gains", {}).items()
+            "20 km/h. Re-learning time (6.2.2): from the friction step until the estimate's "
+            "level (rms per 5 s) stays within 10 % of its level at the end of the step.", ""]
+    iso = {key: next((c for c in claims if "ISO" in c["claim"] and key in c["claim"]), None)
+           for key in ("against frozen", "frozen gains'", "hull rate")}
+    claim = iso["against frozen"]
+    if claim and claim["verdict"] in ("partly", "does not hold"):
+        g = {k: ab for k, ab in claim.get("gains", {}).items()
              if all(math.isfinite(x) for x in ab)}
         moved = ", ".join(f"{k.capitalize()} {fmt(a)} -> {fmt(b)}" for k, (a, b) in g.items())
-        change = max((abs(b / a - 1) for a, b in g.values() if a), default=math.nan)
-        why = ("so the adaptive run is nearly the frozen run: the tuner finds nothing to "
-               "change at the higher speed within Table 7's ranges" if change < 0.1 else
-               "yet the accuracy does not follow them: the gains the ranges allow do not "
-               "reject the faster disturbance much better than the frozen ones")
-        out += [f"**6.2.1 does not hold on the ISO terrain either** ({iso[0]['verdict']}: "
-                f"adaptive against frozen {fmt(iso[0]['ours'], '%')}, thesis "
-                f"{fmt(iso[0]['thesis'], '%')}). From the freeze time (150 s) to the end the "
-                f"tuner moves its gains by at most {fmt(change, '%')} ({moved or '—'}), "
-                f"{why}.", ""]
+        frozen, hull = (iso[k]["ours"] if iso[k] else math.nan
+                        for k in ("frozen gains'", "hull rate"))
+        why = (f"even with the gains frozen at 150 s the accuracy changes by only "
+               f"{fmt(frozen, '%')} from 10 to 40 km/h while the hull rate changes by "
+               f"{fmt(hull, '%')}: the loss the thesis' tuner recovered (+377 % frozen) does not "
+               f"arise on this plant, so there is little for the tuner to win"
+               if math.isfinite(frozen) and frozen < 0.5 else
+               "the frozen gains do lose accuracy, but the gains the tuner moves to within "
+               "Table 7's ranges do not win it back")
+        out += [f"**6.2.1 does not hold on the ISO terrain either** ({claim['verdict']}: "
+                f"adaptive against frozen at 40 km/h {fmt(claim['ours'], '%')}, thesis "
+                f"{fmt(claim['thesis'], '%')}). From 150 s to the end the tuner moves its gains "
+                f"({moved or '—'}), but {why}.", ""]
     return out
 
 
