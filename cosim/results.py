@@ -480,13 +480,16 @@ def _point_metric(out: Path, part: str, fn: Callable[[Any], float]) -> dict | No
 
 
 def ident_final_sum(run, axis: str = "elevation") -> float:
-    """Table 4: the identifier's forgetting sum at the end; NaN ("U") when the learning
-    diverged (non-finite, or the sum's end above 1.5 times its minimum over the second half)."""
+    """Table 4: the identifier's forgetting sum at the end of the run, as the mean over the
+    last quarter (the sum jumps with each bump of the course, its last sample is chance);
+    NaN ("U") when the learning diverges: not finite, or the last quarter's mean above twice
+    the second quarter's."""
     x = run.signals.get(f"{axis}.ident_sum")
-    if x is None or x.size == 0 or not np.all(np.isfinite(x)):
+    if x is None or x.size < 8 or not np.all(np.isfinite(x)):
         return math.nan
-    half = x[x.size // 2:]
-    return math.nan if half[-1] > 1.5 * max(half.min(), 1e-12) else float(x[-1])
+    q = x.size // 4
+    last, second = float(np.mean(x[3 * q:])), float(np.mean(x[q:2 * q]))
+    return math.nan if last > 2.0 * second else last
 
 
 def friction_error(run, axis: str = "elevation") -> float:

@@ -326,8 +326,10 @@ STUDIES = {
         "Table 4: identifier learning rate x momentum", (_I + "eta", _I + "alpha"),
         {None: {"at": (0.03, 0.4), "value": 0.8}}, "final forgetting sum", "table_4", None,
         "sum", "Final forgetting sum of the identification errors after 100 s "
-        "(`elevation.ident_sum`); U: the sum's end above 1.5 times its minimum over the second "
-        "half (learning diverges), as the thesis marks it."),
+        "(`elevation.ident_sum`, mean over the last quarter: it jumps with each bump); U: the "
+        "last quarter's mean above twice the second quarter's (learning diverges), as the "
+        "thesis marks it. Our sum is of |error| in rad/s (docs/controller.md), the thesis' "
+        "in its own units: compare the shape of the table, not the values."),
     "friction_eta_alpha": Study(
         "Table 5: friction compensator learning rate x momentum", (_F + "eta", _F + "alpha"),
         {None: {"at": (0.003, 0.4), "value": 14.0}}, "friction estimate error [%]", "table_5",

@@ -162,8 +162,10 @@ def test_friction_figures_against_a_known_estimate():
 def test_ident_sum_diverging_is_unstable():
     t = np.linspace(0, 100, 1001)
     run = SimpleNamespace(signals={"elevation.ident_sum": 1.0 + np.exp(-t / 10)})
-    assert ident_final_sum(run) == pytest.approx(1.0 + math.exp(-10), rel=1e-6)
-    run.signals["elevation.ident_sum"] = 0.5 + 0.05 * t  # rises over the second half
+    assert ident_final_sum(run) == pytest.approx(np.mean(1.0 + np.exp(-t[750:] / 10)))
+    run.signals["elevation.ident_sum"] = 0.5 + 0.05 * t  # rising: 4.3 against 1.7
+    assert math.isnan(ident_final_sum(run))
+    run.signals["elevation.ident_sum"] = np.where(t > 99, np.nan, 1.0)
     assert math.isnan(ident_final_sum(run))
 
 
