@@ -180,7 +180,7 @@ def run_all(out: Path, *, stop_time_s: float | None = None, repeats: int | None 
         show = None if progress is None else (lambda d, n, r, _p=part: progress(_p, d, n, r))
         result = run_sweep(sweep, out / part, workers=workers, scheduler=scheduler,
                            progress=show)
-        index["parts"][part] = {"file": SWEEPS.get(part, "(claim runs)"), "runs": result["runs"],
+        index["parts"][part] = {"runs": result["runs"],
                                 "finished": result["finished"], "wall_s": result["wall_s"],
                                 "stop_time_s": result["stop_time_s"],
                                 "shortened": stop_time_s is not None,

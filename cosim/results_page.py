@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from cosim.results import best_by, group_stats
+from cosim.results import SWEEPS, best_by, group_stats
 
 __all__ = ["Study", "STUDIES", "fmt", "cell_text", "md_table", "render", "write_page"]
 
@@ -262,7 +262,8 @@ def _header(idx: dict) -> list[str]:
     rows = []
     for k, p in idx.items():
         stop = f"{p['stop_time_s']:g}" + (" (short look)" if p.get("shortened") else "")
-        rows.append([k, f"`{p['file']}`", f"{p['finished']}/{p['runs']}", stop, _seeds(p),
+        source = f"examples/{SWEEPS[k]}" if k in SWEEPS else "cosim/results.py, CLAIM_RUNS"
+        rows.append([k, f"`{source}`", f"{p['finished']}/{p['runs']}", stop, _seeds(p),
                      f"{p['wall_s'] / 60:.1f} min", p["executor"]])
     total = sum(p["wall_s"] for p in idx.values())
     stops = ", ".join(f"{s:g} s" for s in sorted({p["stop_time_s"] for p in idx.values()}))
@@ -271,7 +272,7 @@ def _header(idx: dict) -> list[str]:
     out = ["# Results", "",
            "Written by `cosim results` from the runs of `cosim results --run` (every part below "
            "is an ordinary sweep of the files in `examples/`; docs/sweep.md).", "",
-           md_table(["part", "file", "runs", "stop time [s]", "seeds", "wall time", "executor"],
+           md_table(["part", "source", "runs", "stop time [s]", "seeds", "wall time", "executor"],
                     rows), "",
            f"In all {sum(p['finished'] for p in idx.values())} runs, {total / 60:.1f} min of "
            f"wall time; stop times {stops or '—'}; seeds {seeds or '—'}.", ""]

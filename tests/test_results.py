@@ -199,7 +199,8 @@ def test_driver_runs_a_part_and_writes_the_page(tmp_path):
                  "--out", str(tmp_path / "runs"), "--page", str(page), "-q", "--workers", "2"])
     assert code == 0
     text = page.read_text()
-    assert "| friction_neurons | `sweep_friction_neurons.toml` | 9/9 | 1 (short look) | 1 |" in text
+    assert ("| friction_neurons | `examples/sweep_friction_neurons.toml` | 9/9 | 1 (short look) "
+            "| 1 |") in text
     assert "A short look, not results" in text
     table6 = text[text.index("### Table 6"):]
     assert sum(line.startswith(("| 5 |", "| 10 |", "| 15 |")) for line in
