@@ -31,6 +31,7 @@ __all__ = [
     "EXAMPLES", "SWEEPS", "CLAIM_RUNS", "INDEX_FILE", "stats", "group_stats", "best_by",
     "apply_best_pid", "claims_sweep", "run_all", "collect", "verdict_value", "verdict_effect",
     "estimate_levels", "settling_time", "friction_figures", "matrix_tables", "hull_rate_growth",
+    "window_series", "compensator_check", "compensator_checks",
 ]
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -332,6 +333,80 @@ def matrix_tables(result: dict) -> dict:
     return {"dims": dims, "controllers": ctrls, "rows": table}
 
 
+#: (with, without) compensator rows the do-no-harm check compares, where both exist
+COMPENSATOR_PAIRS = (("thesis", "tuner"), ("design_comp", "design"),
+                     ("thesis_guard", "tuner"), ("design_guard", "design"))
+#: the issue's bounds: at most 2 % worse in any 30 s window, within 10 % of final by 60 s
+HARM_MAX, CONVERGE_S, CONVERGE_TOL = 0.02, 60.0, 0.10
+
+
+def window_series(summary: dict, axis: str) -> list[tuple[float, float, float]]:
+    """(start, stop, accuracy) of the run's 30 s windows (``w<start>``, from
+    ``[[metrics.windows]]``), in time order, complete windows only."""
+    wins = ((summary.get("axes") or {}).get(axis) or {}).get("windows") or {}
+    out = []
+    for name, w in wins.items():
+        if name.startswith("w") and name[1:].isdigit() and w.get("accuracy_mrad") is not None \
+                and w["stop_s"] - w["start_s"] > 0.99 * 30.0:
+            out.append((float(w["start_s"]), float(w["stop_s"]), float(w["accuracy_mrad"])))
+    return sorted(out)
+
+
+def compensator_check(with_s: dict, without_s: dict, axis: str) -> dict[str, float]:
+    """The compensator's do-no-harm and convergence in one run pair (same scenario and seed):
+    ``worst`` — the largest relative excess of the run with it over the run without it in
+    any 30 s window that starts after the compensator does; ``early`` — the accuracy of the
+    first window that starts at least 30 s after the compensator (so it ends within about
+    60 s of it on the windows' grid) against the last window's, minus 1 (within
+    ``CONVERGE_TOL``: converged within 60 s). NaN without windows or start."""
+    start = ((with_s.get("axes") or {}).get(axis) or {}).get("friction_start_s")
+    a, b = window_series(with_s, axis), window_series(without_s, axis)
+    if start is None or not a or len(a) != len(b):
+        return {"worst": math.nan, "early": math.nan}
+    after = [(wa[2] / wb[2] - 1.0) for wa, wb in zip(a, b, strict=True)
+             if wa[0] >= start and wb[2] > 0]
+    early = [w[2] for w in a if w[0] >= start + CONVERGE_S - 30.0]
+    return {"worst": max(after) if after else math.nan,
+            "early": early[0] / a[-1][2] - 1.0 if early and a[-1][2] > 0 else math.nan}
+
+
+def compensator_checks(out: Path, part: str) -> list[dict] | None:
+    """:func:`compensator_check` per matrix cell and pair, worst over the seeds."""
+    res = _load_result(out / part)
+    if res is None:
+        return None
+    axis = part.split("_", 1)[1]
+    dims = [d for d in res["dimensions"] if d != "controller"]
+    summaries: dict[tuple, dict] = {}
+    for r in res["rows"]:
+        f = out / part / "points" / f"{r['index']:04d}" / "summary.json"
+        if r["status"] == "completed" and f.exists():
+            key = (*(r[d] for d in dims), r["trial"], r["controller"])
+            summaries[key] = json.loads(f.read_text())
+    ctrls = res["dimensions"]["controller"]
+    pairs = [p for p in COMPENSATOR_PAIRS if p[0] in ctrls and p[1] in ctrls]
+    cells: dict[tuple, dict] = {}
+    for key, s_with in summaries.items():
+        for w, wo in pairs:
+            if key[-1] != w or (*key[:-1], wo) not in summaries:
+                continue
+            c = compensator_check(s_with, summaries[(*key[:-1], wo)], axis)
+            cell = cells.setdefault((*key[:-2], w, wo), {"worst": [], "early": []})
+            cell["worst"].append(c["worst"])
+            cell["early"].append(c["early"])
+    rows = []
+    for key, c in cells.items():
+        worst = max(c["worst"], default=math.nan) if all(map(math.isfinite, c["worst"])) \
+            else math.nan
+        early = max(c["early"], default=math.nan) if all(map(math.isfinite, c["early"])) \
+            else math.nan
+        rows.append({"cell": dict(zip(dims, key[:-2], strict=True)), "with": key[-2],
+                     "without": key[-1], "worst": worst, "early": early,
+                     "no_harm": worst <= HARM_MAX if math.isfinite(worst) else None,
+                     "converged": early <= CONVERGE_TOL if math.isfinite(early) else None})
+    return rows
+
+
 def _run_dir(out: Path, name: str) -> Path | None:
     """The run directory of claim run ``name`` (trial 0) in ``out/claims``."""
     res = _load_result(out / "claims")
@@ -507,6 +582,7 @@ def collect(out: Path) -> dict:
     for axis in ("elevation", "traverse"):
         m = data[f"matrix_{axis}"]
         data[f"table_{axis}"] = matrix_tables(m) if m else None
+        data[f"checks_{axis}"] = compensator_checks(out, f"matrix_{axis}")
     data["claims"] = claims(out) if (out / "claims").is_dir() else None
     data["ident_eta_alpha"] = _point_metric(out, "ident_eta_alpha", ident_final_sum)
     data["friction_eta_alpha"] = _point_metric(out, "friction_eta_alpha", friction_error)

@@ -97,6 +97,41 @@ def _matrix_section(axis: str, table: dict | None, pid: dict | None, fig_dir: Pa
     return out
 
 
+def _checks_section(axis: str, checks: list[dict] | None) -> list[str]:
+    """The compensator's do-no-harm and 60 s convergence per cell (the worst seed)."""
+    if not checks:
+        return []
+    if not any(math.isfinite(c["worst"]) for c in checks):
+        return [f"Compensator checks, {axis}: no complete 30 s windows after the compensator's "
+                "start in these runs (too short).", ""]
+    out = [f"Compensator checks, {axis} (worst seed; 30 s windows, `[[metrics.windows]]` of the "
+           "matrix file): *worst window* — the largest excess of the row with the compensator "
+           "over the same row without it in any 30 s window after the compensator starts "
+           "(do-no-harm: at most +2 %); *by 60 s* — the accuracy of the first window that "
+           "starts 30 s or more after the compensator against the last window's (converged: "
+           "within +10 %).", ""]
+    pairs = list(dict.fromkeys((c["with"], c["without"]) for c in checks))
+    dims = list(checks[0]["cell"])
+    by = {(tuple(c["cell"].values()), c["with"]): c for c in checks}
+    rows = []
+    for cell in dict.fromkeys(tuple(c["cell"].values()) for c in checks):
+        row = [_label(d, v) for d, v in zip(dims, cell, strict=True)]
+        for w, _ in pairs:
+            c = by.get((cell, w))
+            row += [fmt(c["worst"], "%"), fmt(c["early"], "%")] if c else ["—", "—"]
+        rows.append(row)
+    header = [*(_dim_name(d) for d in dims),
+              *(h for w, wo in pairs for h in (f"{w} vs {wo}: worst window", "by 60 s"))]
+    out += [md_table(header, rows), ""]
+    for w, wo in pairs:
+        cs = [c for c in checks if c["with"] == w]
+        harm = sum(c["no_harm"] is False for c in cs)
+        slow = sum(c["converged"] is False for c in cs)
+        out.append(f"- {w} against {wo}: do-no-harm missed in {harm} of {len(cs)} cells, "
+                   f"60 s convergence missed in {slow} of {len(cs)}.")
+    return out + [""]
+
+
 def _heatmap(ax, z, xs, ys, label: str) -> None:
     import numpy as np
 
@@ -286,6 +321,7 @@ def render(data: dict, fig_dir: Path) -> str:
     for axis in ("elevation", "traverse"):
         lines += _matrix_section(axis, data.get(f"table_{axis}"), data.get(f"pid_{axis}"),
                                  fig_dir, figures)
+        lines += _checks_section(axis, data.get(f"checks_{axis}"))
     lines += _claims_section(data.get("claims"))
     lines += ["## Design studies of chapter 3", ""]
     for part, st in STUDIES.items():

@@ -219,3 +219,63 @@ def test_hull_rate_growth_compares_the_last_segment_with_the_first():
     assert hull_rate_growth(run) == pytest.approx(2.0, rel=0.02)  # rms x 3
     run.summary["events"] = []
     assert math.isnan(hull_rate_growth(run))
+
+
+def _windows_summary(accs, start=10.0, axis="elevation"):
+    wins = {f"w{30 * i:03d}": {"start_s": 30.0 * i, "stop_s": 30.0 * i + 30.0,
+                               "accuracy_mrad": a} for i, a in enumerate(accs)}
+    wins["whole"] = {"start_s": 0.0, "stop_s": 30.0 * len(accs), "accuracy_mrad": 1.0}
+    return {"axes": {axis: {"friction_start_s": start, "windows": wins}}}
+
+
+def test_compensator_check_finds_the_worst_window_after_the_start_and_the_convergence():
+    from cosim.results import compensator_check
+
+    without = _windows_summary([1.0, 1.0, 1.0, 1.0, 1.0])
+    # the first window (before the start at 10 s) is far worse and must not count
+    with_ = _windows_summary([3.0, 1.05, 0.9, 0.5, 0.5])
+    c = compensator_check(with_, without, "elevation")
+    assert c["worst"] == pytest.approx(0.05)  # w030: +5 %, do-no-harm missed
+    # the first window starting 30 s or more after the start (10 s) is w060: 0.9 vs 0.5
+    assert c["early"] == pytest.approx(0.9 / 0.5 - 1)
+    better = _windows_summary([3.0, 0.9, 0.52, 0.5, 0.5])
+    c = compensator_check(better, without, "elevation")
+    assert c["worst"] == pytest.approx(-0.1) and c["early"] == pytest.approx(0.04)
+    none = compensator_check(with_, _windows_summary([1.0, 1.0]), "elevation")
+    assert math.isnan(none["worst"]) and math.isnan(none["early"])
+
+
+def test_compensator_checks_on_real_runs(tmp_path):
+    """Two real 95 s runs, with and without the compensator, checked window by window."""
+    import json
+
+    from cosim.results import compensator_checks
+
+    wins = ", ".join(f'{{name = "w{a:03d}", start_s = {a:.1f}, stop_s = {a + 30:.1f}}}'
+                     for a in (0, 30, 60))
+    (tmp_path / "m.toml").write_text(f"""
+base = "{(EXAMPLES / 'elevation_apg_friction.toml').as_posix()}"
+stop_time_s = 95.0
+metric = "elevation.whole"
+[set]
+"metrics.windows" = [{wins}]
+[variants.scenario.apg10]
+"plant.parameters.speed_kmh" = 10.0
+[variants.controller.tuner]
+"controller.elevation.friction.enabled" = false
+[variants.controller.thesis]
+"controller.elevation.friction.enabled" = true
+""")
+    out = tmp_path / "runs"
+    run_sweep(load_sweep(tmp_path / "m.toml"), out / "matrix_elevation", workers=2)
+    (check,) = compensator_checks(out, "matrix_elevation")
+    assert (check["with"], check["without"], check["cell"]) == ("thesis", "tuner",
+                                                                {"scenario": "apg10"})
+    s = [json.loads((out / "matrix_elevation" / "points" / f"{i:04d}" / "summary.json")
+                    .read_text())["axes"]["elevation"] for i in (0, 1)]
+    start = s[1]["friction_start_s"]
+    assert 0 < start < 30  # the compensator starts in the first window
+    acc = [[x["windows"][f"w{a:03d}"]["accuracy_mrad"] for a in (0, 30, 60)] for x in s]
+    assert check["worst"] == pytest.approx(max(acc[1][k] / acc[0][k] - 1 for k in (1, 2)))
+    assert check["early"] == pytest.approx(acc[1][2] / acc[1][2] - 1)  # w060 is also the last
+    assert check["no_harm"] == (check["worst"] <= 0.02)
