@@ -14,7 +14,6 @@ from cosim.results import SWEEPS, best_by, group_stats
 
 __all__ = ["Study", "STUDIES", "fmt", "cell_text", "md_table", "render", "write_page"]
 
-LAWS = {0: "Coulomb", 1: "Stribeck", 2: "LuGre"}
 TABLE6_NOTE = (
     "Thesis optimum: 15 inputs, 3 hidden (6.7 % steady-state error). Ours: {ours}. Levels are "
     "the rms of the estimate and of the true friction per 5 s window; rise: from the "
@@ -48,13 +47,14 @@ def md_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def _label(dim: str, value: Any) -> str:
-    return LAWS.get(value, str(value)) if dim.startswith("plant.parameters.friction_law") \
-        else str(value)
+def _label(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, int | float) else str(value)
 
 
 def _dim_name(dim: str) -> str:
-    return "law" if dim.startswith("plant.parameters.friction_law") else dim
+    """A column name for a dimension: a swept key by its last part, with the unit it has."""
+    last = dim.rsplit(".", 1)[-1]
+    return f"{last[:-3]} [N·m]" if last.endswith("_nm") else last
 
 
 def _matrix_section(axis: str, table: dict | None, pid: dict | None, fig_dir: Path,
@@ -71,7 +71,7 @@ def _matrix_section(axis: str, table: dict | None, pid: dict | None, fig_dir: Pa
         if r["best"] in ctrls:
             i = ctrls.index(r["best"])
             cells[i] = f"**{cells[i]}**"
-        rows.append([*(_label(d, v) for d, v in r["cell"].items()), *cells, r["best"] or "—",
+        rows.append([*(_label(v) for v in r["cell"].values()), *cells, r["best"] or "—",
                      fmt(r["vs_thesis"], "%"), fmt(r["vs_pid"], "%"),
                      fmt(r["compensator_effect"], "%")])
         n += 1
@@ -115,7 +115,7 @@ def _checks_section(axis: str, checks: list[dict] | None) -> list[str]:
     by = {(tuple(c["cell"].values()), c["with"]): c for c in checks}
     rows = []
     for cell in dict.fromkeys(tuple(c["cell"].values()) for c in checks):
-        row = [_label(d, v) for d, v in zip(dims, cell, strict=True)]
+        row = [_label(v) for v in cell]
         for w, _ in pairs:
             c = by.get((cell, w))
             row += [fmt(c["worst"], "%"), fmt(c["early"], "%")] if c else ["—", "—"]
@@ -173,7 +173,7 @@ def _heatmap_cells(axis: str, table: dict, fig_dir: Path) -> Path | None:
     ctrls = table["controllers"]
     z = np.array([[(r["stats"].get(c) or {}).get("mean", math.nan) for c in ctrls]
                   for r in table["rows"]], dtype=float)
-    ys = [" ".join(_label(d, v) for d, v in r["cell"].items()) for r in table["rows"]]
+    ys = [" ".join(_label(v) for v in r["cell"].values()) for r in table["rows"]]
 
     def draw(axes):
         _heatmap(axes[0], z, ctrls, ys, "accuracy, last quarter [mrad]")
