@@ -245,6 +245,19 @@ def test_kill_mid_run_keeps_the_flushed_data(tmp_path):
         assert np.all(np.isfinite(run.signals[name]))
     assert not (out / CSV_FILE).exists() and not (out / MAT_FILE).exists()
     assert temporary_files(out) == []
+    # the killed run's extracted FMU is left behind; the next process that opens an FMU
+    # removes it (its owner is gone), and nothing of a live process
+    scratch = tmp_path / "tmp"
+    left = list(scratch.glob(f"cosim-fmu-{proc.pid}-*"))
+    assert left, sorted(p.name for p in scratch.iterdir())
+    alive = scratch / f"cosim-fmu-{os.getpid()}-mine"
+    alive.mkdir()
+    again = subprocess.run([sys.executable, "-m", "cosim.cli", "validate", "scenario.toml"],
+                           env={**os.environ, "TMPDIR": str(scratch)}, capture_output=True,
+                           text=True, cwd=tmp_path)
+    assert again.returncode == 0, again.stderr
+    assert not any(p.exists() for p in left)
+    assert alive.is_dir()
 
 
 @pytest.mark.parametrize("stage", ["csv", "mat", "plots"])

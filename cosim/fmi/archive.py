@@ -42,6 +42,30 @@ def _unsafe(name: str) -> str | None:
     return None
 
 
+#: temporary extraction directories are ``<tmp>/cosim-fmu-<pid>-<random>``
+EXTRACT_PREFIX = "cosim-fmu-"
+
+
+def remove_stale_extractions(tmp_dir: str | Path | None = None) -> list[Path]:
+    """Remove the extraction directories of processes that no longer run (a killed run cannot
+    remove its own); returns what was removed. A live process' directories are never touched."""
+    removed = []
+    for d in Path(tmp_dir or tempfile.gettempdir()).glob(f"{EXTRACT_PREFIX}*-*"):
+        pid = d.name[len(EXTRACT_PREFIX):].split("-", 1)[0]
+        if not pid.isdigit() or not d.is_dir() or d.is_symlink():
+            continue
+        try:
+            os.kill(int(pid), 0)
+            continue  # alive (or another user's process of that number): keep
+        except ProcessLookupError:
+            pass
+        except (PermissionError, OverflowError):
+            continue
+        shutil.rmtree(d, ignore_errors=True)
+        removed.append(d)
+    return removed
+
+
 class FmuArchive:
     """An opened (and checked) FMU file; extract it with :meth:`extract`.
 
@@ -168,7 +192,8 @@ class FmuArchive:
         """Unpack into a new temporary directory (entries were checked in :meth:`open`)."""
         if self.unzip_dir is not None:
             return self.unzip_dir
-        tmp = Path(tempfile.mkdtemp(prefix=f"cosim-fmu-{os.getpid()}-"))  # whose it is
+        remove_stale_extractions()
+        tmp = Path(tempfile.mkdtemp(prefix=f"{EXTRACT_PREFIX}{os.getpid()}-"))  # whose it is
         root = tmp.resolve()
         try:
             with zipfile.ZipFile(self.path) as zf:
@@ -202,4 +227,5 @@ class FmuArchive:
         self.cleanup()
 
 
-__all__ = ["FmuArchive", "FmuFileError", "platform_dir"]
+__all__ = ["FmuArchive", "FmuFileError", "platform_dir", "EXTRACT_PREFIX",
+           "remove_stale_extractions"]
