@@ -21,7 +21,8 @@ crash, a hang or a runaway allocation ends only the copy, under an address-space
 a few cases run ``python -m cosim.cli`` in a real subprocess instead.
 
 Profiles: the default test runs 100 cases with a fixed seed (``derandomize``); the
-``slow``-marked one runs 1000.
+``slow``-marked one runs 1000, and a ``slow``-marked exhaustive test puts each nasty number
+into every numeric key of the examples (where random cases are thin).
 """
 
 from __future__ import annotations
@@ -116,6 +117,8 @@ KEYS = sorted({k for doc in PARSED.values() for k in _all_keys(doc)})
 key_names = st.one_of(st.sampled_from(KEYS), TEXT)
 numbers = st.one_of(st.sampled_from(NASTY_FLOATS + NASTY_INTS), st.integers(-1000, 1000),
                     st.floats(-1e3, 1e3, allow_nan=False))
+#: for a number a user typed: the nasty ones half of the time
+bad_numbers = st.one_of(st.sampled_from(NASTY_FLOATS + NASTY_INTS), numbers)
 strings = st.one_of(st.sampled_from(NASTY_STRINGS), TEXT)
 scalars = st.one_of(numbers, strings, st.booleans())
 tables = st.dictionaries(key_names, scalars, max_size=3)
@@ -158,8 +161,9 @@ def retyped(v: Any) -> Any:
     return list(v.values())
 
 
-MUTATIONS = ("drop", "replace", "number", "string", "retype", "table for a value",
-             "value for a table", "add")
+#: "number" (a number put in place of a number) three times as often: where most checks are
+MUTATIONS = ("drop", "replace", "number", "number", "number", "string", "retype",
+             "table for a value", "value for a table", "add")
 
 
 @st.composite
@@ -170,8 +174,11 @@ def mutated(draw, doc: dict) -> tuple[dict, list[str]]:
     for _ in range(draw(st.integers(1, 2))):
         kind = draw(st.sampled_from(MUTATIONS))
         paths = paths_of(doc)
-        if kind in ("number", "string", "retype"):  # the values a user types
+        if kind in ("string", "retype"):  # the values a user types
             paths = [p for p in paths if not isinstance(get(doc, p), dict | list)]
+        elif kind == "number":
+            paths = [p for p in paths if isinstance(get(doc, p), int | float)
+                     and not isinstance(get(doc, p), bool)]
         if kind == "add":
             parents = [()] + [p for p in paths if isinstance(get(doc, p), dict)]
             parent = draw(st.sampled_from(parents))
@@ -192,7 +199,7 @@ def mutated(draw, doc: dict) -> tuple[dict, list[str]]:
             del parent[key]
             done.append(f"drop {name}")
             continue
-        new = {"replace": values, "number": numbers, "string": strings, "table for a value":
+        new = {"replace": values, "number": bad_numbers, "string": strings, "table for a value":
                tables, "value for a table": scalars}.get(kind)
         parent[key] = retyped(parent[key]) if new is None else draw(new)
         done.append(f"{kind}: {name} = {toml_value(parent[key])}")
@@ -556,3 +563,39 @@ def test_the_writer_reads_back():
     odd = {"a b": [math.inf, -0.0, 5e-324, 10**30], "": {"\x00\"\\\x7f": "\x01\t"}}
     back = tomllib.loads(dumps(odd))
     assert back[""] == odd[""] and back["a b"][1:] == odd["a b"][1:]
+
+
+def _number_keys() -> list[tuple[str, str, tuple]]:
+    """Each numeric key of the examples once (list items as ``*``): pattern, example, path.
+
+    A simulated example is preferred to a bench one (a bench call takes about a second).
+    """
+    keys: dict[str, tuple[str, tuple]] = {}
+    for name in sorted(PARSED, key=lambda n: (n.startswith("bench_"), n)):
+        for path in paths_of(PARSED[name]):
+            v = get(PARSED[name], path)
+            if isinstance(v, int | float) and not isinstance(v, bool):
+                pattern = ".".join("*" if isinstance(k, int) else k for k in path)
+                keys.setdefault(pattern, (name, path))
+    return [(pattern, name, path) for pattern, (name, path) in keys.items()]
+
+
+#: the numbers a user must get a config error (or a plant error) for, never a crash
+NASTY_FOR_EVERY_KEY = [math.nan, math.inf, -1.0, 1e308, 2**40]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("pattern", "example", "path"), _number_keys(),
+                         ids=[k[0] for k in _number_keys()])
+def test_every_number_key_with_each_nasty_number(pattern, example, path, warm):
+    """Exhaustive where the random cases are thin: every numeric key, each nasty number."""
+    values = ([math.nan, -1.0, 1e308] if example.startswith("bench_")  # a third of the calls
+              else NASTY_FOR_EVERY_KEY)
+    problems = []
+    for value in values:
+        doc = copy.deepcopy(PARSED[example])
+        get(doc, path[:-1])[path[-1]] = value
+        case = Case(example, dumps(doc).encode(), [], None,
+                    [f"{'.'.join(map(str, path))} = {toml_value(value)}"])
+        problems += [f"{case.what[0]}: {p}" for p in run_case(case)]
+    assert not problems, "\n\n".join(problems)
