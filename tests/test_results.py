@@ -28,19 +28,26 @@ from cosim.sweep import load_sweep, point_overrides, run_sweep
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
-TINY = f"""
+#: a matrix on the elevation axis' friction example, and its two thesis rows
+MATRIX = f"""
 base = "{(EXAMPLES / 'elevation_apg_friction.toml').as_posix()}"
-stop_time_s = 2.0
-repeats = 2
 metric = "elevation.whole"
-[variants.scenario.slow]
-"plant.parameters.speed_kmh" = 10.0
-[variants.scenario.fast]
-"plant.parameters.speed_kmh" = 40.0
+"""
+THESIS_ROWS = """
 [variants.controller.tuner]
 "controller.elevation.friction.enabled" = false
 [variants.controller.thesis]
 "controller.elevation.friction.enabled" = true
+"""
+
+TINY = MATRIX + """
+stop_time_s = 2.0
+repeats = 2
+[variants.scenario.slow]
+"plant.parameters.speed_kmh" = 10.0
+[variants.scenario.fast]
+"plant.parameters.speed_kmh" = 40.0
+""" + THESIS_ROWS + """
 [variants.controller.pid]
 "controller.elevation.tuner.enabled" = false
 "controller.elevation.pid.kp" = 1.0
@@ -253,19 +260,13 @@ def test_compensator_checks_on_real_runs(tmp_path):
 
     wins = ", ".join(f'{{name = "w{a:03d}", start_s = {a:.1f}, stop_s = {a + 30:.1f}}}'
                      for a in (0, 30, 60))
-    (tmp_path / "m.toml").write_text(f"""
-base = "{(EXAMPLES / 'elevation_apg_friction.toml').as_posix()}"
+    (tmp_path / "m.toml").write_text(MATRIX + f"""
 stop_time_s = 95.0
-metric = "elevation.whole"
 [set]
 "metrics.windows" = [{wins}]
 [variants.scenario.apg10]
 "plant.parameters.speed_kmh" = 10.0
-[variants.controller.tuner]
-"controller.elevation.friction.enabled" = false
-[variants.controller.thesis]
-"controller.elevation.friction.enabled" = true
-""")
+""" + THESIS_ROWS)
     out = tmp_path / "runs"
     run_sweep(load_sweep(tmp_path / "m.toml"), out / "matrix_elevation", workers=2)
     (check,) = compensator_checks(out, "matrix_elevation")
