@@ -50,12 +50,13 @@ __all__ = [
     "P_F_VSCALE", "P_FF_ON", "P_FF_GAIN", "P_WMAX", "P_GUNIT", "P_DT", "P_F_CLIP", "P_I_FTERM",
     "P_I_LEAK", "P_T_RANGE", "P_I_ALG", "P_I_NMU", "P_I_RLAM", "P_I_RTRMAX",
     "P_F_GUARD", "P_F_GTAU", "P_F_GHP", "P_F_GSLEW", "P_F_GLEVEL",
+    "P_PF_ON", "P_PF_B0", "P_PF_B1", "P_PF_B2", "P_PF_A1", "P_PF_A2",
     # state fields
     "F_SC", "F_TX", "F_TW1", "F_TB1", "F_TW2", "F_TB2", "F_TDW1", "F_TDB1", "F_TDW2", "F_TDB2",
     "F_TH", "F_TO", "F_TD", "F_IU", "F_IY", "F_IW", "F_IDW", "F_EU", "F_EY", "F_FX", "F_FW1",
     "F_FB1", "F_FW2", "F_FB2", "F_FDW1", "F_FDB1", "F_FDW2", "F_FDB2", "F_FH", "F_FO", "F_FXP",
     "F_FHP", "F_FOP", "F_MLAST", "F_IP", "F_IQ", "F_DU", "F_DY", "F_DQ", "F_FGU",
-    "F_FGY",
+    "F_FGY", "F_PF",
     # scalar slots
     "S_STEP", "S_E1", "S_E2", "S_UPID", "S_KP", "S_KI", "S_KD", "S_TSUM", "S_TFROZEN", "S_ISUM",
     "S_IFROZEN", "S_ITRAINED", "S_IREADY", "S_ERUN", "S_EU", "S_EE1", "S_EE2", "S_FFROZEN",
@@ -95,6 +96,8 @@ PARAM_NAMES = (
     "ff_from_model",
     "friction_guard", "friction_guard_tau_s", "friction_guard_hp_s", "friction_guard_slew",
     "friction_guard_level",
+    "pid_filter_enabled", "pid_filter_b0", "pid_filter_b1", "pid_filter_b2", "pid_filter_a1",
+    "pid_filter_a2",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -108,7 +111,8 @@ PARAM_NAMES = (
  P_F_CLIP, P_I_FTERM, P_I_LEAK,
  P_T_RANGE, P_I_ALG, P_I_NMU, P_I_RLAM, P_I_RTRMAX,
  P_D_ON, P_D_MODEL, P_D_J, P_D_FC, P_D_N, P_D_LIM, P_FF_MODEL, P_F_GUARD, P_F_GTAU, P_F_GHP,
- P_F_GSLEW, P_F_GLEVEL) = range(len(PARAM_NAMES))
+ P_F_GSLEW, P_F_GLEVEL,
+ P_PF_ON, P_PF_B0, P_PF_B1, P_PF_B2, P_PF_A1, P_PF_A2) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------
@@ -133,11 +137,14 @@ FIELD_NAMES = (
     "d_u", "d_y", "d_q",
     # friction guard: input and output histories of the compensation's response loop
     "f_gu", "f_gy",
+    # section on the PID output: its two states (transposed direct form II)
+    "p_f",
 )
 (F_SC, F_TX, F_TW1, F_TB1, F_TW2, F_TB2, F_TDW1, F_TDB1, F_TDW2, F_TDB2, F_TH, F_TO, F_TD,
  F_IU, F_IY, F_IW, F_IDW, F_EU, F_EY,
  F_FX, F_FW1, F_FB1, F_FW2, F_FB2, F_FDW1, F_FDB1, F_FDW2, F_FDB2, F_FH, F_FO, F_FXP, F_FHP,
- F_FOP, F_MLAST, F_IP, F_IQ, F_DU, F_DY, F_DQ, F_FGU, F_FGY) = range(len(FIELD_NAMES))
+ F_FOP, F_MLAST, F_IP, F_IQ, F_DU, F_DY, F_DQ, F_FGU, F_FGY,
+ F_PF) = range(len(FIELD_NAMES))
 N_FIELDS = len(FIELD_NAMES)
 
 # ---- scalar slots inside the "scalars" field ---------------------------------------------------
@@ -209,6 +216,7 @@ def field_sizes(p: AxisParams) -> list[int]:
         "i_q": 2 * (2 * r + 2) if p.ident_algorithm != "lms" else 0,
         "d_u": r + 1, "d_y": r, "d_q": p.dob_order,
         "f_gu": r + 1 if p.friction_guard else 0, "f_gy": r if p.friction_guard else 0,
+        "p_f": 2,
     }
     return [sizes[name] for name in FIELD_NAMES]
 

@@ -1,10 +1,11 @@
 """The low-level stabilization controller (thesis section 3.1, Figure 3.3), compiled blocks.
 
-Measurement guard, unbalance compensation, disturbance feed-forward and the incremental PID,
-plus the delay-line, copy and clamp helpers the other blocks share. Each block reads the
-parameter row ``p`` (indices ``P_*`` of :mod:`controller.layout`), updates its fields of the
-axis' state buffer in place (views by :func:`~controller.layout.field`) and returns what the
-later blocks need, with the latched health flags passed through; :mod:`controller.step`
+Measurement guard, unbalance compensation, disturbance feed-forward and the incremental PID
+with an optional section on its output (a notch or lead of the model-based design), plus the
+delay-line, copy and clamp helpers the other blocks share. Each block reads the parameter row
+``p`` (indices ``P_*`` of :mod:`controller.layout`), updates its fields of the axis' state
+buffer in place (views by :func:`~controller.layout.field`) and returns what the later blocks
+need, with the latched health flags passed through; :mod:`controller.step`
 calls them in order.
 
 Deviations from the thesis (details: docs/controller.md, readings 13 to 15):
@@ -13,6 +14,8 @@ Deviations from the thesis (details: docs/controller.md, readings 13 to 15):
   windup); gains applied as ``K * gain_scale * pid_gain_unit``.
 - Health guards: non-finite measurements replaced by the last finite value; a non-finite PID
   state or command becomes 0.
+- The PID's output may pass a second-order section (``pid_filter_*``, off by default) before it
+  joins the other contributions; the PID's state and its clamp stay those of eq. 3.1.
 - Feed-forward (thesis 2.2 describes it only qualitatively): ``u_ff = -ff_gain * hull_rate``
   (or with the gain from the identified model, :mod:`controller.disturbance`).
 """
@@ -26,10 +29,17 @@ from numba import njit
 from .layout import (
     BLOCK_JIT,
     F_MLAST,
+    F_PF,
     FLAG_MEASUREMENT,
     FLAG_OUTPUT,
     P_FF_ON,
     P_GUNIT,
+    P_PF_A1,
+    P_PF_A2,
+    P_PF_B0,
+    P_PF_B1,
+    P_PF_B2,
+    P_PF_ON,
     P_TMAX,
     P_UMAX,
     P_UMIN,
@@ -47,7 +57,7 @@ from .layout import (
 
 __all__ = [
     "applied_gains", "clip", "copy_into", "feedforward_command", "guard_measurements",
-    "pid_command", "pid_increment", "shift_in", "unbalance_command",
+    "pid_command", "pid_filter", "pid_increment", "shift_in", "unbalance_command",
 ]
 
 
@@ -134,13 +144,25 @@ def applied_gains(p, sc, gscale):
 
 
 @njit(**BLOCK_JIT)
-def pid_command(p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flags):
+def pid_filter(buf, off, p, x):
+    """The section ``(b0 + b1/z + b2/z^2) / (1 + a1/z + a2/z^2)`` on the PID output, one
+    sample (transposed direct form II, its two states in the ``p_f`` field)."""
+    s = field(buf, off, F_PF)
+    y = p[P_PF_B0] * x + s[0]
+    s[0] = p[P_PF_B1] * x - p[P_PF_A1] * y + s[1]
+    s[1] = p[P_PF_B2] * x - p[P_PF_A2] * y
+    return y
+
+
+@njit(**BLOCK_JIT)
+def pid_command(buf, off, p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flags):
     """The PID of eq. 3.1 and the total command; returns ``(u_pid, u, flags)``.
 
     The PID state is clamped to ``[u_min - u_add, u_max - u_add]``, ``u_add`` the clipped sum
-    of the other contributions, so that the total stays in range and nothing winds up. A
-    non-finite PID state or command becomes 0 (flagged). Shifts the error history in the
-    scalar field ``sc``.
+    of the other contributions, so that the total stays in range and nothing winds up; with
+    ``pid_filter_enabled`` the section :func:`pid_filter` of the state is what the total adds
+    (a non-finite section output restarts the section). A non-finite PID state or command
+    becomes 0 (flagged). Shifts the error history in the scalar field ``sc``.
     """
     umin = p[P_UMIN]
     umax = p[P_UMAX]
@@ -149,7 +171,16 @@ def pid_command(p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flags):
     if not math.isfinite(u_pid):
         u_pid = 0.0
         flags |= FLAG_OUTPUT
-    u = clip(u_pid + u_add, umin, umax)
+    u_out = u_pid
+    if p[P_PF_ON] > 0.5:
+        u_out = pid_filter(buf, off, p, u_pid)
+        if not math.isfinite(u_out):
+            pf = field(buf, off, F_PF)
+            pf[0] = 0.0
+            pf[1] = 0.0
+            u_out = 0.0
+            flags |= FLAG_OUTPUT
+    u = clip(u_out + u_add, umin, umax)
     if not math.isfinite(u):
         u = 0.0
         flags |= FLAG_OUTPUT

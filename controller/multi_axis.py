@@ -23,6 +23,7 @@ from .layout import (
     S_KD,
     S_KI,
     S_KP,
+    S_UPID,
     field_offsets,
     param_row,
     signal_names_for,
@@ -38,6 +39,9 @@ OPTION_NAMES = (
     "friction_enabled", "friction_train", "ff_enabled", "ff_gain", "unbalance_enabled",
     "supervisor_enabled", "pid_kp", "pid_ki", "pid_kd", "tuner_eta", "tuner_alpha",
     "tuner_threshold", "ident_eta", "friction_eta", "friction_gain", "sign_dydu",
+    "tuner_kp_min", "tuner_kp_max", "tuner_ki_min", "tuner_ki_max", "tuner_kd_min",
+    "tuner_kd_max", "pid_filter_enabled", "pid_filter_b0", "pid_filter_b1", "pid_filter_b2",
+    "pid_filter_a1", "pid_filter_a2",
 )
 
 
@@ -230,6 +234,12 @@ class MultiAxisController:
         if name == "tuner_enabled" and not p.tuner_enabled:
             sc = self.state[a]["scalars"]
             sc[S_KP], sc[S_KI], sc[S_KD] = p.pid_kp, p.pid_ki, p.pid_kd
+        if name.startswith("pid_filter_"):
+            # bumpless: the section's states as if the PID's output had always been this
+            x = float(self.state[a]["scalars"][S_UPID])
+            b0, b1, b2 = p.pid_filter_b0, p.pid_filter_b1, p.pid_filter_b2
+            y = x * (b0 + b1 + b2) / (1.0 + p.pid_filter_a1 + p.pid_filter_a2)
+            self.state[a]["p_f"][:] = (y - b0 * x, b2 * x - p.pid_filter_a2 * y)
         if name == "supervisor_enabled":
             if not p.supervisor_enabled:
                 self.gain_scale[i] = 1.0

@@ -61,6 +61,15 @@ class AxisParams:
     )
     pid_u_min: float = _f(-1.0, "-", "lower actuator limit of the command u")
     pid_u_max: float = _f(1.0, "-", "upper actuator limit of the command u")
+    pid_filter_enabled: bool = _f(
+        False, "-", "pass the PID's output through the section pid_filter_b*/a* before it is "
+        "added to the other contributions (a notch or lead of the model-based design)"
+    )
+    pid_filter_b0: float = _f(1.0, "-", "section numerator b0 of (b0 + b1/z + b2/z^2)")
+    pid_filter_b1: float = _f(0.0, "-", "section numerator b1")
+    pid_filter_b2: float = _f(0.0, "-", "section numerator b2")
+    pid_filter_a1: float = _f(0.0, "-", "section denominator a1 of (1 + a1/z + a2/z^2)")
+    pid_filter_a2: float = _f(0.0, "-", "section denominator a2")
 
     # --- unbalance compensation (eq. 3.2) ---------------------------------------------------
     unbalance_enabled: bool = _f(True, "-", "add u_unb = m*l*a_m/torque_max (eq. 3.2)")
@@ -279,6 +288,11 @@ class AxisParams:
         if not 0.0 <= self.dob_limit <= self.pid_u_max - self.pid_u_min:
             raise ParamError("dob_limit", "expected between 0 and the actuator range "
                              f"pid_u_max - pid_u_min, got {self.dob_limit!r}")
+        if self.pid_filter_enabled and not (abs(self.pid_filter_a2) < 1.0 and
+                                            abs(self.pid_filter_a1) < 1.0 + self.pid_filter_a2):
+            raise ParamError("pid_filter_a1", "the section's poles must lie inside the unit "
+                             f"circle (|a2| < 1, |a1| < 1 + a2), got a1 {self.pid_filter_a1!r}, "
+                             f"a2 {self.pid_filter_a2!r}")
         if self.sign_dydu not in (1.0, -1.0):
             raise ParamError("sign_dydu", f"expected +1 or -1, got {self.sign_dydu!r}")
 

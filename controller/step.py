@@ -10,8 +10,9 @@ advances one axis. Order of one axis step ``k``:
 3. unbalance (eq. 3.2), feed-forward (its gain fixed or from the identified model), friction
    network forward pass (:mod:`controller.friction`), disturbance observer
    (:mod:`controller.disturbance`, off by default);
-4. PID increment (eq. 3.1), clamped so that the total command stays in the actuator range
-   (:mod:`controller.low_level`); the observer's histories;
+4. PID increment (eq. 3.1), clamped so that the total command stays in the actuator range,
+   through the section on its output when one is set (:mod:`controller.low_level`); the
+   observer's histories;
 5. identifier: one-step prediction, error, forgetting sum, LMS (eq. 3.31) above the activation
    speed; readiness; emulator (identified model + PID copy) (:mod:`controller.identifier`);
 6. friction network update with ``e~(k) = u(k) - u~(k)`` on the activations of ``k-1``
@@ -141,7 +142,8 @@ def axis_step(buf, off, p, meas, gscale, sig):
         u_ffd = u_ff + u_dob
 
     # 4. PID, clamped: no windup
-    u_pid, u, flags = pid_command(p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ffd, u_fric, flags)
+    u_pid, u, flags = pid_command(buf, off, p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ffd,
+                                   u_fric, flags)
     if p[P_D_ON] > 0.5:
         dob_record(buf, off, p, fb, u - u_unb)
 

@@ -225,11 +225,15 @@ def _controller(cfg: dict) -> tuple[list[AxisSpec], list[AxisSpec], float | None
     return on, off, freeze, latency
 
 
-#: ``[controller.<axis>.design]`` keys: (minimum, exclusive) of each number
-_DESIGN_BOUNDS = {"rate_hz": (0.0, True), "gm_min_db": (0.0, False), "pm_min_deg": (0.0, False),
-                  "ms_max": (1.0, False), "gain_uncertainty": (0.0, False),
-                  "extra_delay": (0, False), "min_change": (0.0, False),
-                  "model_pole_tol": (0.0, False), "n_grid": (2, False), "n_omega": (50, False)}
+#: ``[controller.<axis>.design]`` keys: (minimum, exclusive, maximum) of each number; the
+#: maxima keep a design's cost and its grids bounded
+_DESIGN_BOUNDS = {"rate_hz": (0.0, True, 100.0), "gm_min_db": (0.0, False, 40.0),
+                  "pm_min_deg": (0.0, False, 89.0), "ms_max": (1.0, False, 100.0),
+                  "gain_uncertainty": (0.0, False, 0.95), "extra_delay": (0, False, 20),
+                  "min_change": (0.0, False, 100.0), "model_pole_tol": (0.0, False, 1.0),
+                  "n_grid": (2, False, 41), "n_omega": (50, False, 5000),
+                  "tuner_box": (0.0, True, 0.9), "max_hf_gain": (0.0, True, 1e9),
+                  "filter_min_gain_db": (0.0, False, 60.0)}
 
 
 def _design(table: Any, path: str) -> dict | None:
@@ -238,27 +242,30 @@ def _design(table: Any, path: str) -> dict | None:
         return None
     if not isinstance(table, dict):
         raise ConfigError(path, f"expected a table, found {type_name(table)}")
-    check_keys(table, ["enabled", "kinds", *_DESIGN_BOUNDS], path)
+    check_keys(table, ["enabled", "kinds", "filters", "tuner_ranges", *_DESIGN_BOUNDS], path)
     if not get_bool(table, "enabled", path, False):
         return None
-    from cosim.loop_designer import DesignSettings
+    from cosim.loop_designer import TUNER_RANGES, DesignSettings
 
     defaults = DesignSettings()
     out: dict[str, Any] = {}
-    for key, (lo, excl) in _DESIGN_BOUNDS.items():
+    for key, (lo, excl, hi) in _DESIGN_BOUNDS.items():
         if key in table:
             integer = isinstance(getattr(defaults, key), int)
             out[key] = get_number(table, key, path, minimum=lo, exclusive_min=excl,
-                                  integer=integer)
-    if "gain_uncertainty" in out and not out["gain_uncertainty"] < 1:
-        raise ConfigError(f"{path}.gain_uncertainty",
-                          f"expected a number < 1, found {out['gain_uncertainty']:g}")
-    if "kinds" in table:
-        kinds = table["kinds"]
-        if not (isinstance(kinds, list) and kinds and set(kinds) <= {"PI", "PID"}):
-            raise ConfigError(f"{path}.kinds", "expected a non-empty array of 'PI' and/or "
-                              f"'PID', found {type_name(kinds)}")
-        out["kinds"] = list(kinds)
+                                  maximum=hi, integer=integer)
+    for key, allowed in (("kinds", ("PI", "PID")), ("filters", ("notch", "lead"))):
+        if key in table:
+            v = table[key]
+            if not (isinstance(v, list) and (v or key == "filters")
+                    and all(isinstance(x, str) and x in allowed for x in v)):
+                what = repr(v) if isinstance(v, list) else type_name(v)
+                size = "n" if key == "filters" else " non-empty"
+                raise ConfigError(f"{path}.{key}", f"expected a{size} array of {allowed[0]!r} "
+                                  f"and/or {allowed[1]!r}, found {what}")
+            out[key] = list(v)
+    if "tuner_ranges" in table:
+        out["tuner_ranges"] = get_str(table, "tuner_ranges", path, choices=TUNER_RANGES)
     return out
 
 

@@ -15,7 +15,16 @@ frequencies; the band also covers 5 Hz, where ``Kp`` matters as much.
 
 Constraints (all must hold on every corner of the uncertainty set, nominal included):
 closed loop stable (roots of the characteristic polynomial), upward gain margin >= ``gm_min_db``,
-phase margin (smallest over all gain crossovers) >= ``pm_min_deg``, ``Ms <= ms_max``.
+phase margin (smallest over all gain crossovers) >= ``pm_min_deg``, ``Ms <= ms_max``, and the
+controller's gain at Nyquist ``|C(-1) F(-1)| <= max_hf_gain`` (the measurement-noise limit:
+white gyro noise reaches the command through ``C S``, and ``S`` is about 1 there). With
+``tuner_box`` they must also hold on every corner of the box ``gains x [1 -+ tuner_box]`` the
+tuner may then adapt in; the box returned is the largest such around the gains.
+
+Filters (:mod:`cosim.loop_filter`): a notch at the model's least damped resonance and/or a lead
+at the crossover, in series with the PID; the PID is designed anew on ``F G`` for each
+candidate, and a filter is kept only when it beats the design without one by
+``filter_min_gain_db`` (as "PID" over "PI").
 
 Uncertainty (:class:`Uncertainty`): the model's gain times ``1 - gain`` .. ``1 + gain`` and up
 to ``delay`` extra samples of transport delay; the corners (3 gains x 0..delay extra samples)
@@ -28,6 +37,10 @@ with the margins from the grid's frequency response, then a Nelder-Mead refineme
 with python-control (``control.stability_margins`` through
 :func:`cosim.analysis.linear.margins`) on every corner. ``"PID"`` is kept only when it beats
 ``"PI"`` by ``kd_min_gain_db`` in the objective (Kd amplifies gyro noise).
+
+Why this module is long: the problem (its precomputed responses and constraints), the search
+over it and the independent check with python-control are one algorithm, and the check has to
+see exactly the loops the search scored (filter, box corners, uncertainty corners).
 """
 
 from __future__ import annotations
@@ -41,6 +54,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from cosim.analysis.linear import closed_loop_poles, grid_margins, margins, pid_polynomials
+from cosim.loop_filter import IDENTITY, PidFilter, lead, notch, resonances
 
 __all__ = ["Uncertainty", "LoopFigures", "Design", "design_pid", "loop_figures"]
 
@@ -71,7 +85,12 @@ class Uncertainty:
 
 @dataclass
 class LoopFigures:
-    """Margins of one loop (python-control): stable, upward GM (dB), smallest PM (deg), Ms."""
+    """Margins of one loop (python-control): stable, upward GM (dB), smallest PM (deg), Ms.
+
+    ``hf_gain`` is the controller's gain at Nyquist ``|C(-1) F(-1)|`` (what white gyro noise
+    sees where ``S`` is about 1), ``w_gc`` python-control's gain crossover (rad/s), ``gains``
+    the PID gains of a corner of the tuner's box (None: the designed gains).
+    """
 
     stable: bool
     spectral_radius: float
@@ -80,6 +99,9 @@ class LoopFigures:
     ms: float
     gain: float = 1.0
     extra_delay: int = 0
+    hf_gain: float = math.nan
+    w_gc: float = math.nan
+    gains: tuple[float, float, float] | None = None
 
     def meets(self, gm_min_db: float, pm_min_deg: float, ms_max: float) -> bool:
         return bool(self.stable and self.gm_db >= gm_min_db and self.pm_deg >= pm_min_deg
@@ -91,10 +113,13 @@ class Design:
     """The result of :func:`design_pid`.
 
     ``kp, ki, kd`` are the gains as the PID applies them (times ``gain_scale *
-    pid_gain_unit``); ``met`` says whether every corner meets the constraints (when False the
-    gains are the design closest to feasibility, ``reason`` says why); ``nominal`` and
-    ``worst`` are python-control's figures on the model and the worst corner (smallest
-    margin to the constraints); ``objective_db`` the mean of ``20 log10|S|`` over the band.
+    pid_gain_unit``); ``filter`` the section on the PID output (:class:`PidFilter`, identity
+    unless a notch or lead paid); ``met`` says whether every corner meets the constraints
+    (when False the gains are the design closest to feasibility, ``reason`` says why);
+    ``nominal`` and ``worst`` are python-control's figures on the model and the worst corner
+    (smallest margin to the constraints); ``objective_db`` the mean of ``20 log10|S|`` over the
+    band; ``box`` the relative half-width of the tuner's box around the gains (0 when not
+    asked for), ``hf_gain`` the controller's gain at Nyquist.
     """
 
     kind: str
@@ -109,10 +134,19 @@ class Design:
     spec: dict = field(default_factory=dict)
     reason: str = ""
     evaluations: int = 0
+    filter: PidFilter = IDENTITY
+    box: float = 0.0
+    hf_gain: float = math.nan
+    pid_objective_db: float = math.nan
 
     @property
     def gains(self) -> tuple[float, float, float]:
         return self.kp, self.ki, self.kd
+
+    def box_ranges(self) -> dict[str, tuple[float, float]]:
+        """``{"kp": (lo, hi), ...}``: the gains times ``1 -+ box`` (Kd of a PI stays 0)."""
+        return {n: (g * (1.0 - self.box), g * (1.0 + self.box))
+                for n, g in zip(("kp", "ki", "kd"), self.gains, strict=True)}
 
     def as_dict(self) -> dict:
         d = asdict(self)
@@ -129,19 +163,37 @@ def _tf_nd(G) -> tuple[np.ndarray, np.ndarray, float]:
     return num, den, float(G.dt)
 
 
+def _hf_gain(gains, filt: PidFilter) -> float:
+    """``|C(-1) F(-1)|``: the PID of eq. 3.1 at Nyquist is ``Kp + Ki/2 + 2 Kd``."""
+    kp, ki, kd = gains
+    return abs(kp + 0.5 * ki + 2.0 * kd) * filt.nyquist_gain()
+
+
+def _box_corners(gains, box: float) -> list[tuple[float, float, float]]:
+    """The gains and, with ``box > 0``, every corner of ``gains x [1 - box, 1 + box]``."""
+    if box <= 0.0:
+        return [tuple(gains)]
+    f = (1.0 - box, 1.0 + box)
+    kd = tuple(gains[2] * x for x in f) if gains[2] != 0.0 else (0.0,)
+    return [tuple(gains)] + [(gains[0] * a, gains[1] * b, c) for a in f for b in f for c in kd]
+
+
 class _Problem:
     """Frequency responses of every corner, computed once; candidate gains evaluated on them.
 
     The search keeps ``Ki > 0`` (its lower bound), so the PID is the incremental form
     ``C = Kp + Ki / (1 - z^-1) + Kd (1 - z^-1)`` and the characteristic polynomial is linear in
-    the gains: ``P0 + Kp Pp + Ki Pi + Kd Pd``, precomputed per corner.
+    the gains: ``P0 + Kp Pp + Ki Pi + Kd Pd``, precomputed per corner. A filter ``F`` on the PID
+    output is in series with the plant: the problem is the same on ``F G``.
     """
 
-    def __init__(self, model, dt, unc, band_hz, n_omega, spec):
+    def __init__(self, model, dt, unc, band_hz, n_omega, spec, filt=IDENTITY, box=0.0):
         num, den, mdt = _tf_nd(model)
         if abs(mdt - dt) > 1e-12 * dt:
             raise ValueError(f"design_pid: model sample time {mdt} differs from dt {dt}")
-        self.dt, self.spec = dt, spec
+        if filt.kind != "none":
+            num, den = np.polymul(num, filt.b), np.polymul(den, filt.a)
+        self.dt, self.spec, self.filt, self.box = dt, spec, filt, box
         w_nyq = math.pi / dt
         w = np.logspace(math.log10(w_nyq * 1e-5), math.log10(w_nyq), n_omega)
         self.w = np.append(w[:-1], w_nyq)  # Nyquist exactly (L real there)
@@ -170,16 +222,21 @@ class _Problem:
         return float(np.mean(20.0 * np.log10(np.abs(s) + 1e-300)))
 
     def violation(self, gains) -> float:
-        """0 when every corner meets the (backed-off) constraints, else a positive measure."""
+        """0 when the gains (and every corner of the tuner's box around them) meet the
+        backed-off constraints on every corner of the uncertainty set, else a positive
+        measure."""
+        return sum(self._violation(g) for g in _box_corners(gains, self.box))
+
+    def _violation(self, gains) -> float:
         self.n += 1
         sp = self.spec
         gm_min = sp["gm_min_db"] + _SEARCH_TOL["gm_db"]
         pm_min = sp["pm_min_deg"] + _SEARCH_TOL["pm_deg"]
         ms_max = sp["ms_max"] - _SEARCH_TOL["ms"]
         k = np.asarray(gains, dtype=float)
+        v = max(0.0, _hf_gain(k, self.filt) / sp["max_hf_gain"] - 1.0)
         c_w = k @ self.cw
         kk = np.concatenate(([1.0], k))
-        v = 0.0
         for g_w, P in self.corners:
             char = np.trim_zeros(kk @ P, "f")
             rho = float(np.max(np.abs(np.roots(char)))) if len(char) > 1 else 0.0
@@ -196,19 +253,25 @@ class _Problem:
         return v
 
 
-def loop_figures(G, gains, dt, *, gain: float = 1.0, extra_delay: int = 0) -> LoopFigures:
-    """python-control's figures of the PID loop on ``G`` (times ``gain``, ``extra_delay``)."""
+def loop_figures(G, gains, dt, *, gain: float = 1.0, extra_delay: int = 0,
+                 filt: PidFilter = IDENTITY) -> LoopFigures:
+    """python-control's figures of the PID loop (with ``filt`` on the PID output) on ``G``
+    (times ``gain``, ``extra_delay``)."""
     num, den, _ = _tf_nd(G)
     Gc = control.tf(num * gain, np.append(den, np.zeros(extra_delay)), dt)
     nc, dc = pid_polynomials(*gains)
     C = control.tf(nc, dc, dt)
+    if filt.kind != "none":
+        C = C * filt.tf(dt)
     cl = closed_loop_poles(C, Gc)
     rho = float(np.max(np.abs(cl))) if len(cl) else 0.0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         m = margins(C * Gc)
+        hf = float(np.abs(control.frequency_response(C, [math.pi / dt]).complex).ravel()[0])
     return LoopFigures(stable=rho < 1.0 - 1e-9, spectral_radius=rho, gm_db=m.gm_up_db,
-                       pm_deg=m.pm_min_deg, ms=m.ms, gain=gain, extra_delay=extra_delay)
+                       pm_deg=m.pm_min_deg, ms=m.ms, gain=gain, extra_delay=extra_delay,
+                       hf_gain=hf, w_gc=m.w_gc)
 
 
 def _search(prob: _Problem, kind: str, bounds: dict, n_grid: int, start=None):
@@ -243,7 +306,7 @@ def _search(prob: _Problem, kind: str, bounds: dict, n_grid: int, start=None):
                                 "maxfev": 300})
         return res.x if res.fun <= cost(x0) else x0
 
-    if start is not None:
+    if start is not None and (kind == "PID" or start[2] == 0.0):
         x0 = np.clip(np.log10(np.maximum(np.asarray(start[:len(names)], float), 1e-300)),
                      lo, hi)
         g = gains(refine(x0))
@@ -262,11 +325,48 @@ def _search(prob: _Problem, kind: str, bounds: dict, n_grid: int, start=None):
     return gains(refine(x0))
 
 
+def _better(a, b, margin_db: float) -> bool:
+    """Candidate ``a = (gains, violation, objective)`` beats ``b`` by ``margin_db``, or is
+    feasible where ``b`` is not, or is closer to feasibility when neither is."""
+    (_, va, fa), (_, vb, fb) = a, b
+    return (va == 0 and (vb > 0 or fa < fb - margin_db)) or (vb > 0 and va < vb)
+
+
+def _best_structure(prob: _Problem, kinds, bounds, n_grid, start, kd_min_gain_db):
+    """``(kind, gains, violation, objective)``: "PID" only when it beats "PI" by the margin."""
+    cands = {}
+    for kind in kinds:
+        g = _search(prob, kind, bounds, n_grid, start)
+        cands[kind] = (g, prob.violation(g), prob.objective(g))
+    kind = kinds[0]
+    if "PI" in cands and "PID" in cands:
+        kind = "PID" if _better(cands["PID"], cands["PI"], kd_min_gain_db) else "PI"
+    return (kind, *cands[kind])
+
+
+def _filter_candidates(model, dt, filters, band_hz, w_gc) -> list[PidFilter]:
+    """Notches at the model's least damped resonance (two widths), leads at and above the
+    crossover of the design without a filter (ratio 3)."""
+    out = []
+    if "notch" in filters:
+        res = resonances(control.tf(*_tf_nd(model)[:2], dt), band_hz[1])
+        if res:
+            f, zeta = res[0]
+            out += [notch(f, zeta, zp, dt) for zp in (max(0.3, 2 * zeta), 0.7) if zp > zeta]
+    if "lead" in filters and math.isfinite(w_gc) and w_gc > 0:
+        for fc in (w_gc / (2 * math.pi), w_gc / math.pi):
+            if fc * math.sqrt(3.0) < 0.45 / dt:
+                out.append(lead(fc, 3.0, dt))
+    return out
+
+
 def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 45.0,
                ms_max: float = 2.0, uncertainty: Uncertainty | None = None,
                kinds: tuple[str, ...] = ("PI", "PID"), band_hz: tuple[float, float] = (0.5, 5.0),
                bounds: dict | None = None, n_grid: int = 13, n_omega: int = 400,
-               kd_min_gain_db: float = 0.5, start=None) -> Design:
+               kd_min_gain_db: float = 0.5, start=None, max_hf_gain: float = math.inf,
+               filters: tuple[str, ...] = (), filter_min_gain_db: float = 0.5,
+               tuner_box: float = 0.0) -> Design:
     """Design the incremental PID (eq. 3.1) for ``model`` with robust margins.
 
     Parameters
@@ -295,50 +395,88 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
     start : (float, float, float), optional
         Gains of an earlier design: refine from there, and search the grid only when that
         ends infeasible (the redesign during a run).
+    max_hf_gain : float
+        Bound on the controller's gain at Nyquist ``|C(-1) F(-1)|`` (command per rad/s of
+        error): the measurement noise limit (inf: none).
+    filters : tuple of str
+        Filters on the PID output to try, ``"notch"`` (at the model's least damped resonance)
+        and/or ``"lead"``; one is kept only when its design beats the one without by
+        ``filter_min_gain_db`` in the objective.
+    tuner_box : float
+        With ``> 0``: every corner of the box ``gains x [1 - tuner_box, 1 + tuner_box]`` must
+        meet the constraints too (the tuner adapts inside it); the result's ``box`` is then the
+        largest such half-width around the designed gains (at most 0.95).
 
     Returns
     -------
     Design
-        Gains, python-control's figures on the nominal and worst corner, ``met``.
+        Gains, filter, python-control's figures on the nominal and worst corner, ``met``.
     """
     unc = uncertainty if uncertainty is not None else Uncertainty()
-    if not (gm_min_db >= 0 and pm_min_deg >= 0 and ms_max >= 1):
-        raise ValueError("design_pid: needs gm_min_db >= 0, pm_min_deg >= 0, ms_max >= 1")
+    if not (gm_min_db >= 0 and pm_min_deg >= 0 and ms_max >= 1 and max_hf_gain > 0):
+        raise ValueError("design_pid: needs gm_min_db >= 0, pm_min_deg >= 0, ms_max >= 1, "
+                         "max_hf_gain > 0")
     if not kinds or any(k not in ("PI", "PID") for k in kinds):
         raise ValueError(f"design_pid: kinds must be 'PI' and/or 'PID', got {kinds!r}")
+    if any(f not in ("notch", "lead") for f in filters):
+        raise ValueError(f"design_pid: filters must be 'notch' and/or 'lead', got {filters!r}")
+    if not 0.0 <= tuner_box < 1.0:
+        raise ValueError(f"design_pid: tuner_box must be in [0, 1), got {tuner_box!r}")
     b = {"kp": (1e-2, 1e3), "ki": (1e-4, 1e2), "kd": (1e-2, 1e2)}
     b.update(bounds or {})
     spec = {"gm_min_db": float(gm_min_db), "pm_min_deg": float(pm_min_deg),
             "ms_max": float(ms_max), "gain_uncertainty": unc.gain, "extra_delay": unc.delay,
-            "band_hz": list(band_hz)}
-    prob = _Problem(model, dt, unc, band_hz, n_omega, spec)
-    cands = []
-    for kind in kinds:
-        g = _search(prob, kind, b, n_grid, start)
-        cands.append((kind, g, prob.violation(g), prob.objective(g)))
-    pi = [c for c in cands if c[0] == "PI"]
-    pid = [c for c in cands if c[0] == "PID"]
-    choice = cands[0]
-    if pi and pid:
-        (_, _, v_pi, f_pi), (_, _, v_pid, f_pid) = pi[0], pid[0]
-        use_pid = (v_pid == 0 and (v_pi > 0 or f_pid < f_pi - kd_min_gain_db)) or \
-            (v_pi > 0 and v_pid < v_pi)
-        choice = pid[0] if use_pid else pi[0]
+            "band_hz": list(band_hz), "max_hf_gain": float(max_hf_gain),
+            "tuner_box": float(tuner_box)}
+
+    def solve(filt):
+        prob = _Problem(model, dt, unc, band_hz, n_omega, spec, filt, tuner_box)
+        return prob, _best_structure(prob, kinds, b, n_grid, start, kd_min_gain_db)
+
+    prob, choice = solve(IDENTITY)
+    base, probs = choice, [prob]
+    if filters:  # a filter must beat the design without one by the margin, and the others
+        for filt in _filter_candidates(model, dt, filters, band_hz,
+                                       loop_figures(model, base[1], dt).w_gc):
+            p2, c2 = solve(filt)
+            probs.append(p2)
+            if _better(c2[1:], base[1:], filter_min_gain_db) and (
+                    choice is base or _better(c2[1:], choice[1:], 0.0)):
+                prob, choice = p2, c2
     kind, g, _, f = choice
-    figs = [loop_figures(model, g, dt, gain=cg, extra_delay=cd) for cg, cd in unc.corners()]
+    filt = prob.filt
+    box = 0.0
+    if tuner_box > 0 and prob.violation(g) == 0.0:
+        lo, hi = tuner_box, 0.95  # the largest box: bisection on its half-width
+        prob.box = hi
+        if prob.violation(g) == 0.0:
+            lo = hi
+        for _ in range(12 if lo < hi else 0):
+            prob.box = 0.5 * (lo + hi)
+            lo, hi = (prob.box, hi) if prob.violation(g) == 0.0 else (lo, prob.box)
+        box = lo
+    figs = []
+    for i, gc in enumerate(_box_corners(g, box)):
+        for cg, cd in unc.corners():
+            figs.append(loop_figures(model, gc, dt, gain=cg, extra_delay=cd, filt=filt))
+            figs[-1].gains = tuple(gc) if i else None
 
     def slack(x: LoopFigures) -> float:
         if not x.stable:
             return -math.inf
         return min(x.gm_db - gm_min_db, (x.pm_deg - pm_min_deg) / 7.5,
-                   (ms_max - x.ms) * 6.0)
+                   (ms_max - x.ms) * 6.0, 20 * math.log10(max_hf_gain / x.hf_gain))
 
     worst = min(figs, key=slack)
-    met = all(x.meets(gm_min_db, pm_min_deg, ms_max) for x in figs)
+    hf = figs[0].hf_gain
+    met = all(x.meets(gm_min_db, pm_min_deg, ms_max) and x.hf_gain <= max_hf_gain * (1 + 1e-9)
+              for x in figs)
     reason = "" if met else (
         f"no gains meet the constraints on every corner; closest: gain x{worst.gain:g}, "
-        f"+{worst.extra_delay} sample(s): stable={worst.stable}, GM {worst.gm_db:.2f} dB, "
-        f"PM {worst.pm_deg:.1f} deg, Ms {worst.ms:.2f}")
+        f"+{worst.extra_delay} sample(s){'' if worst.gains is None else ', box corner'}: "
+        f"stable={worst.stable}, GM {worst.gm_db:.2f} dB, PM {worst.pm_deg:.1f} deg, "
+        f"Ms {worst.ms:.2f}, gain at Nyquist {worst.hf_gain:.3g}")
     return Design(kind=kind, kp=float(g[0]), ki=float(g[1]), kd=float(g[2]), met=met,
                   objective_db=f, nominal=figs[0], worst=worst, corners=figs, spec=spec,
-                  reason=reason, evaluations=prob.n)
+                  reason=reason, evaluations=sum(p.n for p in probs),
+                  filter=filt, box=box, hf_gain=hf, pid_objective_db=base[3])

@@ -6,10 +6,14 @@ identifier is ready (``ident_ready``) it builds the ARX model from the recorded 
 ``arx_b*`` signals (:func:`cosim.analysis.linear.arx_tf`, one sample of delay, output scale
 ``ident_y_scale``) and runs :func:`cosim.loop_design.design_pid` in a worker thread. The loop
 never waits: the result is handed back at the first boundary after the worker has finished, as
-controller events (``origin = "design"``) for ``pid_kp``, ``pid_ki``, ``pid_kd`` and
-``tuner_enabled = False`` -- only when the design meets its constraints and differs from the
-gains in force by more than ``min_change``. With ``supervisor_enabled`` the controller's gain
-supervisor still scales the handed-over gains.
+controller events (``origin = "design"``) -- only when the design meets its constraints and
+differs from the values in force by more than ``min_change``. With ``tuner_ranges = "thesis"``
+they are ``pid_kp``, ``pid_ki``, ``pid_kd`` and ``tuner_enabled = False``; with ``"design"``
+the tuner's ranges ``tuner_<g>_min/max`` (the design's box around its gains, in an order that
+keeps each minimum below its maximum) and ``tuner_enabled = True``, and the tuner adapts inside
+them. With ``filters`` the section on the PID output follows (``pid_filter_enabled = False``,
+the five coefficients, then ``pid_filter_enabled``). With ``supervisor_enabled`` the
+controller's gain supervisor still scales the handed-over gains.
 
 :class:`MonitorGroup` forwards the protocol to several monitors (the live page and the
 designer), each at its own ``every``.
@@ -28,7 +32,14 @@ from cosim.analysis.linear import arx_tf, dc_gain
 from cosim.events import Event
 from cosim.loop_design import Design, Uncertainty, design_pid
 
-__all__ = ["DesignSettings", "LoopDesigner", "MonitorGroup"]
+__all__ = ["TUNER_RANGES", "DesignSettings", "LoopDesigner", "MonitorGroup"]
+
+#: ``tuner_ranges`` choices: switch the tuner off and hand over the gains ("thesis" keeps the
+#: tuner's own ranges for when it is switched back on), or keep it on inside the design's box
+TUNER_RANGES = ("thesis", "design")
+_GAINS = ("kp", "ki", "kd")
+_FILTER_COEFFS = ("pid_filter_b0", "pid_filter_b1", "pid_filter_b2", "pid_filter_a1",
+                  "pid_filter_a2")
 
 
 @dataclass(frozen=True)
@@ -46,6 +57,18 @@ class DesignSettings:
     model_pole_tol: float = 1e-3
     n_grid: int = 9
     n_omega: int = 300
+    tuner_ranges: str = "thesis"
+    tuner_box: float = 0.25
+    max_hf_gain: float = math.inf
+    filters: tuple[str, ...] = ()
+    filter_min_gain_db: float = 0.5
+
+    def __post_init__(self):
+        for name in ("kinds", "filters"):  # a config's arrays arrive as lists
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+        if self.tuner_ranges not in TUNER_RANGES:
+            raise ValueError(f"DesignSettings: tuner_ranges must be one of {TUNER_RANGES}, "
+                             f"got {self.tuner_ranges!r}")
 
 
 class LoopDesigner:
@@ -104,6 +127,8 @@ class LoopDesigner:
                 "ready": names.index("ident_ready"),
                 "gains": [names.index(g) for g in ("kp", "ki", "kd")],
                 "y_scale": p.ident_y_scale, "unit": p.pid_gain_unit,
+                "ranges": {g: (getattr(p, f"tuner_{g}_min"), getattr(p, f"tuner_{g}_max"))
+                           for g in _GAINS},
                 "period": max(1, int(round(1.0 / (s.rate_hz * master.h)))), "next": 0,
                 "current": None, "last": None})
         self._queue: list[dict] = []
@@ -157,7 +182,10 @@ class LoopDesigner:
                                ms_max=s.ms_max, kinds=s.kinds, n_grid=s.n_grid,
                                n_omega=s.n_omega,
                                uncertainty=Uncertainty(s.gain_uncertainty, s.extra_delay),
-                               start=last.gains if last is not None else None)
+                               start=last.gains if last is not None else None,
+                               max_hf_gain=s.max_hf_gain, filters=s.filters,
+                               filter_min_gain_db=s.filter_min_gain_db,
+                               tuner_box=s.tuner_box if s.tuner_ranges == "design" else 0.0)
         except Exception as exc:  # noqa: BLE001 - a failed design is skipped, the run goes on
             d, why = None, f"design failed: {exc}"
         with self._lock:
@@ -175,21 +203,37 @@ class LoopDesigner:
         if why is not None:
             self.skipped.append((t, a, why))
             return []
-        unit = ax["unit"]
-        new = (d.kp / unit, d.ki / unit, d.kd / unit)
+        unit, s = ax["unit"], ax["s"]
+        ranges = {g: (lo / unit, hi / unit) for g, (lo, hi) in d.box_ranges().items()}
+        new = (tuple(v for g in _GAINS for v in ranges[g]) if s.tuner_ranges == "design"
+               else (d.kp / unit, d.ki / unit, d.kd / unit))
+        if s.filters:
+            new += (float(d.filter.kind != "none"), *d.filter.b, *d.filter.a[1:])
         cur = ax["current"]
-        tol = ax["s"].min_change
+        tol = s.min_change
         if cur is not None and all(abs(n - c) <= tol * max(abs(c), 1e-12)
                                    for n, c in zip(new, cur, strict=True)):
             self.skipped.append((t, a, "no meaningful change"))
             return []
         ax["current"] = new
-        evs = [Event(step=k, time_s=t, kind="controller", target=f"{a}.{o}", value=float(v),
-                     name="design", axis=a, option=o, origin="design")
-               for o, v in zip(("pid_kp", "pid_ki", "pid_kd"), new, strict=True)]
-        evs.append(Event(step=k, time_s=t, kind="controller", target=f"{a}.tuner_enabled",
-                         value=False, name="design", axis=a, option="tuner_enabled",
-                         origin="design"))
+        opts: list[tuple[str, float | bool]] = []
+        if s.tuner_ranges == "design":
+            for g in _GAINS:  # in an order that keeps min <= max after each event
+                (lo, hi), old_hi = ranges[g], ax["ranges"][g][1]
+                pair = [(f"tuner_{g}_min", lo), (f"tuner_{g}_max", hi)]
+                opts += pair if lo <= old_hi else pair[::-1]
+                ax["ranges"][g] = (lo, hi)
+            opts.append(("tuner_enabled", True))
+        else:
+            opts += [(f"pid_{g}", v) for g, v in zip(_GAINS, new[:3], strict=True)]
+            opts.append(("tuner_enabled", False))
+        if s.filters:  # off while the coefficients change: each event alone is checked
+            fp = d.filter.params()
+            opts += [("pid_filter_enabled", False)] + [(c, fp[c]) for c in _FILTER_COEFFS]
+            opts.append(("pid_filter_enabled", fp["pid_filter_enabled"]))
+        evs = [Event(step=k, time_s=t, kind="controller", target=f"{a}.{o}",
+                     value=v if isinstance(v, bool) else float(v), name="design", axis=a,
+                     option=o, origin="design") for o, v in opts]
         self.handed.extend(evs)
         return evs
 
