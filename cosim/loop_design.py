@@ -392,9 +392,10 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
         Points per axis of the coarse grid (Kd gets half) and of the frequency grid.
     kd_min_gain_db : float
         ``"PID"`` is chosen only when its objective is this much better than ``"PI"``'s.
-    start : (float, float, float), optional
+    start : (float, float, float) or Design, optional
         Gains of an earlier design: refine from there, and search the grid only when that
-        ends infeasible (the redesign during a run).
+        ends infeasible (the redesign during a run). A :class:`Design` starts only the
+        candidate with its filter kind; the others search their grid.
     max_hf_gain : float
         Bound on the controller's gain at Nyquist ``|C(-1) F(-1)|`` (command per rad/s of
         error): the measurement noise limit (inf: none).
@@ -431,7 +432,10 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
 
     def solve(filt):
         prob = _Problem(model, dt, unc, band_hz, n_omega, spec, filt, tuner_box)
-        return prob, _best_structure(prob, kinds, b, n_grid, start, kd_min_gain_db)
+        s0 = start
+        if isinstance(start, Design):  # its gains fit only a loop with the same filter kind
+            s0 = start.gains if start.filter.kind == filt.kind else None
+        return prob, _best_structure(prob, kinds, b, n_grid, s0, kd_min_gain_db)
 
     prob, choice = solve(IDENTITY)
     base, probs = choice, [prob]

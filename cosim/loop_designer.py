@@ -182,7 +182,7 @@ class LoopDesigner:
                                ms_max=s.ms_max, kinds=s.kinds, n_grid=s.n_grid,
                                n_omega=s.n_omega,
                                uncertainty=Uncertainty(s.gain_uncertainty, s.extra_delay),
-                               start=last.gains if last is not None else None,
+                               start=last,
                                max_hf_gain=s.max_hf_gain, filters=s.filters,
                                filter_min_gain_db=s.filter_min_gain_db,
                                tuner_box=s.tuner_box if s.tuner_ranges == "design" else 0.0)

@@ -241,3 +241,210 @@ def test_designer_never_waits_for_a_slow_design(monkeypatch):
     des._thread.join()
     assert list(des.exchange(k + 50, (k + 50) * DT, np.zeros(3), m.sig)) == []
     assert des.skipped[-1][2] == "no meaningful change"
+
+
+# -- filter, noise limit, tuner box ---------------------------------------------------------
+
+
+def section(f):
+    """The section on the PID output, rebuilt from its coefficients: (b0 + b1/z + b2/z^2) /
+    (1 + a1/z + a2/z^2)."""
+    return control.tf(list(f.b), list(f.a), DT)
+
+
+def band_objective(L, band=(0.5, 5.0)):
+    """Mean 20 log10 |S| over the hull-motion band, from python-control's frequency response."""
+    w = 2 * math.pi * np.logspace(math.log10(band[0]), math.log10(band[1]), 24)
+    S = control.feedback(control.tf([1.0], [1.0], DT), L)
+    return float(np.mean(20 * np.log10(np.abs(control.frequency_response(S, w).complex))))
+
+
+def loop_meets(L, gm_db=6.0, pm_deg=45.0, ms_max=2.0, tol=(0.05, 0.3, 0.01)):
+    """The margins of a loop read by python-control directly (no code of cosim)."""
+    assert np.all(np.abs(control.feedback(L, 1).poles()) < 1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        gm, pm, _, _, _, _ = control.stability_margins(L, returnall=True)
+    gm_up = min([g for g in np.atleast_1d(gm) if g > 1.0], default=math.inf)
+    assert 20 * math.log10(gm_up) >= gm_db - tol[0]
+    assert float(np.min(pm)) >= pm_deg - tol[1] if np.size(pm) else True
+    w = np.logspace(-3, math.log10(math.pi / DT), 6000)
+    S = control.feedback(control.tf([1.0], [1.0], DT), L)
+    assert float(np.max(np.abs(control.frequency_response(S, w).complex))) <= ms_max + tol[2]
+
+
+def test_a_notch_at_the_resonance_pays_and_keeps_the_margins():
+    G = resonant_plant()
+    d0 = design_pid(G, DT)
+    d = design_pid(G, DT, filters=("notch", "lead"))
+    assert d.met, d.reason
+    assert d.filter.kind == "notch" and d.filter.f_hz == pytest.approx(25.0, rel=0.02)
+    F = section(d.filter)
+    # the notch cuts the resonance, passes the hull band and DC
+    gain = lambda f: abs(control.frequency_response(F, [2 * math.pi * f]).complex.ravel()[0])  # noqa: E731
+    assert gain(25.0) < 0.2 and gain(2.0) > 0.95 and control.dcgain(F) == pytest.approx(1.0)
+    for g, dly in Uncertainty().corners():
+        loop_meets(pid(*d.gains) * F * (g * G * Z1**dly if dly else g * G))
+    # it rejects the hull motion better than the PID alone, by python-control's own |S|
+    with_notch = band_objective(pid(*d.gains) * F * G)
+    alone = band_objective(pid(*d0.gains) * G)
+    assert d0.filter.kind == "none" and with_notch < alone - 6.0
+    assert with_notch == pytest.approx(d.objective_db, abs=0.05)
+    assert s_at(G, d0.gains, 1.0) > 3 * abs(control.frequency_response(
+        control.feedback(control.tf([1.0], [1.0], DT), pid(*d.gains) * F * G),
+        [2 * math.pi]).complex.ravel()[0])
+
+
+def test_a_filter_is_kept_only_when_it_pays():
+    G = resonant_plant()
+    d = design_pid(G, DT, kinds=("PI",), filters=("notch",), filter_min_gain_db=60.0, n_grid=9)
+    assert d.filter.kind == "none" and d.objective_db == d.pid_objective_db
+
+
+def test_noise_limit_bounds_the_gain_at_nyquist():
+    G = rate_plant()
+    free = design_pid(G, DT)
+    hf = lambda gains: abs(control.frequency_response(pid(*gains), [math.pi / DT]).complex.ravel()[0])  # noqa: E731
+    assert hf(free.gains) > 60.0  # the unconstrained design would exceed the bound
+    d = design_pid(G, DT, max_hf_gain=30.0)
+    assert d.met, d.reason
+    assert hf(d.gains) <= 30.0 * (1 + 1e-6)
+    assert d.hf_gain == pytest.approx(hf(d.gains), rel=1e-6)
+    for g, dly in Uncertainty().corners():
+        assert_meets(g * G * Z1**dly if dly else g * G, d.gains)
+    assert d.objective_db > free.objective_db  # the bound costs rejection
+
+
+def test_tuner_box_every_corner_meets_the_margins_and_it_is_the_largest():
+    G = rate_plant()
+    d = design_pid(G, DT, kinds=("PI",), tuner_box=0.2, n_grid=9)
+    assert d.met, d.reason
+    assert 0.2 <= d.box < 0.95
+    assert d.kd == 0.0 and d.box_ranges()["kd"] == (0.0, 0.0)
+    (kp_lo, kp_hi), (ki_lo, ki_hi) = d.box_ranges()["kp"], d.box_ranges()["ki"]
+    assert kp_lo < d.kp < kp_hi and ki_lo < d.ki < ki_hi
+    for kp in (kp_lo, kp_hi):
+        for ki in (ki_lo, ki_hi):
+            for g, dly in Uncertainty().corners():
+                assert_meets(g * G * Z1**dly if dly else g * G, (kp, ki, 0.0))
+
+    def all_meet(r):
+        for kp in (d.kp * (1 - r), d.kp * (1 + r)):
+            for ki in (d.ki * (1 - r), d.ki * (1 + r)):
+                for g, dly in Uncertainty().corners():
+                    try:
+                        assert_meets(g * G * Z1**dly if dly else g * G, (kp, ki, 0.0),
+                                     tol=(0, 0, 0))
+                    except AssertionError:
+                        return False
+        return True
+
+    assert not all_meet(d.box + 0.05)  # a box a little larger breaks a margin somewhere
+
+
+def test_bad_filter_and_box_arguments():
+    with pytest.raises(ValueError):
+        design_pid(rate_plant(), DT, filters=("comb",))
+    with pytest.raises(ValueError):
+        design_pid(rate_plant(), DT, tuner_box=1.0)
+    with pytest.raises(ValueError):
+        design_pid(rate_plant(), DT, max_hf_gain=0.0)
+
+
+def test_pid_filter_block_applies_the_section_and_switches_on_bumplessly():
+    import controller
+    from cosim.loop_filter import notch
+
+    f = notch(25.0, 0.1, 0.7, DT)
+    p = controller.AxisParams.elevation(
+        tuner_enabled=False, ident_enabled=False, friction_enabled=False,
+        unbalance_enabled=False, pid_kp=0.0, pid_ki=0.001, pid_kd=0.0, **f.params())
+    c = controller.MultiAxisController({"elevation": p}, DT)
+    n = 3000
+    for fr in (25.0, 2.0):  # the integrator's output through the notch, at steady state
+        c.reset()
+        e = np.sin(2 * math.pi * fr * np.arange(n) * DT)
+        u, up = np.zeros(n), np.zeros(n)
+        for k in range(n):
+            u[k] = c.step(np.array([[e[k], 0.0, 0.0, 0.0, 0.0]]))[0]
+            up[k] = c.signal("elevation", "u_pid")
+        ratio = np.std(u[n // 2:]) / np.std(up[n // 2:])
+        want = abs(control.frequency_response(section(f), [2 * math.pi * fr]).complex.ravel()[0])
+        assert ratio == pytest.approx(want, rel=0.02)
+    # switched on mid-run under a constant PID output, the command does not jump
+    q = controller.AxisParams.elevation(tuner_enabled=False, ident_enabled=False,
+                                        friction_enabled=False, unbalance_enabled=False,
+                                        pid_kp=0.0, pid_ki=0.01, pid_kd=0.0)
+    c = controller.MultiAxisController({"elevation": q}, DT)
+    for _ in range(50):
+        c.step(np.array([[1.0, 1.0 - 1e-9, 0.0, 0.0, 0.0]]))
+    u0 = c.step(np.array([[1.0, 1.0, 0.0, 0.0, 0.0]]))[0]
+    for name, v in f.params().items():
+        if name != "pid_filter_enabled":
+            c.set_option("elevation", name, v)
+    c.set_option("elevation", "pid_filter_enabled", True)
+    u1 = c.step(np.array([[1.0, 1.0, 0.0, 0.0, 0.0]]))[0]
+    assert u0 != 0.0 and u1 == pytest.approx(u0, rel=1e-12)
+    from controller.params import ParamError
+
+    with pytest.raises(ParamError):
+        controller.AxisParams.elevation(pid_filter_enabled=True, pid_filter_a1=-2.1,
+                                        pid_filter_a2=1.05)
+
+
+def apply(events, params):
+    """Apply the designer's events one by one on a real controller (each checked alone)."""
+    import controller
+
+    c = controller.MultiAxisController({"elevation": params}, DT)
+    for e in events:
+        c.set_option("elevation", e.option, e.value)
+    return c.params["elevation"]
+
+
+def test_designer_hands_over_tuner_ranges_and_filter_in_design_mode():
+    m = FakeMaster()
+    des = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",),
+                                                    tuner_ranges="design", tuner_box=0.2,
+                                                    filters=("notch",), n_grid=7)},
+                       latency_s=0.0)
+    des.start(m)
+    des.exchange(0, 0.0, np.zeros(3), m.sig)
+    got = list(des.exchange(50, 0.05, np.zeros(3), m.sig))
+    opts = [e.option for e in got]
+    assert "tuner_enabled" in opts and "pid_kp" not in opts
+    assert got[opts.index("tuner_enabled")].value is True
+    d = des.designs[-1][2]
+    assert d.met and d.box >= 0.2
+    p = apply(got, m.controller.params["elevation"])  # raises if an event broke min <= max
+    unit = p.pid_gain_unit
+    assert p.tuner_kp_min == pytest.approx(d.kp * (1 - d.box) / unit)
+    assert p.tuner_kp_max == pytest.approx(d.kp * (1 + d.box) / unit)
+    assert p.tuner_ki_max == pytest.approx(d.ki * (1 + d.box) / unit)
+    assert p.tuner_kd_min == p.tuner_kd_max == 0.0
+    assert p.tuner_kp_min > m.controller.params["elevation"].tuner_kp_max  # moved past it
+    # the model has no resonance: the filter handed over is the identity, switched off
+    assert opts[-1] == "pid_filter_enabled" and got[-1].value is False
+    assert not p.pid_filter_enabled
+
+
+def test_design_keys_are_bounded(tmp_path):
+    from cosim.errors import ConfigError
+
+    base = ("[simulation]\nstop_time_s = 1.0\n[controller.elevation.ident]\nenabled = true\n"
+            "[controller.elevation.design]\nenabled = true\n")
+    for line, where in (("n_grid = 1099511627776", "n_grid"), ("n_omega = 100000", "n_omega"),
+                        ("max_hf_gain = 1e308", "max_hf_gain"), ("rate_hz = 1e308", "rate_hz"),
+                        ("tuner_box = 0.99", "tuner_box"), ("tuner_ranges = 'both'",
+                                                            "tuner_ranges"),
+                        ("filters = ['comb']", "filters")):
+        f = tmp_path / "s.toml"
+        f.write_text(base + line + "\n")
+        with pytest.raises(ConfigError) as exc:
+            config.load(f)
+        assert f"controller.elevation.design.{where}" in str(exc.value)
+    f.write_text(base + "tuner_ranges = 'design'\nfilters = ['notch', 'lead']\n"
+                 "max_hf_gain = 50.0\ntuner_box = 0.3\n")
+    d = config.load(f).axis("elevation").design
+    assert d == {"tuner_ranges": "design", "filters": ["notch", "lead"], "max_hf_gain": 50.0,
+                 "tuner_box": 0.3}
