@@ -252,6 +252,11 @@ def section(f):
     return control.tf(list(f.b), list(f.a), DT)
 
 
+def mag(sys, w):
+    """|sys| at ``w`` rad/s, python-control's frequency response."""
+    return float(abs(control.frequency_response(sys, [w]).complex.ravel()[0]))
+
+
 def band_objective(L, band=(0.5, 5.0)):
     """Mean 20 log10 |S| over the hull-motion band, from python-control's frequency response."""
     w = 2 * math.pi * np.logspace(math.log10(band[0]), math.log10(band[1]), 24)
@@ -281,8 +286,8 @@ def test_a_notch_at_the_resonance_pays_and_keeps_the_margins():
     assert d.filter.kind == "notch" and d.filter.f_hz == pytest.approx(25.0, rel=0.02)
     F = section(d.filter)
     # the notch cuts the resonance, passes the hull band and DC
-    gain = lambda f: abs(control.frequency_response(F, [2 * math.pi * f]).complex.ravel()[0])  # noqa: E731
-    assert gain(25.0) < 0.2 and gain(2.0) > 0.95 and control.dcgain(F) == pytest.approx(1.0)
+    assert mag(F, 2 * math.pi * 25.0) < 0.2 and mag(F, 2 * math.pi * 2.0) > 0.95
+    assert control.dcgain(F) == pytest.approx(1.0)
     for g, dly in Uncertainty().corners():
         loop_meets(pid(*d.gains) * F * (g * G * Z1**dly if dly else g * G))
     # it rejects the hull motion better than the PID alone, by python-control's own |S|
@@ -290,9 +295,8 @@ def test_a_notch_at_the_resonance_pays_and_keeps_the_margins():
     alone = band_objective(pid(*d0.gains) * G)
     assert d0.filter.kind == "none" and with_notch < alone - 6.0
     assert with_notch == pytest.approx(d.objective_db, abs=0.05)
-    assert s_at(G, d0.gains, 1.0) > 3 * abs(control.frequency_response(
-        control.feedback(control.tf([1.0], [1.0], DT), pid(*d.gains) * F * G),
-        [2 * math.pi]).complex.ravel()[0])
+    S = control.feedback(control.tf([1.0], [1.0], DT), pid(*d.gains) * F * G)
+    assert s_at(G, d0.gains, 1.0) > 3 * mag(S, 2 * math.pi)
 
 
 def test_a_filter_is_kept_only_when_it_pays():
@@ -304,7 +308,10 @@ def test_a_filter_is_kept_only_when_it_pays():
 def test_noise_limit_bounds_the_gain_at_nyquist():
     G = rate_plant()
     free = design_pid(G, DT)
-    hf = lambda gains: abs(control.frequency_response(pid(*gains), [math.pi / DT]).complex.ravel()[0])  # noqa: E731
+
+    def hf(gains):
+        return mag(pid(*gains), math.pi / DT)
+
     assert hf(free.gains) > 60.0  # the unconstrained design would exceed the bound
     d = design_pid(G, DT, max_hf_gain=30.0)
     assert d.met, d.reason
@@ -369,8 +376,7 @@ def test_pid_filter_block_applies_the_section_and_switches_on_bumplessly():
             u[k] = c.step(np.array([[e[k], 0.0, 0.0, 0.0, 0.0]]))[0]
             up[k] = c.signal("elevation", "u_pid")
         ratio = np.std(u[n // 2:]) / np.std(up[n // 2:])
-        want = abs(control.frequency_response(section(f), [2 * math.pi * fr]).complex.ravel()[0])
-        assert ratio == pytest.approx(want, rel=0.02)
+        assert ratio == pytest.approx(mag(section(f), 2 * math.pi * fr), rel=0.02)
     # switched on mid-run under a constant PID output, the command does not jump
     q = controller.AxisParams.elevation(tuner_enabled=False, ident_enabled=False,
                                         friction_enabled=False, unbalance_enabled=False,
