@@ -336,7 +336,7 @@ def matrix_tables(result: dict) -> dict:
 #: (with, without) compensator rows the do-no-harm check compares, where both exist
 COMPENSATOR_PAIRS = (("thesis", "tuner"), ("design_comp", "design"),
                      ("thesis_guard", "tuner"), ("design_guard", "design"))
-#: the do-no-harm and convergence bounds: at most 2 % worse in any 30 s window, within 10 % of final by 60 s
+#: do-no-harm and convergence: at most 2 % worse in any 30 s window, within 10 % of final by 60 s
 HARM_MAX, CONVERGE_S, CONVERGE_TOL = 0.02, 60.0, 0.10
 
 
