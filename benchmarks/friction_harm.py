@@ -48,8 +48,10 @@ FAST = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
         "recording.every=50"]
 WINDOW_S = 30.0
 SLIDE_S = 5.0
-#: compensator variants: the [controller.<axis>.friction] keys set on top of the example
-VARIANTS = {"off": {"enabled": "false"}, "thesis": {}, "guarded": {"guard": "true"}}
+#: compensator variants: the [controller.<axis>] keys set on top of the example (the guard
+#: judges on the identified model and assumes the RLS identifier, reading 17)
+VARIANTS = {"off": {"friction.enabled": "false"}, "thesis": {},
+            "guarded": {"friction.guard": "true", "ident.algorithm": '"rls"'}}
 #: conditions of the issue's matrix and the drive family: plant parameters per axis suffix
 #: (the lag and the backlash are estimates: a 5 ms current loop, 0.05 deg of backlash)
 CONDITIONS = {
@@ -65,8 +67,8 @@ SHORT = {"laws": [1], "levels": [2.0, 10.0], "variants": ["guarded"], "condition
 FULL = {"laws": [0, 1, 2], "levels": [2.0, 4.0, 10.0, 25.0, 40.0],
         "variants": ["thesis", "guarded"], "conditions": list(CONDITIONS)}
 
-__all__ = ["CONDITIONS", "cell_figures", "condition_overrides", "plant_overrides", "run_cell",
-           "run_error", "window_ratios"]
+__all__ = ["CONDITIONS", "VARIANTS", "cell_figures", "condition_overrides", "plant_overrides",
+           "run_cell", "run_error", "variant_overrides", "window_ratios"]
 
 
 def plant_overrides(axis: str, law: int, level_pct: float) -> list[str]:
@@ -77,6 +79,11 @@ def plant_overrides(axis: str, law: int, level_pct: float) -> list[str]:
     if law in (1, 2):
         out.append(f"plant.parameters.stiction_ratio_{s}=1.5")
     return out
+
+
+def variant_overrides(axis: str, variant: str) -> list[str]:
+    """``--set`` entries of one compensator variant of :data:`VARIANTS` for an axis."""
+    return [f"controller.{axis}.{k}={v}" for k, v in VARIANTS[variant].items()]
 
 
 def condition_overrides(axis: str, condition: str) -> list[str]:
@@ -137,8 +144,8 @@ def run_cell(axis: str, law: int, level: float, condition: str, variants: list[s
     rows = []
     with tempfile.TemporaryDirectory(prefix="friction_harm_") as tmp:
         def run(variant):
-            keys = [f"controller.{axis}.friction.{k}={v}" for k, v in VARIANTS[variant].items()]
-            return run_error(axis, base + keys, stop_time, Path(tmp) / variant)
+            return run_error(axis, base + variant_overrides(axis, variant), stop_time,
+                             Path(tmp) / variant)
 
         err_off, dt, _ = run("off")
         for variant in variants:

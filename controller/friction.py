@@ -68,6 +68,7 @@ from .layout import (
     P_F_GSLEW,
     P_F_GTAU,
     P_F_GUARD,
+    P_F_GZ,
     P_F_H,
     P_F_N,
     P_F_ON,
@@ -86,6 +87,7 @@ from .layout import (
     S_FGGAIN,
     S_FGS11,
     S_FGSN1,
+    S_FGSNN,
     S_FGT1,
     S_FGTN,
     S_FGU,
@@ -239,9 +241,14 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     lam = 1.0 - dt / p[P_F_GTAU]
     sc[S_FGS11] = lam * sc[S_FGS11] + sc[S_FGT1] * sc[S_FGT1]
     sc[S_FGSN1] = lam * sc[S_FGSN1] + sc[S_FGTN] * sc[S_FGT1]
+    sc[S_FGSNN] = lam * sc[S_FGSNN] + sc[S_FGTN] * sc[S_FGTN]
     target = 0.0
     if sc[S_FGS11] > 0.0:
-        target = clip(sc[S_FGSN1] / sc[S_FGS11], 0.0, 1.0)
+        ratio = sc[S_FGSN1] / sc[S_FGS11]
+        # standard error of the ratio from the fit's residual, over the tau/hp independent
+        # stretches that leaky integrals of leak time hp give in a forgetting time tau
+        var = max(sc[S_FGSNN] / sc[S_FGS11] - ratio * ratio, 0.0) * p[P_F_GHP] / p[P_F_GTAU]
+        target = clip(ratio - p[P_F_GZ] * math.sqrt(var), 0.0, 1.0)
     g = min(target, g + p[P_F_GSLEW] * dt)
     if not math.isfinite(g):
         g = 0.0

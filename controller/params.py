@@ -178,6 +178,10 @@ class AxisParams:
         1.0, "-", "with the guard, the compensation is clamped to this times the Coulomb level "
         "the identifier's offset weight gives (inf: no clamp; needs ident_friction_term)"
     )
+    friction_guard_z: float = _f(
+        1.0, "-", "the guard applies the least-squares gain less this many standard errors "
+        "(from the fit's residual; 0: the raw ratio)"
+    )
 
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
     ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
@@ -243,6 +247,8 @@ class AxisParams:
                      "friction_guard_hp_s", "friction_guard_slew", "friction_guard_level"):
             if not getattr(self, name) > 0:
                 raise ParamError(name, f"expected > 0, got {getattr(self, name)!r}")
+        if not self.friction_guard_z >= 0.0:
+            raise ParamError("friction_guard_z", f"expected >= 0, got {self.friction_guard_z!r}")
         if not 0.0 < self.supervisor_min_scale < 1.0:
             raise ParamError("supervisor_min_scale", "expected in (0, 1), got "
                              f"{self.supervisor_min_scale!r}")

@@ -40,11 +40,10 @@ def _figures(tmp_path, axis, law, level, variant, stop, condition="course10"):
     fh = _harm()
     base = fh.plant_overrides(axis, law, level) + fh.condition_overrides(axis, condition)
 
-    def keys(v):
-        return [f"controller.{axis}.friction.{k}={x}" for k, x in fh.VARIANTS[v].items()]
-
-    err_off, dt, _ = fh.run_error(axis, base + keys("off"), stop, tmp_path / "off")
-    err_on, _, start = fh.run_error(axis, base + keys(variant), stop, tmp_path / variant)
+    err_off, dt, _ = fh.run_error(axis, base + fh.variant_overrides(axis, "off"), stop,
+                                  tmp_path / "off")
+    err_on, _, start = fh.run_error(axis, base + fh.variant_overrides(axis, variant), stop,
+                                    tmp_path / variant)
     assert start is not None and start < 30.0, start  # the compensator starts acting
     return fh.cell_figures(err_on, err_off, dt, start)
 
