@@ -179,7 +179,7 @@ class AxisParams:
         "the identifier's offset weight gives (inf: no clamp; needs ident_friction_term)"
     )
     friction_guard_z: float = _f(
-        1.0, "-", "the guard applies the least-squares gain less this many standard errors "
+        0.5, "-", "the guard applies the least-squares gain less this many standard errors "
         "(from the fit's residual; 0: the raw ratio)"
     )
 
