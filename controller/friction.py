@@ -67,6 +67,7 @@ from .layout import (
     P_F_GLEVEL,
     P_F_GSLEW,
     P_F_GTAU,
+    P_F_GSEED,
     P_F_GUARD,
     P_F_GZ,
     P_F_H,
@@ -83,7 +84,9 @@ from .layout import (
     S_ERUN,
     S_FFROZEN,
     S_FGE1,
+    S_FGAGREE,
     S_FGE2,
+    S_FGFULL,
     S_FGGAIN,
     S_FGS11,
     S_FGSN1,
@@ -129,26 +132,47 @@ def friction_forward(buf, off, p, sc, rel):
                 field(buf, off, F_FB2), fh, fo, fnin, int(p[P_F_H]), 1)
     f_est = p[P_F_GAIN] * fo[0]
     if p[P_F_GUARD] > 0.5:
-        f_est = sc[S_FGGAIN] * guard_clamp(buf, off, p, f_est)
+        f_est = sc[S_FGGAIN] * guard_estimate(buf, off, p, sc, rel, f_est)
     return -f_est, f_est
 
 
 @njit(**BLOCK_JIT)
-def guard_clamp(buf, off, p, f_est):
-    """A friction estimate clamped to ``friction_guard_level`` times the Coulomb level in
-    command units that the identifier's offset weight gives, ``|w_off| / |sum a_i|`` (the
-    input that adds ``w_off`` to the rate); unclamped without the offset term or a model."""
+def coulomb_input(buf, off, p):
+    """The identifier's Coulomb friction as an input, ``w_off / sum a_i`` (the input that
+    adds the offset weight ``w_off`` to the rate; times ``sign(v)`` it is the friction the
+    compensation cancels); NaN without the offset term or a model."""
     if not p[P_I_FTERM] > 0.5:
-        return f_est
+        return math.nan
     r = int(p[P_I_R])
     iw = field(buf, off, F_IW)
     sa = 0.0
     for i in range(r + 1):
         sa += iw[i]
-    if not abs(sa) > 0.0:
-        return f_est
-    lim = p[P_F_GLEVEL] * abs(iw[2 * r + 1]) / abs(sa)
-    return clip(f_est, -lim, lim) if math.isfinite(lim) else f_est
+    return iw[2 * r + 1] / sa if abs(sa) > 0.0 else math.nan
+
+
+@njit(**BLOCK_JIT)
+def guard_estimate(buf, off, p, sc, rel, f_net):
+    """The full compensation the guard judges: the network's estimate ``f_net`` plus the
+    identifier's Coulomb friction ``c tanh(v / friction_speed_scale)`` (``friction_guard_seed``),
+    clamped to ``friction_guard_level |c|``; kept for :func:`friction_guard`, with the
+    forgetting sum of its agreement with ``c sign(v)`` while sliding (above the activation
+    speed, where the identifier learns ``c``). Neither seed nor clamp without a model."""
+    c = coulomb_input(buf, off, p)
+    f_full = f_net
+    if math.isfinite(c):
+        if p[P_F_GSEED] > 0.5:
+            f_full += c * math.tanh(rel / p[P_F_VSCALE])
+        lim = p[P_F_GLEVEL] * abs(c)
+        if math.isfinite(lim):
+            f_full = clip(f_full, -lim, lim)
+    sc[S_FGFULL] = f_full
+    lam = 1.0 - p[P_DT] / p[P_F_GTAU]
+    agree = 0.0
+    if abs(rel) > p[P_F_VACT] and math.isfinite(c):
+        agree = f_full * c * (1.0 if rel > 0.0 else -1.0)
+    sc[S_FGAGREE] = lam * sc[S_FGAGREE] + agree
+    return f_full
 
 
 @njit(**BLOCK_JIT)
@@ -191,7 +215,7 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
 
     The identified model in closed loop with a copy of the PID (the emulator's structure),
     driven by the network's full compensation ``-gain * tanh(.)`` (clamped, see
-    :func:`guard_clamp`) alone, gives ``y1``: what the
+    :func:`guard_estimate`) alone, gives ``y1``: what the
     full compensation adds to the rate. By superposition on the linear model, the loop
     without compensation would have had the error ``e + g y1`` (``g`` the applied gain) and
     with gain ``g'`` it has ``e + (g - g') y1``. Over leaky integrals (pointing errors, the
@@ -216,22 +240,30 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     g = sc[S_FGGAIN]
     y1 = arx_predict(field(buf, off, F_IW), gu, gy, r)
     y1_rad = y1 * p[P_I_YSCALE]
-    if not (math.isfinite(y1_rad) and abs(y1_rad) <= p[P_E_YLIM]):  # start the loop anew
+    if not (math.isfinite(y1_rad) and abs(y1_rad) <= p[P_E_YLIM]):
+        # the model's response loop ran away: it judges nothing, the loop and the judgement
+        # start anew from gain 0
         for i in range(r + 1):
             gu[i] = 0.0
             if i < r:
                 gy[i] = 0.0
-        sc[S_FGU] = 0.0
-        sc[S_FGE1] = 0.0
-        sc[S_FGE2] = 0.0
+        for j in (S_FGU, S_FGE1, S_FGE2, S_FGTN, S_FGT1, S_FGS11, S_FGSN1, S_FGSNN):
+            sc[j] = 0.0
+        g = 0.0
         y1 = 0.0
         y1_rad = 0.0
     ec = -y1_rad  # the PID copy holds the response loop at command 0
-    sc[S_FGU] += pid_increment(kpa, kia, kda, ec, sc[S_FGE1], sc[S_FGE2])
+    # the PID's answer to the compensation is bounded by the largest compensation: on a model
+    # whose response loop runs away (traverse/RLS, sum a ~ 0) it is otherwise 20 x e~
+    ulim = p[P_F_GAIN] + abs(coulomb_input(buf, off, p)) if p[P_F_GSEED] > 0.5 else p[P_F_GAIN]
+    if not math.isfinite(ulim):
+        ulim = p[P_F_GAIN]
+    sc[S_FGU] = clip(sc[S_FGU] + pid_increment(kpa, kia, kda, ec, sc[S_FGE1], sc[S_FGE2]),
+                     -ulim, ulim)
     de = (1.0 - g) * sc[S_FGU]
     sc[S_FGE2] = sc[S_FGE1]
     sc[S_FGE1] = ec
-    u_full = -guard_clamp(buf, off, p, p[P_F_GAIN] * field(buf, off, F_FO)[0])
+    u_full = -sc[S_FGFULL]
     shift_in(gu, r + 1, sc[S_FGU] + u_full)
     shift_in(gy, r, y1)
     dt = p[P_DT]
@@ -249,6 +281,8 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
         # stretches that leaky integrals of leak time hp give in a forgetting time tau
         var = max(sc[S_FGSNN] / sc[S_FGS11] - ratio * ratio, 0.0) * p[P_F_GHP] / p[P_F_GTAU]
         target = clip(ratio - p[P_F_GZ] * math.sqrt(var), 0.0, 1.0)
+    if not sc[S_FGAGREE] > 0.0:  # the full compensation is not the identified friction
+        target = 0.0
     g = min(target, g + p[P_F_GSLEW] * dt)
     if not math.isfinite(g):
         g = 0.0

@@ -49,7 +49,7 @@ __all__ = [
     "P_F_TRAIN", "P_F_N", "P_F_H", "P_F_ETA", "P_F_ALPHA", "P_F_GAIN", "P_F_VACT",
     "P_F_VSCALE", "P_FF_ON", "P_FF_GAIN", "P_WMAX", "P_GUNIT", "P_DT", "P_F_CLIP", "P_I_FTERM",
     "P_I_LEAK", "P_T_RANGE", "P_I_ALG", "P_I_NMU", "P_I_RLAM", "P_I_RTRMAX",
-    "P_F_GUARD", "P_F_GTAU", "P_F_GHP", "P_F_GSLEW", "P_F_GLEVEL", "P_F_GZ",
+    "P_F_GUARD", "P_F_GTAU", "P_F_GHP", "P_F_GSLEW", "P_F_GLEVEL", "P_F_GZ", "P_F_GSEED",
     # state fields
     "F_SC", "F_TX", "F_TW1", "F_TB1", "F_TW2", "F_TB2", "F_TDW1", "F_TDB1", "F_TDW2", "F_TDB2",
     "F_TH", "F_TO", "F_TD", "F_IU", "F_IY", "F_IW", "F_IDW", "F_EU", "F_EY", "F_FX", "F_FW1",
@@ -60,7 +60,7 @@ __all__ = [
     "S_STEP", "S_E1", "S_E2", "S_UPID", "S_KP", "S_KI", "S_KD", "S_TSUM", "S_TFROZEN", "S_ISUM",
     "S_IFROZEN", "S_ITRAINED", "S_IREADY", "S_ERUN", "S_EU", "S_EE1", "S_EE2", "S_FFROZEN",
     "S_FPREV", "S_FLAGS", "S_U", "S_TPREV", "S_RELP", "S_FGGAIN", "S_FGU", "S_FGE1", "S_FGE2",
-    "S_FGTN", "S_FGT1", "S_FGS11", "S_FGSN1", "S_FGSNN",
+    "S_FGTN", "S_FGT1", "S_FGS11", "S_FGSN1", "S_FGSNN", "S_FGFULL", "S_FGAGREE",
     # signal slots
     "G_U", "G_UPID", "G_UUNB", "G_UFRIC", "G_UFF", "G_ERR", "G_KP", "G_KI", "G_KD", "G_GSCALE",
     "G_TSUM", "G_TTRAIN", "G_IY", "G_IERR", "G_ISUM", "G_ITRAIN", "G_IREADY", "G_EY", "G_EU",
@@ -94,7 +94,7 @@ PARAM_NAMES = (
     "dob_enabled", "dob_model", "dob_inertia_kgm2", "dob_cutoff_hz", "dob_order", "dob_limit",
     "ff_from_model",
     "friction_guard", "friction_guard_tau_s", "friction_guard_hp_s", "friction_guard_slew",
-    "friction_guard_level", "friction_guard_z",
+    "friction_guard_level", "friction_guard_z", "friction_guard_seed",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -108,7 +108,7 @@ PARAM_NAMES = (
  P_F_CLIP, P_I_FTERM, P_I_LEAK,
  P_T_RANGE, P_I_ALG, P_I_NMU, P_I_RLAM, P_I_RTRMAX,
  P_D_ON, P_D_MODEL, P_D_J, P_D_FC, P_D_N, P_D_LIM, P_FF_MODEL, P_F_GUARD, P_F_GTAU, P_F_GHP,
- P_F_GSLEW, P_F_GLEVEL, P_F_GZ) = range(len(PARAM_NAMES))
+ P_F_GSLEW, P_F_GLEVEL, P_F_GZ, P_F_GSEED) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------
@@ -150,13 +150,15 @@ SCALAR_NAMES = (
     # without compensation and of the full compensation's response, their forgetting sums
     "fguard_gain", "fguard_u", "fguard_e1", "fguard_e2", "fguard_theta_n", "fguard_theta_1",
     "fguard_s11", "fguard_sn1",
-    # friction guard: forgetting sum of the squared pointing error without compensation
-    "fguard_snn",
+    # friction guard: forgetting sum of the squared pointing error without compensation, the
+    # full (seeded, clamped) estimate of the step, the forgetting sum of its agreement with
+    # the identifier's Coulomb friction while sliding
+    "fguard_snn", "fguard_full", "fguard_agree",
 )
 (S_STEP, S_E1, S_E2, S_UPID, S_KP, S_KI, S_KD, S_TSUM, S_TFROZEN, S_ISUM, S_IFROZEN,
  S_ITRAINED, S_IREADY, S_ERUN, S_EU, S_EE1, S_EE2, S_FFROZEN, S_FPREV, S_FLAGS, S_U,
  S_TPREV, S_RELP, S_FGGAIN, S_FGU, S_FGE1, S_FGE2, S_FGTN, S_FGT1, S_FGS11,
- S_FGSN1, S_FGSNN) = range(len(SCALAR_NAMES))
+ S_FGSN1, S_FGSNN, S_FGFULL, S_FGAGREE) = range(len(SCALAR_NAMES))
 N_SCALARS = len(SCALAR_NAMES)
 
 # ---- health flag bits (latched until reset) --------------------------------------------------

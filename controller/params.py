@@ -163,7 +163,7 @@ class AxisParams:
     )
     friction_guard: bool = _f(
         False, "-", "apply the compensation through a gain judged on the identified model "
-        "(off: the thesis' compensator, applied in full)"
+        "(off: the thesis' compensator, applied in full); assumes ident_algorithm 'rls'"
     )
     friction_guard_tau_s: float = _f(
         10.0, "s", "forgetting time of the guard's sums (how long an effect is judged over)"
@@ -181,6 +181,11 @@ class AxisParams:
     friction_guard_z: float = _f(
         0.5, "-", "the guard applies the least-squares gain less this many standard errors "
         "(from the fit's residual; 0: the raw ratio)"
+    )
+    friction_guard_seed: bool = _f(
+        True, "-", "with the guard, add the identifier's Coulomb friction (its offset weight as "
+        "an input, w_off / sum a_i) times tanh(relative rate / friction_speed_scale) to the "
+        "network's output, which then learns only the rest (needs ident_friction_term)"
     )
 
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------

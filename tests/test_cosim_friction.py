@@ -4,12 +4,14 @@ Thesis 5.1.2: full-length (350 s) elevation runs on the APG course with the same
 with the neural friction compensator and once without; the last quarter of the run (after the
 compensator has learnt the friction) must be more accurate with it.
 
-The guard (``[controller.<axis>.friction] guard = true``, docs/controller.md, reading 17):
-compensator off against on over the friction laws of the plant, judged as
+The guard (``[controller.<axis>.friction] guard = true`` on the RLS identifier,
+docs/controller.md, reading 17):
+compensator off against on over the friction laws of the plant and the drive family, judged as
 ``benchmarks/friction_harm.py`` does (30 s windows slid by 5 s from the start of acting, ratio
 of the accuracies on / off). At 2 % of the maximum torque, where the thesis' compensator makes
 some windows several times worse, the guarded one stays within 2 % of "off" in every window,
-also with the drive family's current-loop lag and gear backlash; at 10-25 % it still helps.
+also with the drive family's current-loop lag and gear backlash and on the ISO 8608 terrain;
+at 10-25 % it still helps.
 """
 
 from __future__ import annotations
@@ -54,9 +56,11 @@ def test_guarded_compensator_does_no_harm_at_2_percent(tmp_path, law):
     assert fig["worst"] <= 1.02, fig
 
 
-@pytest.mark.parametrize("condition", ["lag", "backlash"])
+@pytest.mark.parametrize("condition", ["lag", "backlash", "iso10", "iso40"])
 def test_guarded_compensator_does_no_harm_with_the_drive_family(tmp_path, condition):
-    """Stribeck at 2 % with a 5 ms current-loop lag or 0.05 deg of gear backlash."""
+    """Stribeck at 2 % with a 5 ms current-loop lag, 0.05 deg of gear backlash, or on the ISO
+    8608 terrain at 10 and 40 km/h (judged on the LMS model and on the raw ratio, the guard
+    made a window there 1.74 and 1.31 x worse than off)."""
     fig = _figures(tmp_path, "elevation", 1, 2.0, "guarded", 120.0, condition)
     assert fig["worst"] <= 1.02, fig
 

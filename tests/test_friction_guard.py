@@ -53,3 +53,15 @@ def test_guard_off_is_the_thesis_compensator():
                                          friction_guard_level=0.5, friction_guard_slew=3.0))
     cols = [j for j, n in enumerate(names) if n != "friction_guard_gain"]
     assert np.array_equal(a[:, cols], b[:, cols])
+
+
+def test_guard_applies_the_confidence_bound_of_its_ratio():
+    """The gain is the least-squares ratio less ``friction_guard_z`` standard errors: with a
+    bound far beyond any fit's confidence nothing is applied where the raw ratio applies."""
+    kw = dict(friction_guard=True, ident_ready_threshold=1e9, ident_ready_min_train_s=0.0,
+              ident_activation_speed=0.0)
+    raw, names, _ = _drive(AxisParams.elevation(friction_guard_z=0.0, **kw), 6000)
+    strict, _, _ = _drive(AxisParams.elevation(friction_guard_z=1e6, **kw), 6000)
+    i = names.index("friction_guard_gain")
+    assert raw[:, i].max() > 0.1
+    assert np.all(strict[:, i] == 0.0)
