@@ -5,17 +5,19 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from controller import AxisParams, MultiAxisController
 
 
-def _drive(params: AxisParams, steps: int = 3000):
-    """A stuck-slip-like input: the relative rate below the activation speed, a rate error."""
+def _drive(params: AxisParams, steps: int = 3000, amp: float = 0.01):
+    """A stuck-slip-like input: a rate error, the relative rate below the activation speed
+    (1 deg/s) at the default amplitude (0.01 rad/s), above it for part of each period at 0.03."""
     ctrl = MultiAxisController({"elevation": params}, dt=1e-3, seed=3)
     names = ctrl.signal_names["elevation"]
     rows = []
     for k in range(steps):
-        v = 0.01 * np.sin(2 * np.pi * 0.5 * k * 1e-3)
+        v = amp * np.sin(2 * np.pi * 0.5 * k * 1e-3)
         meas = np.array([[0.0, v, v, 0.0, 0.0]])
         ctrl.step(meas)
         rows.append(ctrl.signals[0].copy())
@@ -35,7 +37,7 @@ def test_guard_applies_nothing_before_the_identifier_is_ready():
 def test_guard_gain_stays_in_unit_range_and_clamp_holds():
     p = AxisParams.elevation(friction_guard=True, ident_ready_threshold=1e9,
                              ident_ready_min_train_s=0.0, ident_activation_speed=0.0)
-    sig, names, ctrl = _drive(p, 6000)
+    sig, names, ctrl = _drive(p, 6000, 0.03)
     i = names.index
     g = sig[:, i("friction_guard_gain")]
     assert np.all((g >= 0.0) & (g <= 1.0))
@@ -60,8 +62,33 @@ def test_guard_applies_the_confidence_bound_of_its_ratio():
     bound far beyond any fit's confidence nothing is applied where the raw ratio applies."""
     kw = dict(friction_guard=True, ident_ready_threshold=1e9, ident_ready_min_train_s=0.0,
               ident_activation_speed=0.0)
-    raw, names, _ = _drive(AxisParams.elevation(friction_guard_z=0.0, **kw), 6000)
-    strict, _, _ = _drive(AxisParams.elevation(friction_guard_z=1e6, **kw), 6000)
+    raw, names, _ = _drive(AxisParams.elevation(friction_guard_z=0.0, **kw), 6000, 0.03)
+    strict, _, _ = _drive(AxisParams.elevation(friction_guard_z=1e6, **kw), 6000, 0.03)
     i = names.index("friction_guard_gain")
     assert raw[:, i].max() > 0.1
     assert np.all(strict[:, i] == 0.0)
+
+
+def test_guard_seeds_the_compensation_with_the_identified_coulomb_friction():
+    """With the network's output at 0, the full compensation is the identifier's Coulomb
+    friction ``c tanh(v / friction_speed_scale)``, ``c = w_off / sum a_i``, times the gain."""
+    p = AxisParams.elevation(friction_guard=True, friction_train=False, ident_ready_threshold=1e9,
+                             ident_ready_min_train_s=0.0, ident_activation_speed=0.0)
+    ctrl = MultiAxisController({"elevation": p}, dt=1e-3, seed=3)
+    st = ctrl.state["elevation"]
+    st["f_w2"][:] = 0.0
+    st["f_b2"][:] = 0.0
+    i = ctrl.signal_names["elevation"].index
+    r = p.ident_order
+    seen, g = 0, 0.0  # the gain applies from the step after the one that judged it
+    for k in range(6000):
+        v = 0.03 * np.sin(2 * np.pi * 0.5 * k * 1e-3)
+        w = st["i_w"].copy()  # the model the forward pass of this step uses
+        ctrl.step(np.array([[0.0, v, v, 0.0, 0.0]]))
+        sa = w[: r + 1].sum()
+        c = w[2 * r + 1] / sa if sa != 0.0 else 0.0  # no model yet: nothing applied
+        expected = g * c * np.tanh(v / p.friction_speed_scale)
+        assert ctrl.signals[0][i("friction_estimate")] == pytest.approx(expected, rel=1e-9, abs=1e-12)
+        seen += g > 0.05 and abs(expected) > 1e-4
+        g = ctrl.signals[0][i("friction_guard_gain")]
+    assert seen > 100  # the seed was applied
