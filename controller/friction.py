@@ -24,9 +24,11 @@ readings 10 to 12):
   ``e~(k)`` is known only after the PID and the emulator of step k.
 - Health guard: an update producing non-finite or huge weights is refused and the network
   frozen at its last good weights (flagged); the compensation continues with them.
-- ``friction_guard`` (off by default; reading 17): the compensation is clamped to the Coulomb
-  level the identifier found and applied through a gain judged on the identified model
-  (:func:`friction_guard`), and the network trains as if it were applied in full.
+- ``friction_guard`` (off by default; reading 17; assumes the RLS identifier): the network's
+  output is seeded with the Coulomb friction the identifier found and clamped to its level,
+  applied through a gain judged on the identified model (:func:`friction_guard`), nothing while
+  it disagrees in sign with the identified friction, and the network trains as if it were
+  applied in full.
 """
 
 from __future__ import annotations
@@ -220,14 +222,19 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     without compensation would have had the error ``e + g y1`` (``g`` the applied gain) and
     with gain ``g'`` it has ``e + (g - g') y1``. Over leaky integrals (pointing errors, the
     quantity of eq. 3.26) and forgetting sums, the ``g'`` that minimises the pointing error is
-    the least-squares ratio ``<th_n th_1> / <th_1 th_1>``, clipped to [0, 1]. The applied gain
-    falls to it at once and rises towards it at most ``friction_guard_slew`` per second.
-    Nothing is applied until the identifier is ready.
+    the least-squares ratio ``<th_n th_1> / <th_1 th_1>``; applied is that less
+    ``friction_guard_z`` standard errors (from the fit's residual), clipped to [0, 1], and 0
+    while the full compensation disagrees in sign with the identified friction (the sum kept by
+    :func:`guard_estimate`). The applied gain falls to it at once and rises towards it at most
+    ``friction_guard_slew`` per second. Nothing is applied until the identifier is ready; when
+    the response loop runs away (``|y1|`` above the emulator's limit), the loop and the
+    judgement start anew from gain 0.
 
     The network trains on ``e~`` as if its compensation were applied in full: the PID copy of
     the response loop is the PID's answer ``u1`` to the full compensation, of which the real
     PID saw ``g``, so ``de = (1 - g) u1`` (trained on the real ``e~`` with a gain near 0, the
-    network ran into its output limit, as it learns an effect it does not have).
+    network ran into its output limit, as it learns an effect it does not have). ``u1`` is
+    bounded by the largest full compensation.
     """
     if not (p[P_F_ON] > 0.5 and p[P_F_GUARD] > 0.5):
         return 0.0, 0.0
@@ -254,10 +261,9 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
         y1_rad = 0.0
     ec = -y1_rad  # the PID copy holds the response loop at command 0
     # the PID's answer to the compensation is bounded by the largest compensation: on a model
-    # whose response loop runs away (traverse/RLS, sum a ~ 0) it is otherwise 20 x e~
-    ulim = p[P_F_GAIN] + abs(coulomb_input(buf, off, p)) if p[P_F_GSEED] > 0.5 else p[P_F_GAIN]
-    if not math.isfinite(ulim):
-        ulim = p[P_F_GAIN]
+    # whose response loop runs away (traverse/RLS, sum a ~ 0) it was 20 x e~
+    seed = abs(coulomb_input(buf, off, p)) if p[P_F_GSEED] > 0.5 else 0.0
+    ulim = p[P_F_GAIN] + (seed if math.isfinite(seed) else 0.0)
     sc[S_FGU] = clip(sc[S_FGU] + pid_increment(kpa, kia, kda, ec, sc[S_FGE1], sc[S_FGE2]),
                      -ulim, ulim)
     de = (1.0 - g) * sc[S_FGU]
