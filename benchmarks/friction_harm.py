@@ -13,12 +13,12 @@ compensator starts acting (the summary's ``friction_start_s``) to the end, 30 s 
 on the full-rate rate error) of each run, and per window the ratio on / off (the hull motion is
 the same in both runs, so the ratio normalises out the course). Reported per cell:
 
-- ``worst``: the largest window ratio (issue: never above 1.02);
+- ``worst``: the largest window ratio (the bound: never above 1.02);
 - ``final``: the ratio of the last window (a long run, ``--stop-time 300``, tells how final it
   is);
 - ``r60``: the ratio of the window that ends 60 s after the start of acting;
 - ``conv_s``: time from the start of acting to the end of the first window from which every
-  later window's ratio is within 10 % of ``final`` (issue: at most 60 s); 30 is the least.
+  later window's ratio is within 10 % of ``final`` (the bound: at most 60 s); 30 is the least.
 
 The default run is a short subset (Stribeck at 2 and 10 %, guarded, every condition, both
 axes: a few minutes on 2 cores); ``--full`` runs every law, level, condition and variant.
@@ -48,9 +48,11 @@ FAST = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
         "recording.every=50"]
 WINDOW_S = 30.0
 SLIDE_S = 5.0
-#: compensator variants: the [controller.<axis>.friction] keys set on top of the example
-VARIANTS = {"off": {"enabled": "false"}, "thesis": {}, "guarded": {"guard": "true"}}
-#: conditions of the issue's matrix and the drive family: plant parameters per axis suffix
+#: compensator variants: the [controller.<axis>] keys set on top of the example (the guard
+#: judges on the identified model and assumes the RLS identifier, reading 17)
+VARIANTS = {"off": {"friction.enabled": "false"}, "thesis": {},
+            "guarded": {"friction.guard": "true", "ident.algorithm": '"rls"'}}
+#: the scenario matrix's conditions and the drive family: plant parameters per axis suffix
 #: (the lag and the backlash are estimates: a 5 ms current loop, 0.05 deg of backlash)
 CONDITIONS = {
     "course10": {},
@@ -61,12 +63,13 @@ CONDITIONS = {
     "backlash": {"backlash_{s}_deg": "0.05"},
 }
 #: the default (short) subset and ``--full``
-SHORT = {"laws": [1], "levels": [2.0, 10.0], "variants": ["guarded"], "conditions": list(CONDITIONS)}
+SHORT = {"laws": [1], "levels": [2.0, 10.0], "variants": ["guarded"],
+         "conditions": list(CONDITIONS)}
 FULL = {"laws": [0, 1, 2], "levels": [2.0, 4.0, 10.0, 25.0, 40.0],
         "variants": ["thesis", "guarded"], "conditions": list(CONDITIONS)}
 
-__all__ = ["CONDITIONS", "cell_figures", "condition_overrides", "plant_overrides", "run_cell",
-           "run_error", "window_ratios"]
+__all__ = ["CONDITIONS", "VARIANTS", "cell_figures", "condition_overrides", "plant_overrides",
+           "run_cell", "run_error", "variant_overrides", "window_ratios"]
 
 
 def plant_overrides(axis: str, law: int, level_pct: float) -> list[str]:
@@ -77,6 +80,11 @@ def plant_overrides(axis: str, law: int, level_pct: float) -> list[str]:
     if law in (1, 2):
         out.append(f"plant.parameters.stiction_ratio_{s}=1.5")
     return out
+
+
+def variant_overrides(axis: str, variant: str) -> list[str]:
+    """``--set`` entries of one compensator variant of :data:`VARIANTS` for an axis."""
+    return [f"controller.{axis}.{k}={v}" for k, v in VARIANTS[variant].items()]
 
 
 def condition_overrides(axis: str, condition: str) -> list[str]:
@@ -137,8 +145,8 @@ def run_cell(axis: str, law: int, level: float, condition: str, variants: list[s
     rows = []
     with tempfile.TemporaryDirectory(prefix="friction_harm_") as tmp:
         def run(variant):
-            keys = [f"controller.{axis}.friction.{k}={v}" for k, v in VARIANTS[variant].items()]
-            return run_error(axis, base + keys, stop_time, Path(tmp) / variant)
+            return run_error(axis, base + variant_overrides(axis, variant), stop_time,
+                             Path(tmp) / variant)
 
         err_off, dt, _ = run("off")
         for variant in variants:

@@ -24,9 +24,11 @@ readings 10 to 12):
   ``e~(k)`` is known only after the PID and the emulator of step k.
 - Health guard: an update producing non-finite or huge weights is refused and the network
   frozen at its last good weights (flagged); the compensation continues with them.
-- ``friction_guard`` (off by default; reading 17): the compensation is clamped to the Coulomb
-  level the identifier found and applied through a gain judged on the identified model
-  (:func:`friction_guard`), and the network trains as if it were applied in full.
+- ``friction_guard`` (off by default; reading 17; assumes the RLS identifier): the network's
+  output is seeded with the Coulomb friction the identifier found and clamped to its level,
+  applied through a gain judged on the identified model (:func:`friction_guard`), nothing while
+  it disagrees in sign with the identified friction, and the network trains as if it were
+  applied in full.
 """
 
 from __future__ import annotations
@@ -65,9 +67,11 @@ from .layout import (
     P_F_GAIN,
     P_F_GHP,
     P_F_GLEVEL,
+    P_F_GSEED,
     P_F_GSLEW,
     P_F_GTAU,
     P_F_GUARD,
+    P_F_GZ,
     P_F_H,
     P_F_N,
     P_F_ON,
@@ -81,11 +85,14 @@ from .layout import (
     P_WMAX,
     S_ERUN,
     S_FFROZEN,
+    S_FGAGREE,
     S_FGE1,
     S_FGE2,
+    S_FGFULL,
     S_FGGAIN,
     S_FGS11,
     S_FGSN1,
+    S_FGSNN,
     S_FGT1,
     S_FGTN,
     S_FGU,
@@ -127,26 +134,47 @@ def friction_forward(buf, off, p, sc, rel):
                 field(buf, off, F_FB2), fh, fo, fnin, int(p[P_F_H]), 1)
     f_est = p[P_F_GAIN] * fo[0]
     if p[P_F_GUARD] > 0.5:
-        f_est = sc[S_FGGAIN] * guard_clamp(buf, off, p, f_est)
+        f_est = sc[S_FGGAIN] * guard_estimate(buf, off, p, sc, rel, f_est)
     return -f_est, f_est
 
 
 @njit(**BLOCK_JIT)
-def guard_clamp(buf, off, p, f_est):
-    """A friction estimate clamped to ``friction_guard_level`` times the Coulomb level in
-    command units that the identifier's offset weight gives, ``|w_off| / |sum a_i|`` (the
-    input that adds ``w_off`` to the rate); unclamped without the offset term or a model."""
+def coulomb_input(buf, off, p):
+    """The identifier's Coulomb friction as an input, ``w_off / sum a_i`` (the input that
+    adds the offset weight ``w_off`` to the rate; times ``sign(v)`` it is the friction the
+    compensation cancels); NaN without the offset term or a model."""
     if not p[P_I_FTERM] > 0.5:
-        return f_est
+        return math.nan
     r = int(p[P_I_R])
     iw = field(buf, off, F_IW)
     sa = 0.0
     for i in range(r + 1):
         sa += iw[i]
-    if not abs(sa) > 0.0:
-        return f_est
-    lim = p[P_F_GLEVEL] * abs(iw[2 * r + 1]) / abs(sa)
-    return clip(f_est, -lim, lim) if math.isfinite(lim) else f_est
+    return iw[2 * r + 1] / sa if abs(sa) > 0.0 else math.nan
+
+
+@njit(**BLOCK_JIT)
+def guard_estimate(buf, off, p, sc, rel, f_net):
+    """The full compensation the guard judges: the network's estimate ``f_net`` plus the
+    identifier's Coulomb friction ``c tanh(v / friction_speed_scale)`` (``friction_guard_seed``),
+    clamped to ``friction_guard_level |c|``; kept for :func:`friction_guard`, with the
+    forgetting sum of its agreement with ``c sign(v)`` while sliding (above the activation
+    speed, where the identifier learns ``c``). Neither seed nor clamp without a model."""
+    c = coulomb_input(buf, off, p)
+    f_full = f_net
+    if math.isfinite(c):
+        if p[P_F_GSEED] > 0.5:
+            f_full += c * math.tanh(rel / p[P_F_VSCALE])
+        lim = p[P_F_GLEVEL] * abs(c)
+        if math.isfinite(lim):
+            f_full = clip(f_full, -lim, lim)
+    sc[S_FGFULL] = f_full
+    lam = 1.0 - p[P_DT] / p[P_F_GTAU]
+    agree = 0.0
+    if abs(rel) > p[P_F_VACT] and math.isfinite(c):
+        agree = f_full * c * (1.0 if rel > 0.0 else -1.0)
+    sc[S_FGAGREE] = lam * sc[S_FGAGREE] + agree
+    return f_full
 
 
 @njit(**BLOCK_JIT)
@@ -189,19 +217,24 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
 
     The identified model in closed loop with a copy of the PID (the emulator's structure),
     driven by the network's full compensation ``-gain * tanh(.)`` (clamped, see
-    :func:`guard_clamp`) alone, gives ``y1``: what the
+    :func:`guard_estimate`) alone, gives ``y1``: what the
     full compensation adds to the rate. By superposition on the linear model, the loop
     without compensation would have had the error ``e + g y1`` (``g`` the applied gain) and
     with gain ``g'`` it has ``e + (g - g') y1``. Over leaky integrals (pointing errors, the
     quantity of eq. 3.26) and forgetting sums, the ``g'`` that minimises the pointing error is
-    the least-squares ratio ``<th_n th_1> / <th_1 th_1>``, clipped to [0, 1]. The applied gain
-    falls to it at once and rises towards it at most ``friction_guard_slew`` per second.
-    Nothing is applied until the identifier is ready.
+    the least-squares ratio ``<th_n th_1> / <th_1 th_1>``; applied is that less
+    ``friction_guard_z`` standard errors (from the fit's residual), clipped to [0, 1], and 0
+    while the full compensation disagrees in sign with the identified friction (the sum kept by
+    :func:`guard_estimate`). The applied gain falls to it at once and rises towards it at most
+    ``friction_guard_slew`` per second. Nothing is applied until the identifier is ready; when
+    the response loop runs away (``|y1|`` above the emulator's limit), the loop and the
+    judgement start anew from gain 0.
 
     The network trains on ``e~`` as if its compensation were applied in full: the PID copy of
     the response loop is the PID's answer ``u1`` to the full compensation, of which the real
     PID saw ``g``, so ``de = (1 - g) u1`` (trained on the real ``e~`` with a gain near 0, the
-    network ran into its output limit, as it learns an effect it does not have).
+    network ran into its output limit, as it learns an effect it does not have). ``u1`` is
+    bounded by the largest full compensation.
     """
     if not (p[P_F_ON] > 0.5 and p[P_F_GUARD] > 0.5):
         return 0.0, 0.0
@@ -214,22 +247,29 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     g = sc[S_FGGAIN]
     y1 = arx_predict(field(buf, off, F_IW), gu, gy, r)
     y1_rad = y1 * p[P_I_YSCALE]
-    if not (math.isfinite(y1_rad) and abs(y1_rad) <= p[P_E_YLIM]):  # start the loop anew
+    if not (math.isfinite(y1_rad) and abs(y1_rad) <= p[P_E_YLIM]):
+        # the model's response loop ran away: it judges nothing, the loop and the judgement
+        # start anew from gain 0
         for i in range(r + 1):
             gu[i] = 0.0
             if i < r:
                 gy[i] = 0.0
-        sc[S_FGU] = 0.0
-        sc[S_FGE1] = 0.0
-        sc[S_FGE2] = 0.0
+        for j in (S_FGU, S_FGE1, S_FGE2, S_FGTN, S_FGT1, S_FGS11, S_FGSN1, S_FGSNN):
+            sc[j] = 0.0
+        g = 0.0
         y1 = 0.0
         y1_rad = 0.0
     ec = -y1_rad  # the PID copy holds the response loop at command 0
-    sc[S_FGU] += pid_increment(kpa, kia, kda, ec, sc[S_FGE1], sc[S_FGE2])
+    # the PID's answer to the compensation is bounded by the largest compensation: on a model
+    # whose response loop runs away (traverse/RLS, sum a ~ 0) it was 20 x e~
+    seed = abs(coulomb_input(buf, off, p)) if p[P_F_GSEED] > 0.5 else 0.0
+    ulim = p[P_F_GAIN] + (seed if math.isfinite(seed) else 0.0)
+    sc[S_FGU] = clip(sc[S_FGU] + pid_increment(kpa, kia, kda, ec, sc[S_FGE1], sc[S_FGE2]),
+                     -ulim, ulim)
     de = (1.0 - g) * sc[S_FGU]
     sc[S_FGE2] = sc[S_FGE1]
     sc[S_FGE1] = ec
-    u_full = -guard_clamp(buf, off, p, p[P_F_GAIN] * field(buf, off, F_FO)[0])
+    u_full = -sc[S_FGFULL]
     shift_in(gu, r + 1, sc[S_FGU] + u_full)
     shift_in(gy, r, y1)
     dt = p[P_DT]
@@ -239,9 +279,16 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     lam = 1.0 - dt / p[P_F_GTAU]
     sc[S_FGS11] = lam * sc[S_FGS11] + sc[S_FGT1] * sc[S_FGT1]
     sc[S_FGSN1] = lam * sc[S_FGSN1] + sc[S_FGTN] * sc[S_FGT1]
+    sc[S_FGSNN] = lam * sc[S_FGSNN] + sc[S_FGTN] * sc[S_FGTN]
     target = 0.0
     if sc[S_FGS11] > 0.0:
-        target = clip(sc[S_FGSN1] / sc[S_FGS11], 0.0, 1.0)
+        ratio = sc[S_FGSN1] / sc[S_FGS11]
+        # standard error of the ratio from the fit's residual, over the tau/hp independent
+        # stretches that leaky integrals of leak time hp give in a forgetting time tau
+        var = max(sc[S_FGSNN] / sc[S_FGS11] - ratio * ratio, 0.0) * p[P_F_GHP] / p[P_F_GTAU]
+        target = clip(ratio - p[P_F_GZ] * math.sqrt(var), 0.0, 1.0)
+    if not sc[S_FGAGREE] > 0.0:  # the full compensation is not the identified friction
+        target = 0.0
     g = min(target, g + p[P_F_GSLEW] * dt)
     if not math.isfinite(g):
         g = 0.0

@@ -177,7 +177,7 @@ class AxisParams:
     )
     friction_guard: bool = _f(
         False, "-", "apply the compensation through a gain judged on the identified model "
-        "(off: the thesis' compensator, applied in full)"
+        "(off: the thesis' compensator, applied in full); assumes ident_algorithm 'rls'"
     )
     friction_guard_tau_s: float = _f(
         10.0, "s", "forgetting time of the guard's sums (how long an effect is judged over)"
@@ -191,6 +191,15 @@ class AxisParams:
     friction_guard_level: float = _f(
         1.0, "-", "with the guard, the compensation is clamped to this times the Coulomb level "
         "the identifier's offset weight gives (inf: no clamp; needs ident_friction_term)"
+    )
+    friction_guard_z: float = _f(
+        0.5, "-", "the guard applies the least-squares gain less this many standard errors "
+        "(from the fit's residual; 0: the raw ratio)"
+    )
+    friction_guard_seed: bool = _f(
+        True, "-", "with the guard, add the identifier's Coulomb friction (its offset weight as "
+        "an input, w_off / sum a_i) times tanh(relative rate / friction_speed_scale) to the "
+        "network's output, which then learns only the rest (needs ident_friction_term)"
     )
 
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
@@ -257,6 +266,8 @@ class AxisParams:
                      "friction_guard_hp_s", "friction_guard_slew", "friction_guard_level"):
             if not getattr(self, name) > 0:
                 raise ParamError(name, f"expected > 0, got {getattr(self, name)!r}")
+        if not self.friction_guard_z >= 0.0:
+            raise ParamError("friction_guard_z", f"expected >= 0, got {self.friction_guard_z!r}")
         if not 0.0 < self.supervisor_min_scale < 1.0:
             raise ParamError("supervisor_min_scale", "expected in (0, 1), got "
                              f"{self.supervisor_min_scale!r}")

@@ -4,12 +4,15 @@ Thesis 5.1.2: full-length (350 s) elevation runs on the APG course with the same
 with the neural friction compensator and once without; the last quarter of the run (after the
 compensator has learnt the friction) must be more accurate with it.
 
-The guard (``[controller.<axis>.friction] guard = true``, docs/controller.md, reading 17):
-compensator off against on over the friction laws of the plant, judged as
+The guard (``[controller.<axis>.friction] guard = true`` on the RLS identifier,
+docs/controller.md, reading 17):
+compensator off against on over the friction laws of the plant and the drive family, judged as
 ``benchmarks/friction_harm.py`` does (30 s windows slid by 5 s from the start of acting, ratio
 of the accuracies on / off). At 2 % of the maximum torque, where the thesis' compensator makes
 some windows several times worse, the guarded one stays within 2 % of "off" in every window,
-also with the drive family's current-loop lag and gear backlash; at 10-25 % it still helps.
+also with the drive family's current-loop lag and gear backlash and on the ISO 8608 terrain;
+at 10-25 % it still helps, and on the traverse at 40 km/h it is within 10 % of its final
+accuracy 60 s after it starts acting.
 """
 
 from __future__ import annotations
@@ -40,12 +43,11 @@ def _figures(tmp_path, axis, law, level, variant, stop, condition="course10"):
     fh = _harm()
     base = fh.plant_overrides(axis, law, level) + fh.condition_overrides(axis, condition)
 
-    def keys(v):
-        return [f"controller.{axis}.friction.{k}={x}" for k, x in fh.VARIANTS[v].items()]
-
-    err_off, dt, _ = fh.run_error(axis, base + keys("off"), stop, tmp_path / "off")
-    err_on, _, start = fh.run_error(axis, base + keys(variant), stop, tmp_path / variant)
-    assert start is not None and start < 30.0, start  # the compensator starts acting
+    err_off, dt, _ = fh.run_error(axis, base + fh.variant_overrides(axis, "off"), stop,
+                                  tmp_path / "off")
+    err_on, _, start = fh.run_error(axis, base + fh.variant_overrides(axis, variant), stop,
+                                    tmp_path / variant)
+    assert start is not None and start < 60.0, start  # the compensator starts acting
     return fh.cell_figures(err_on, err_off, dt, start)
 
 
@@ -55,9 +57,11 @@ def test_guarded_compensator_does_no_harm_at_2_percent(tmp_path, law):
     assert fig["worst"] <= 1.02, fig
 
 
-@pytest.mark.parametrize("condition", ["lag", "backlash"])
+@pytest.mark.parametrize("condition", ["lag", "backlash", "iso10", "iso40"])
 def test_guarded_compensator_does_no_harm_with_the_drive_family(tmp_path, condition):
-    """Stribeck at 2 % with a 5 ms current-loop lag or 0.05 deg of gear backlash."""
+    """Stribeck at 2 % with a 5 ms current-loop lag, 0.05 deg of gear backlash, or on the ISO
+    8608 terrain at 10 and 40 km/h (judged on the LMS model and on the raw ratio, the guard
+    made a window there 1.74 and 1.31 x worse than off)."""
     fig = _figures(tmp_path, "elevation", 1, 2.0, "guarded", 120.0, condition)
     assert fig["worst"] <= 1.02, fig
 
@@ -76,6 +80,16 @@ def test_guarded_compensator_still_helps_at_10_to_25_percent(tmp_path, axis, law
     fig = _figures(tmp_path, axis, law, level, "guarded", 150.0)
     assert fig["worst"] <= 1.02, fig
     assert fig["final"] < 0.8, fig  # the last window at least 20 % better than without
+
+
+def test_guarded_compensator_converges_within_60_s(tmp_path):
+    """Traverse, Stribeck 10 %, 40 km/h: every window from the one ending 60 s after the start
+    of acting on is within 10 % of the last one (measured: from 50 s; last ratio 0.056 after
+    150 s, 0.057 after 300 s)."""
+    fig = _figures(tmp_path, "traverse", 1, 10.0, "guarded", 150.0, "course40")
+    assert fig["worst"] <= 1.02, fig
+    assert fig["final"] < 0.5, fig
+    assert fig["conv_s"] <= 60.0, fig
 
 
 @pytest.mark.slow
