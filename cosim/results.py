@@ -168,6 +168,7 @@ def run_all(out: Path, *, stop_time_s: float | None = None, repeats: int | None 
         sweep = claims_sweep() if part == "claims" else load_sweep(EXAMPLES / SWEEPS[part])
         if stop_time_s is not None:
             sweep.stop_time_s = stop_time_s
+        file_repeats = sweep.repeats
         if repeats is not None:
             sweep.repeats = repeats
         if part.startswith("matrix_"):
@@ -185,6 +186,7 @@ def run_all(out: Path, *, stop_time_s: float | None = None, repeats: int | None 
                                 "finished": result["finished"], "wall_s": result["wall_s"],
                                 "stop_time_s": result["stop_time_s"],
                                 "shortened": stop_time_s is not None,
+                                "file_repeats": file_repeats,
                                 "repeats": sweep.repeats, "base_seed": result["base_seed"],
                                 "executor": result["executor"], "status": result["status"]}
         _write_index(out, index)

@@ -282,9 +282,10 @@ def _claims_section(claims: list[dict] | None) -> list[str]:
     return out
 
 
-SHORT_NOTE = ("**A short look, not results**: the parts marked *short look* ran with a stop "
-              "time below their files' (`--quick` or `--stop-time`); their figures show the "
-              "start-up only. `cosim results --run` makes the page in full.")
+SHORT_NOTE = ("**Shortened runs**: the parts marked *shortened* ran with another stop time or "
+              "fewer seeds than their files ask for (`--stop-time`, `--repeats`, `--quick`); "
+              "at a few seconds they show the start-up only. `cosim results --run` without "
+              "those options makes the page in full.")
 MATRIX_NOTE = ("Accuracy over the last quarter (mrad, eq. 3.26), mean ± spread (sample "
                "standard deviation) over the seeds; the best controller of each cell in bold. "
                "*best vs thesis* / *best vs PID*: the best controller's change against the "
@@ -296,7 +297,7 @@ def _header(idx: dict) -> list[str]:
     """What ran: each part's runs, stop time, seeds, wall time and executor."""
     rows = []
     for k, p in idx.items():
-        stop = f"{p['stop_time_s']:g}" + (" (short look)" if p.get("shortened") else "")
+        stop = f"{p['stop_time_s']:g}" + (" (shortened)" if p.get("shortened") else "")
         source = f"examples/{SWEEPS[k]}" if k in SWEEPS else "cosim/results.py, CLAIM_RUNS"
         rows.append([k, f"`{source}`", f"{p['finished']}/{p['runs']}", stop, _seeds(p),
                      f"{p['wall_s'] / 60:.1f} min", p["executor"]])
@@ -311,7 +312,9 @@ def _header(idx: dict) -> list[str]:
                     rows), "",
            f"In all {sum(p['finished'] for p in idx.values())} runs, {total / 60:.1f} min of "
            f"wall time; stop times {stops or '—'}; seeds {seeds or '—'}.", ""]
-    return out + ([SHORT_NOTE, ""] if any(p.get("shortened") for p in idx.values()) else [])
+    short = any(p.get("shortened") or p["repeats"] < p.get("file_repeats", p["repeats"])
+                for p in idx.values())
+    return out + ([SHORT_NOTE, ""] if short else [])
 
 
 def render(data: dict, fig_dir: Path) -> str:
@@ -377,7 +380,9 @@ STUDIES = {
 
 
 def _seeds(p: dict) -> str:
-    return _seed_text(p["base_seed"], p["repeats"])
+    text = _seed_text(p["base_seed"], p["repeats"])
+    fewer = p["repeats"] < p.get("file_repeats", p["repeats"])
+    return text + (f" (shortened: the file has {p['file_repeats']})" if fewer else "")
 
 
 def _seed_text(seed: int, repeats: int) -> str:

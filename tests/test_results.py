@@ -206,9 +206,9 @@ def test_driver_runs_a_part_and_writes_the_page(tmp_path):
                  "--out", str(tmp_path / "runs"), "--page", str(page), "-q", "--workers", "2"])
     assert code == 0
     text = page.read_text()
-    assert ("| friction_neurons | `examples/sweep_friction_neurons.toml` | 9/9 | 1 (short look) "
+    assert ("| friction_neurons | `examples/sweep_friction_neurons.toml` | 9/9 | 1 (shortened) "
             "| 1 |") in text
-    assert "A short look, not results" in text
+    assert "**Shortened runs**" in text
     table6 = text[text.index("### Table 6"):]
     assert sum(line.startswith(("| 5 |", "| 10 |", "| 15 |")) for line in
                table6.splitlines()) == 9
@@ -280,3 +280,17 @@ stop_time_s = 95.0
     assert check["worst"] == pytest.approx(max(acc[1][k] / acc[0][k] - 1 for k in (1, 2)))
     assert check["early"] == pytest.approx(acc[1][2] / acc[1][2] - 1)  # w060 is also the last
     assert check["no_harm"] == (check["worst"] <= 0.02)
+
+
+def test_the_page_says_which_parts_ran_shorter_or_on_fewer_seeds():
+    part = {"runs": 9, "finished": 9, "wall_s": 60.0, "stop_time_s": 350.0, "repeats": 2,
+            "file_repeats": 2, "base_seed": 1, "executor": "local pool, 2 processes",
+            "shortened": False}
+    full = render({"index": {"parts": {"friction_neurons": part}}}, Path("/nonexistent"))
+    assert "| 350 | 1-2 |" in full and "**Shortened runs**" not in full
+    fewer = {**part, "repeats": 1}
+    page = render({"index": {"parts": {"friction_neurons": fewer}}}, Path("/nonexistent"))
+    assert "| 350 | 1 (shortened: the file has 2) |" in page and "**Shortened runs**" in page
+    shorter = {**part, "stop_time_s": 5.0, "shortened": True}
+    page = render({"index": {"parts": {"friction_neurons": shorter}}}, Path("/nonexistent"))
+    assert "| 5 (shortened) | 1-2 |" in page and "**Shortened runs**" in page
