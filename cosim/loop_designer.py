@@ -32,7 +32,7 @@ from cosim.analysis.linear import arx_tf, dc_gain
 from cosim.events import Event
 from cosim.loop_design import Design, Uncertainty, design_pid
 
-__all__ = ["TUNER_RANGES", "DesignSettings", "LoopDesigner", "MonitorGroup"]
+__all__ = ["TUNER_RANGES", "DesignSettings", "LoopDesigner", "MonitorGroup", "model_problem"]
 
 #: ``tuner_ranges`` choices: switch the tuner off and hand over the gains ("thesis" keeps the
 #: tuner's own ranges for when it is switched back on), or keep it on inside the design's box
@@ -175,7 +175,7 @@ class LoopDesigner:
         ax, s = job["ax"], job["ax"]["s"]
         try:
             G = arx_tf(job["a"], job["b"], self.dt, delay=1, gain=ax["y_scale"])
-            why = _model_problem(G, s.model_pole_tol)
+            why = model_problem(G, s.model_pole_tol)
             d = None
             if why is None:
                 last = ax["last"]
@@ -239,11 +239,18 @@ class LoopDesigner:
         return evs
 
 
-def _model_problem(G, pole_tol: float) -> str | None:
+def model_problem(G, pole_tol: float) -> str | None:
     """Why an identified model is not used (as the gain supervisor's model test), or None."""
     p = G.poles()
     if len(p) and float(np.max(np.abs(p))) > 1.0 + pole_tol:
         return f"identified model has a pole at radius {float(np.max(np.abs(p))):.4f}"
+    num, den = (float(np.polyval(np.ravel(c[0][0]), 1.0)) for c in (G.num, G.den))
+    if abs(den) <= pole_tol * float(np.sum(np.abs(np.ravel(G.den[0][0])))):
+        # a rate axis with little damping is an integrator to within the estimate's noise:
+        # A(1) of either sign, and only the input gain B(1) has a meaningful sign
+        if num > 0:
+            return None
+        return f"identified integrating model has an input gain of {num:.3g} (wrong sign)"
     g0 = dc_gain(G)
     if not (g0 > 0 or g0 == math.inf):
         return f"identified model has a DC gain of {g0:.3g} (wrong sign or none)"

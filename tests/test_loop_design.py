@@ -17,7 +17,7 @@ import pytest
 from cosim import config, scenario
 from cosim.analysis.linear import arx_tf
 from cosim.loop_design import Uncertainty, design_pid
-from cosim.loop_designer import DesignSettings, LoopDesigner, MonitorGroup
+from cosim.loop_designer import DesignSettings, LoopDesigner, MonitorGroup, model_problem
 
 DT = 1e-3
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -454,3 +454,18 @@ def test_design_keys_are_bounded(tmp_path):
     d = config.load(f).axis("elevation").design
     assert d == {"tuner_ranges": "design", "filters": ["notch", "lead"], "max_hf_gain": 50.0,
                  "tuner_box": 0.3}
+
+
+@pytest.mark.parametrize(("a_sum_of_b", "b0", "usable"), [
+    (6e-5, 0.03, True),    # slightly damped: positive DC gain
+    (-1.5e-5, 0.03, True),  # an integrator within the estimate's noise: A(1) just below 0
+    (-1.5e-5, -0.03, False),  # the same with the input gain's sign wrong
+    (-0.05, 0.03, False),  # a clearly unstable real pole
+])
+def test_an_integrating_model_is_judged_by_its_input_gain(a_sum_of_b, b0, usable):
+    """A rate axis with little damping identifies as A(1) ~ 0 of either sign: the DC gain's
+    sign is then noise, the input gain's is not (the designer must not skip such models)."""
+    a = np.r_[b0, np.zeros(10)]
+    b = np.r_[a_sum_of_b - 1.0, np.zeros(9)]
+    why = model_problem(arx_tf(a, b, DT, delay=1, gain=0.05), 1e-3)
+    assert (why is None) == usable, why
