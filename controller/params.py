@@ -251,11 +251,12 @@ class AxisParams:
     )
 
     def __post_init__(self) -> None:
-        for name, lo in (("tuner_inputs", 1), ("tuner_hidden", 1), ("ident_order", 1),
-                         ("friction_inputs", 1), ("friction_hidden", 1), ("dob_order", 1)):
+        # sizes: the upper bounds keep the state within memory (a network of 1000 x 1000)
+        for name, hi in (("tuner_inputs", 1000), ("tuner_hidden", 1000), ("ident_order", 100),
+                         ("friction_inputs", 1000), ("friction_hidden", 1000), ("dob_order", 8)):
             v = getattr(self, name)
-            if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-                raise ParamError(name, f"expected an integer >= {lo}, got {v!r}")
+            if not isinstance(v, int) or isinstance(v, bool) or not 1 <= v <= hi:
+                raise ParamError(name, f"expected an integer in [1, {hi}], got {v!r}")
         for lo_name, hi_name in (("tuner_kp_min", "tuner_kp_max"), ("tuner_ki_min", "tuner_ki_max"),
                                  ("tuner_kd_min", "tuner_kd_max"), ("pid_u_min", "pid_u_max")):
             if not getattr(self, lo_name) <= getattr(self, hi_name):
@@ -297,8 +298,6 @@ class AxisParams:
         if not 0.0 <= self.supervisor_phase_margin_deg < 180.0:
             raise ParamError("supervisor_phase_margin_deg", "expected in [0, 180) deg, got "
                              f"{self.supervisor_phase_margin_deg!r}")
-        if self.dob_order > 8:
-            raise ParamError("dob_order", f"expected at most 8, got {self.dob_order!r}")
         if self.dob_model not in DOB_MODELS:
             raise ParamError("dob_model", f"expected one of {DOB_MODELS}, got {self.dob_model!r}")
         if not 0.0 <= self.dob_limit <= self.pid_u_max - self.pid_u_min:

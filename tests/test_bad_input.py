@@ -234,7 +234,8 @@ def test_force_also_removes_what_a_killed_run_left_half_written(tmp_path, capsys
     ("supervisor", "gain_margin_db", "1e308", ["[0, 60] dB", "1e+308"]),
     ("supervisor", "phase_margin_deg", "200.0", ["[0, 180) deg", "200"]),
     ("supervisor", "min_scale", "5.0", ["(0, 1)", "5.0"]),
-    ("ident", "order", "0", ["integer >= 1", "0"]),
+    ("ident", "order", "0", ["integer in [1, 100]", "0"]),
+    ("friction", "inputs", "1099511627776", ["integer in [1, 1000]", "1099511627776"]),
 ])
 def test_controller_parameter_out_of_range_is_named_by_the_key_the_user_wrote(
         tmp_path, capsys, block, key, value, words):
