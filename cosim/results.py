@@ -187,6 +187,7 @@ def run_all(out: Path, *, stop_time_s: float | None = None, repeats: int | None 
                                 "stop_time_s": result["stop_time_s"],
                                 "shortened": stop_time_s is not None,
                                 "file_repeats": file_repeats,
+                                "fewer_seeds": sweep.repeats < file_repeats,
                                 "repeats": sweep.repeats, "base_seed": result["base_seed"],
                                 "executor": result["executor"], "status": result["status"]}
         _write_index(out, index)

@@ -312,8 +312,7 @@ def _header(idx: dict) -> list[str]:
                     rows), "",
            f"In all {sum(p['finished'] for p in idx.values())} runs, {total / 60:.1f} min of "
            f"wall time; stop times {stops or '—'}; seeds {seeds or '—'}.", ""]
-    short = any(p.get("shortened") or p["repeats"] < p.get("file_repeats", p["repeats"])
-                for p in idx.values())
+    short = any(p.get("shortened") or p.get("fewer_seeds") for p in idx.values())
     return out + ([SHORT_NOTE, ""] if short else [])
 
 
@@ -380,9 +379,8 @@ STUDIES = {
 
 
 def _seeds(p: dict) -> str:
-    text = _seed_text(p["base_seed"], p["repeats"])
-    fewer = p["repeats"] < p.get("file_repeats", p["repeats"])
-    return text + (f" (shortened: the file has {p['file_repeats']})" if fewer else "")
+    more = f" (shortened: the file has {p['file_repeats']})" if p.get("fewer_seeds") else ""
+    return _seed_text(p["base_seed"], p["repeats"]) + more
 
 
 def _seed_text(seed: int, repeats: int) -> str:

@@ -288,7 +288,7 @@ def test_the_page_says_which_parts_ran_shorter_or_on_fewer_seeds():
             "shortened": False}
     full = render({"index": {"parts": {"friction_neurons": part}}}, Path("/nonexistent"))
     assert "| 350 | 1-2 |" in full and "**Shortened runs**" not in full
-    fewer = {**part, "repeats": 1}
+    fewer = {**part, "repeats": 1, "fewer_seeds": True}
     page = render({"index": {"parts": {"friction_neurons": fewer}}}, Path("/nonexistent"))
     assert "| 350 | 1 (shortened: the file has 2) |" in page and "**Shortened runs**" in page
     shorter = {**part, "stop_time_s": 5.0, "shortened": True}
