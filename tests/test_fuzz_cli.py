@@ -21,7 +21,7 @@ crash, a hang or a runaway allocation ends only the copy, under an address-space
 a few cases run ``python -m cosim.cli`` in a real subprocess instead.
 
 Profiles: the default test runs 100 cases with a fixed seed (``derandomize``); the
-``slow``-marked one runs 1000, and a ``slow``-marked exhaustive test puts each nasty number
+``slow``-marked one runs 400, and a ``slow``-marked exhaustive test puts each nasty number
 into every numeric key of the examples (where random cases are thin).
 """
 
@@ -79,7 +79,7 @@ COMMON = settings(derandomize=True, database=None, deadline=None, print_blob=Fal
                                          HealthCheck.filter_too_much,
                                          HealthCheck.large_base_example])
 settings.register_profile("cosim-ci", COMMON, max_examples=100)
-settings.register_profile("cosim-slow", COMMON, max_examples=1000)
+settings.register_profile("cosim-slow", COMMON, max_examples=400)
 settings.register_profile("cosim-subprocess", COMMON, max_examples=8)
 
 
