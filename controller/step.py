@@ -163,12 +163,10 @@ def axis_step(buf, off, p, meas, gscale, sig):
             sc[S_ERUN] = 0.0
 
     # 6. friction network update
-    friction_gain, emu_err_full = friction_guard(buf, off, p, sc, e, kpa, kia, kda)
-    if p[P_F_GUARD] > 0.5:
-        emu_err_full += emu_err
-    else:
-        emu_err_full = emu_err
-    friction_training, flags = friction_update(buf, off, p, sc, rel, emu_err_full, flags)
+    # the guard's correction de is 0 when it is off; e~ stays the emulator's error exactly then
+    friction_gain, de = friction_guard(buf, off, p, sc, e, kpa, kia, kda)
+    e_train = emu_err + de if p[P_F_GUARD] > 0.5 else emu_err
+    friction_training, flags = friction_update(buf, off, p, sc, rel, e_train, flags)
 
     sc[S_FLAGS] = flags
     sc[S_U] = u
