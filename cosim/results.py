@@ -356,21 +356,24 @@ def window_series(summary: dict, axis: str) -> list[tuple[float, float, float]]:
 
 
 def compensator_check(with_s: dict, without_s: dict, axis: str) -> dict[str, float]:
-    """The compensator's do-no-harm and convergence in one run pair (same scenario and seed):
-    ``worst`` — the largest relative excess of the run with it over the run without it in
-    any 30 s window that starts after the compensator does; ``early`` — the accuracy of the
-    first window that starts at least 30 s after the compensator (so it ends within about
-    60 s of it on the windows' grid) against the last window's, minus 1 (within
-    ``CONVERGE_TOL``: converged within 60 s). NaN without windows or start."""
+    """The compensator's do-no-harm and convergence in one run pair (same scenario and seed),
+    on the window ratios with / without (the hull motion is the same in both runs, so the
+    ratio takes the course's own changes out): ``worst`` — the largest ratio less 1 in any
+    30 s window that starts after the compensator does; ``early`` — the ratio of the first
+    window that starts at least 30 s after the compensator (so it ends within about 60 s of it
+    on the windows' grid) against the last window's, less 1 (within ``CONVERGE_TOL``:
+    converged within 60 s; benchmarks/friction_harm.py measures the same on sliding windows).
+    NaN without windows or start."""
     start = ((with_s.get("axes") or {}).get(axis) or {}).get("friction_start_s")
     a, b = window_series(with_s, axis), window_series(without_s, axis)
     if start is None or not a or len(a) != len(b):
         return {"worst": math.nan, "early": math.nan}
-    after = [(wa[2] / wb[2] - 1.0) for wa, wb in zip(a, b, strict=True)
-             if wa[0] >= start and wb[2] > 0]
-    early = [w[2] for w in a if w[0] >= start + CONVERGE_S - 30.0]
-    return {"worst": max(after) if after else math.nan,
-            "early": early[0] / a[-1][2] - 1.0 if early and a[-1][2] > 0 else math.nan}
+    ratios = [(wa[0], wa[2] / wb[2]) for wa, wb in zip(a, b, strict=True)
+              if wa[0] >= start and wb[2] > 0]
+    early = [r for t, r in ratios if t >= start + CONVERGE_S - 30.0]
+    return {"worst": max(r for _, r in ratios) - 1.0 if ratios else math.nan,
+            "early": early[0] / ratios[-1][1] - 1.0 if early and ratios[-1][1] > 0
+            else math.nan}
 
 
 def compensator_checks(out: Path, part: str) -> list[dict] | None:

@@ -14,11 +14,10 @@ from cosim.results import SWEEPS, best_by, group_stats
 
 __all__ = ["Study", "STUDIES", "fmt", "cell_text", "md_table", "render", "write_page"]
 
-TABLE6_NOTE = (
-    "Thesis optimum: 15 inputs, 3 hidden (6.7 % steady-state error). Ours: {ours}. Levels are "
-    "the rms of the estimate and of the true friction per 5 s window; rise: from the "
-    "compensator's start to 90 % of the true level; settling: to within 10 % of the final "
-    "level; max error: after the rise.")
+TABLE6_NOTE = ("Thesis optimum: 15 inputs, 3 hidden (6.7 % steady-state error). Ours: {ours}. "
+               "Levels are the rms of the estimate and of the true friction per 5 s window; rise: "
+               "from the compensator's start to 90 % of the true level; settling: to within 10 % "
+               "of the final level; max error: after the rise.")
 
 
 def fmt(x: Any, unit: str = "mrad") -> str:
@@ -105,10 +104,10 @@ def _checks_section(axis: str, checks: list[dict] | None) -> list[str]:
         return [f"Compensator checks, {axis}: no complete 30 s windows after the compensator's "
                 "start in these runs (too short).", ""]
     out = [f"Compensator checks, {axis} (worst seed; 30 s windows, `[[metrics.windows]]` of the "
-           "matrix file): *worst window* — the largest excess of the row with the compensator "
-           "over the same row without it in any 30 s window after the compensator starts "
-           "(do-no-harm: at most +2 %); *by 60 s* — the accuracy of the first window that "
-           "starts 30 s or more after the compensator against the last window's (converged: "
+           "matrix file; per window the ratio of the row with the compensator to the same row "
+           "without it): *worst window* — the largest ratio less 1 in any window after the "
+           "compensator starts (do-no-harm: at most +2 %); *by 60 s* — the ratio of the first "
+           "window that starts 30 s or more after it against the last window's (converged: "
            "within +10 %).", ""]
     pairs = list(dict.fromkeys((c["with"], c["without"]) for c in checks))
     dims = list(checks[0]["cell"])
@@ -283,14 +282,16 @@ def _claims_section(claims: list[dict] | None) -> list[str]:
 
 
 SHORT_NOTE = ("**Shortened runs**: the parts marked *shortened* ran with another stop time or "
-              "fewer seeds than their files ask for (`--stop-time`, `--repeats`, `--quick`); "
-              "at a few seconds they show the start-up only. `cosim results --run` without "
-              "those options makes the page in full.")
-MATRIX_NOTE = ("Accuracy over the last quarter (mrad, eq. 3.26), mean ± spread (sample "
-               "standard deviation) over the seeds; the best controller of each cell in bold. "
-               "*best vs thesis* / *best vs PID*: the best controller's change against the "
-               "thesis architecture (tuner + identifier + emulator + compensator) and the best "
-               "fixed PID; *compensator*: the thesis row against the tuner alone.")
+              "fewer seeds than their files ask for (`--stop-time`, `--repeats`, `--quick`); at a"
+              " few seconds they show the start-up only. `cosim results --run` without those "
+              "options makes the page in full.")
+MATRIX_NOTE = ("Accuracy over the last quarter (mrad, eq. 3.26), mean ± sample sd over the seeds; "
+               "the best of each cell in bold. Rows (examples/sweep_matrix_<axis>.toml): *pid* the"
+               " best fixed PID in Table 7's ranges, *tuner* 5.1.1, *thesis* 5.1.2 (tuner + "
+               "identifier + emulator + the thesis' compensator), *thesis_guard* it with the "
+               "guarded compensator, *design* the model-based design, *design_comp* it with the "
+               "guarded compensator, *dob* the fixed PID with the disturbance observer. *best vs "
+               "thesis* / *best vs PID*: the best row's change against those two.")
 
 
 def _header(idx: dict) -> list[str]:

@@ -248,6 +248,10 @@ def test_compensator_check_finds_the_worst_window_after_the_start_and_the_conver
     better = _windows_summary([3.0, 0.9, 0.52, 0.5, 0.5])
     c = compensator_check(better, without, "elevation")
     assert c["worst"] == pytest.approx(-0.1) and c["early"] == pytest.approx(0.04)
+    # a stretch of the course that is harder for both runs is not a slow convergence
+    harder = _windows_summary([1.0, 1.0, 2.0, 1.0, 1.0])
+    c = compensator_check(_windows_summary([3.0, 0.95, 1.8, 0.9, 0.9]), harder, "elevation")
+    assert c["worst"] == pytest.approx(-0.05) and c["early"] == pytest.approx(0.0)
     none = compensator_check(with_, _windows_summary([1.0, 1.0]), "elevation")
     assert math.isnan(none["worst"]) and math.isnan(none["early"])
 
