@@ -14,11 +14,12 @@ on the full-rate rate error) of each run, and per window the ratio on / off (the
 the same in both runs, so the ratio normalises out the course). Reported per cell:
 
 - ``worst``: the largest window ratio (the bound: never above 1.02);
-- ``final``: the ratio of the last window (a long run, ``--stop-time 300``, tells how final it
-  is);
-- ``r60``: the ratio of the window that ends 60 s after the start of acting;
-- ``conv_s``: time from the start of acting to the end of the first window from which every
-  later window's ratio is within 10 % of ``final`` (the bound: at most 60 s); 30 is the least.
+- ``final``: the mean ratio of the windows inside the run's last 60 s (a long run,
+  ``--stop-time 300``, tells how final it is);
+- ``r60``: the ratio of the last window that ends within 60 s of the start of acting
+  (converged: at most 1.1 x ``final``);
+- ``conv_s``: time from the start of acting to the end of the first window within 10 % of
+  ``final``; 30 is the least.
 
 The default run is a short subset (Stribeck at 2 and 10 %, guarded, every condition, both
 axes: a few minutes on 2 cores); ``--full`` runs every law, level, condition and variant.
@@ -48,6 +49,9 @@ FAST = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
         "recording.every=50"]
 WINDOW_S = 30.0
 SLIDE_S = 5.0
+#: the final accuracy is judged over the run's last FINAL_S; converged: a window that ends
+#: within CONVERGE_S of the start of acting is within CONVERGE_TOL of it
+FINAL_S, CONVERGE_S, CONVERGE_TOL = 60.0, 60.0, 0.10
 #: compensator variants: the [controller.<axis>] keys set on top of the example (the guard
 #: judges on the identified model and assumes the RLS identifier, reading 17)
 VARIANTS = {"off": {"friction.enabled": "false"}, "thesis": {},
@@ -126,15 +130,15 @@ def cell_figures(err_on, err_off, dt, start_s) -> dict:
                 "r60": float("nan"), "conv_s": float("nan")}
     rel, on, off = window_ratios(err_on, err_off, dt, start_s)
     r = on / off
-    final = r[-1]
-    ok = r <= 1.1 * final
-    # the first window from which every later one is within 10 % of the final ratio
-    bad = np.flatnonzero(~ok)
-    first = bad[-1] + 1 if bad.size else 0
-    at60 = np.flatnonzero(np.isclose(rel + WINDOW_S, 60.0))
-    return {"start_s": start_s, "worst": float(r.max()), "final": float(final),
-            "r60": float(r[at60[0]]) if at60.size else float("nan"),
-            "conv_s": float(rel[first] + WINDOW_S),
+    ends = rel + WINDOW_S
+    # the final accuracy: the mean ratio of the windows inside the run's last FINAL_S (one
+    # window alone is noisy: the sinus track's ratio rises ~10 % every 80 s, converged or not)
+    final = float(r[ends >= ends[-1] - FINAL_S + 1e-9].mean())
+    within = np.flatnonzero(r <= (1.0 + CONVERGE_TOL) * final)
+    at60 = np.flatnonzero(ends <= CONVERGE_S + 1e-9)
+    return {"start_s": start_s, "worst": float(r.max()), "final": final,
+            "r60": float(r[at60[-1]]) if at60.size else float("nan"),
+            "conv_s": float(ends[within[0]]) if within.size else float("nan"),
             "off_mrad": float(off[-1]), "on_mrad": float(on[-1])}
 
 

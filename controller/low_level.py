@@ -32,6 +32,7 @@ from .layout import (
     F_PF,
     FLAG_MEASUREMENT,
     FLAG_OUTPUT,
+    P_F_GUARD,
     P_FF_ON,
     P_GUNIT,
     P_PF_A1,
@@ -156,17 +157,21 @@ def pid_filter(buf, off, p, x):
 
 @njit(**BLOCK_JIT)
 def pid_command(buf, off, p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, flags):
-    """The PID of eq. 3.1 and the total command; returns ``(u_pid, u, flags)``.
+    """The PID of eq. 3.1 and the total command; returns ``(u_pid, u, u_fric, flags)``.
 
     The PID state is clamped to ``[u_min - u_add, u_max - u_add]``, ``u_add`` the clipped sum
     of the other contributions, so that the total stays in range and nothing winds up; with
     ``pid_filter_enabled`` the section :func:`pid_filter` of the state is what the total adds
-    (a non-finite section output restarts the section). A non-finite PID state or command
-    becomes 0 (flagged). Shifts the error history in the scalar field ``sc``.
+    (a non-finite section output restarts the section). With the friction guard the
+    compensation is not in ``u_add``: it gets only the range the PID leaves (returned as
+    applied), since an estimate that takes the PID's range away loses the loop its integral
+    action (docs/controller.md, reading 17). A non-finite PID state or command becomes 0
+    (flagged). Shifts the error history in the scalar field ``sc``.
     """
     umin = p[P_UMIN]
     umax = p[P_UMAX]
-    u_add = clip(u_unb + u_ff + u_fric, umin, umax)
+    headroom = p[P_F_GUARD] > 0.5
+    u_add = clip(u_unb + u_ff + (0.0 if headroom else u_fric), umin, umax)
     u_pid = clip(sc[S_UPID] + pid_increment(kpa, kia, kda, e, e1, e2), umin - u_add, umax - u_add)
     if not math.isfinite(u_pid):
         u_pid = 0.0
@@ -180,6 +185,9 @@ def pid_command(buf, off, p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, 
             pf[1] = 0.0
             u_out = 0.0
             flags |= FLAG_OUTPUT
+    if headroom:
+        u_fric = clip(u_fric, umin - u_add - u_out, umax - u_add - u_out)
+        u_add += u_fric
     u = clip(u_out + u_add, umin, umax)
     if not math.isfinite(u):
         u = 0.0
@@ -187,4 +195,4 @@ def pid_command(buf, off, p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, 
     sc[S_UPID] = u_pid
     sc[S_E2] = e1
     sc[S_E1] = e
-    return u_pid, u, flags
+    return u_pid, u, u_fric, flags

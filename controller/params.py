@@ -180,10 +180,10 @@ class AxisParams:
         "(off: the thesis' compensator, applied in full); assumes ident_algorithm 'rls'"
     )
     friction_guard_tau_s: float = _f(
-        10.0, "s", "forgetting time of the guard's sums (how long an effect is judged over)"
+        20.0, "s", "forgetting time of the guard's sums (how long an effect is judged over)"
     )
     friction_guard_hp_s: float = _f(
-        5.0, "s", "leak time of the guard's pointing errors (slower drifts are not judged)"
+        1.0, "s", "leak time of the guard's pointing errors (slower drifts are not judged)"
     )
     friction_guard_slew: float = _f(
         0.1, "1/s", "fastest rise of the guard's gain (it falls at once)"

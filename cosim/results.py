@@ -359,21 +359,24 @@ def compensator_check(with_s: dict, without_s: dict, axis: str) -> dict[str, flo
     """The compensator's do-no-harm and convergence in one run pair (same scenario and seed),
     on the window ratios with / without (the hull motion is the same in both runs, so the
     ratio takes the course's own changes out): ``worst`` — the largest ratio less 1 in any
-    30 s window that starts after the compensator does; ``early`` — the ratio of the first
-    window that starts at least 30 s after the compensator (so it ends within about 60 s of it
-    on the windows' grid) against the last window's, less 1 (within ``CONVERGE_TOL``:
-    converged within 60 s; benchmarks/friction_harm.py measures the same on sliding windows).
-    NaN without windows or start."""
+    30 s window that starts after the compensator does; ``early`` — the ratio of the last
+    window that ends within 60 s of the compensator's start against the final one (the mean
+    over the windows in the last 60 s), less 1 (within ``CONVERGE_TOL``: converged within
+    60 s; benchmarks/friction_harm.py measures the same on sliding windows). NaN without
+    windows or start."""
     start = ((with_s.get("axes") or {}).get(axis) or {}).get("friction_start_s")
     a, b = window_series(with_s, axis), window_series(without_s, axis)
     if start is None or not a or len(a) != len(b):
         return {"worst": math.nan, "early": math.nan}
-    ratios = [(wa[0], wa[2] / wb[2]) for wa, wb in zip(a, b, strict=True)
+    ratios = [(wa[0], wa[1], wa[2] / wb[2]) for wa, wb in zip(a, b, strict=True)
               if wa[0] >= start and wb[2] > 0]
-    early = [r for t, r in ratios if t >= start + CONVERGE_S - 30.0]
-    return {"worst": max(r for _, r in ratios) - 1.0 if ratios else math.nan,
-            "early": early[0] / ratios[-1][1] - 1.0 if early and ratios[-1][1] > 0
-            else math.nan}
+    if not ratios:
+        return {"worst": math.nan, "early": math.nan}
+    end = ratios[-1][1]
+    final = float(np.mean([r for t0, _, r in ratios if t0 >= end - CONVERGE_S - 1e-9]))
+    early = [r for _, t1, r in ratios if t1 <= start + CONVERGE_S + 1e-9]
+    return {"worst": max(r for *_, r in ratios) - 1.0,
+            "early": early[-1] / final - 1.0 if early and final > 0 else math.nan}
 
 
 def compensator_checks(out: Path, part: str) -> list[dict] | None:

@@ -106,9 +106,9 @@ def _checks_section(axis: str, checks: list[dict] | None) -> list[str]:
     out = [f"Compensator checks, {axis} (worst seed; 30 s windows, `[[metrics.windows]]` of the "
            "matrix file; per window the ratio of the row with the compensator to the same row "
            "without it): *worst window* — the largest ratio less 1 in any window after the "
-           "compensator starts (do-no-harm: at most +2 %); *by 60 s* — the ratio of the first "
-           "window that starts 30 s or more after it against the last window's (converged: "
-           "within +10 %).", ""]
+           "compensator starts (do-no-harm: at most +2 %); *by 60 s* — the ratio of the last "
+           "window to end within 60 s of that start against the final one, the mean over the "
+           "last 60 s (converged: within +10 %).", ""]
     pairs = list(dict.fromkeys((c["with"], c["without"]) for c in checks))
     dims = list(checks[0]["cell"])
     by = {(tuple(c["cell"].values()), c["with"]): c for c in checks}

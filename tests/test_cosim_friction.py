@@ -77,19 +77,19 @@ def test_thesis_compensator_harms_at_2_percent(tmp_path):
                                                      ("elevation", 1, 10.0),
                                                      ("traverse", 2, 10.0)])
 def test_guarded_compensator_still_helps_at_10_to_25_percent(tmp_path, axis, law, level):
-    fig = _figures(tmp_path, axis, law, level, "guarded", 150.0)
+    fig = _figures(tmp_path, axis, law, level, "guarded", 200.0)
     assert fig["worst"] <= 1.02, fig
-    assert fig["final"] < 0.8, fig  # the last window at least 20 % better than without
+    assert fig["final"] < 0.8, fig  # the last 60 s at least 20 % better than without
 
 
 def test_guarded_compensator_converges_within_60_s(tmp_path):
-    """Traverse, Stribeck 10 %, 40 km/h: every window from the one ending 60 s after the start
-    of acting on is within 10 % of the last one (measured: from 50 s; last ratio 0.056 after
-    150 s, 0.057 after 300 s)."""
+    """Traverse, Stribeck 10 %, 40 km/h: the window ending 60 s after the start of acting is
+    within 10 % of the final accuracy, the mean over the last 60 s (measured: ratio 0.056 at
+    60 s; final 0.054 after 200 s, 0.053 after 300 s)."""
     fig = _figures(tmp_path, "traverse", 1, 10.0, "guarded", 150.0, "course40")
     assert fig["worst"] <= 1.02, fig
     assert fig["final"] < 0.5, fig
-    assert fig["conv_s"] <= 60.0, fig
+    assert fig["r60"] <= 1.1 * fig["final"] and fig["conv_s"] <= 60.0, fig
 
 
 @pytest.mark.slow

@@ -243,15 +243,16 @@ def test_compensator_check_finds_the_worst_window_after_the_start_and_the_conver
     with_ = _windows_summary([3.0, 1.05, 0.9, 0.5, 0.5])
     c = compensator_check(with_, without, "elevation")
     assert c["worst"] == pytest.approx(0.05)  # w030: +5 %, do-no-harm missed
-    # the first window starting 30 s or more after the start (10 s) is w060: 0.9 vs 0.5
-    assert c["early"] == pytest.approx(0.9 / 0.5 - 1)
-    better = _windows_summary([3.0, 0.9, 0.52, 0.5, 0.5])
+    # the last window ending within 60 s of the start (10 s) is w030: 1.05 against the final
+    # 0.5 (the mean of w090 and w120, the windows in the last 60 s)
+    assert c["early"] == pytest.approx(1.05 / 0.5 - 1)
+    better = _windows_summary([3.0, 0.52, 0.5, 0.5, 0.48])
     c = compensator_check(better, without, "elevation")
-    assert c["worst"] == pytest.approx(-0.1) and c["early"] == pytest.approx(0.04)
+    assert c["worst"] == pytest.approx(-0.48) and c["early"] == pytest.approx(0.52 / 0.49 - 1)
     # a stretch of the course that is harder for both runs is not a slow convergence
-    harder = _windows_summary([1.0, 1.0, 2.0, 1.0, 1.0])
-    c = compensator_check(_windows_summary([3.0, 0.95, 1.8, 0.9, 0.9]), harder, "elevation")
-    assert c["worst"] == pytest.approx(-0.05) and c["early"] == pytest.approx(0.0)
+    harder = _windows_summary([1.0, 2.0, 1.0, 1.0, 1.0])
+    c = compensator_check(_windows_summary([3.0, 1.8, 0.9, 0.9, 0.9]), harder, "elevation")
+    assert c["worst"] == pytest.approx(-0.1) and c["early"] == pytest.approx(0.0)
     none = compensator_check(with_, _windows_summary([1.0, 1.0]), "elevation")
     assert math.isnan(none["worst"]) and math.isnan(none["early"])
 
@@ -282,7 +283,9 @@ stop_time_s = 95.0
     assert 0 < start < 30  # the compensator starts in the first window
     acc = [[x["windows"][f"w{a:03d}"]["accuracy_mrad"] for a in (0, 30, 60)] for x in s]
     assert check["worst"] == pytest.approx(max(acc[1][k] / acc[0][k] - 1 for k in (1, 2)))
-    assert check["early"] == pytest.approx(acc[1][2] / acc[1][2] - 1)  # w060 is also the last
+    ratio = [acc[1][k] / acc[0][k] for k in (1, 2)]
+    # w030 is the last window to end within 60 s of the start; both lie in the last 60 s
+    assert check["early"] == pytest.approx(ratio[0] / (sum(ratio) / 2) - 1)
     assert check["no_harm"] == (check["worst"] <= 0.02)
 
 
