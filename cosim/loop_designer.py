@@ -55,7 +55,10 @@ class DesignSettings:
     extra_delay: int = 1  # and up to this many more samples of delay
     kinds: tuple[str, ...] = ("PI", "PID")  # PID only where it is 0.5 dB better
     min_change: float = 0.1  # hand over only when a gain changes by more than this fraction
-    model_pole_tol: float = 1e-3  # skip a model with a pole outside radius 1 + this
+    # skip a model with a pole outside radius 1 + this; 2e-3, not the supervisor's 1e-3: the
+    # traverse's LuGre 25 % model sits at 1.0010-1.0011 (an integrator within the estimate's
+    # noise), and every design is checked for closed-loop stability on each corner anyway
+    model_pole_tol: float = 2e-3
     n_grid: int = 9  # search grid points per gain
     n_omega: int = 300  # frequency points
     tuner_ranges: str = "thesis"  # "design": the tuner adapts inside a box around the design

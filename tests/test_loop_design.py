@@ -469,3 +469,28 @@ def test_an_integrating_model_is_judged_by_its_input_gain(a_sum_of_b, b0, usable
     b = np.r_[a_sum_of_b - 1.0, np.zeros(9)]
     why = model_problem(arx_tf(a, b, DT, delay=1, gain=0.05), 1e-3)
     assert (why is None) == usable, why
+
+
+@pytest.mark.parametrize(("pole", "usable"), [(1.0011, True), (1.003, False)])
+def test_a_model_with_a_pole_just_outside_the_unit_circle_is_designed_on(pole, usable):
+    """The traverse's LuGre 25 % model has its slow pole at 1.0010-1.0011: the designer's
+    default tolerance uses it, and the design it gives is stable on every corner (the design
+    checks that itself); a pole further out is skipped."""
+    a = np.r_[0.033, np.zeros(10)]
+    b = np.r_[-pole, np.zeros(9)]
+    G = arx_tf(a, b, DT, delay=1, gain=0.05)
+    s = DesignSettings()
+    why = model_problem(G, s.model_pole_tol)
+    assert (why is None) == usable, why
+    if usable:
+        d = design_pid(G, DT, gm_min_db=s.gm_min_db, pm_min_deg=s.pm_min_deg, ms_max=s.ms_max,
+                       kinds=s.kinds, n_grid=s.n_grid, n_omega=s.n_omega,
+                       uncertainty=Uncertainty(s.gain_uncertainty, s.extra_delay))
+        assert d.met, d.reason
+        # independently: the closed loop of the nominal model with the designed PID (eq. 3.1,
+        # velocity form, so C(z) = (kp (1 - z^-1) + ki + kd (1 - z^-1)^2) / (1 - z^-1))
+        z = control.tf("z")
+        C = (d.kp * (1 - 1 / z) + d.ki + d.kd * (1 - 1 / z) ** 2) / (1 - 1 / z)
+        C = control.tf(C.num, C.den, DT)
+        cl = control.feedback(C * G, 1)
+        assert np.max(np.abs(cl.poles())) < 1.0, cl.poles()
