@@ -133,7 +133,7 @@ def cell_figures(err_on, err_off, dt, start_s) -> dict:
     ends = rel + WINDOW_S
     # the final accuracy: the mean ratio of the windows inside the run's last FINAL_S (one
     # window alone is noisy: the sinus track's ratio rises ~10 % every 80 s, converged or not)
-    final = float(r[ends >= ends[-1] - FINAL_S + 1e-9].mean())
+    final = float(r[rel >= ends[-1] - FINAL_S - 1e-9].mean())
     within = np.flatnonzero(r <= (1.0 + CONVERGE_TOL) * final)
     at60 = np.flatnonzero(ends <= CONVERGE_S + 1e-9)
     return {"start_s": start_s, "worst": float(r.max()), "final": final,

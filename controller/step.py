@@ -142,8 +142,8 @@ def axis_step(buf, off, p, meas, gscale, sig):
         u_ffd = u_ff + u_dob
 
     # 4. PID, clamped: no windup
-    u_pid, u, u_fric, flags = pid_command(buf, off, p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ffd,
-                                   u_fric, flags)
+    u_pid, u, u_fric, flags = pid_command(buf, off, p, sc, kpa, kia, kda, e, e1, e2, u_unb,
+                                          u_ffd, u_fric, flags)
     if p[P_D_ON] > 0.5:
         dob_record(buf, off, p, fb, u - u_unb)
 
