@@ -40,6 +40,10 @@ from pathlib import Path
 
 import numpy as np
 
+# the bounds of the results page: final over the last FINAL_S, converged when a window that
+# ends within CONVERGE_S of the start of acting is within CONVERGE_TOL of it
+from cosim.results import CONVERGE_S, CONVERGE_TOL, FINAL_S
+
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLES = {"elevation": ROOT / "examples" / "elevation_apg_friction.toml",
             "traverse": ROOT / "examples" / "traverse_sinus_friction.toml"}
@@ -49,9 +53,6 @@ FAST = ["recording.plots=false", "recording.csv=false", "recording.mat=false",
         "recording.every=50"]
 WINDOW_S = 30.0
 SLIDE_S = 5.0
-#: the final accuracy is judged over the run's last FINAL_S; converged: a window that ends
-#: within CONVERGE_S of the start of acting is within CONVERGE_TOL of it
-FINAL_S, CONVERGE_S, CONVERGE_TOL = 60.0, 60.0, 0.10
 #: compensator variants: the [controller.<axis>] keys set on top of the example (the guard
 #: judges on the identified model and assumes the RLS identifier, reading 17)
 VARIANTS = {"off": {"friction.enabled": "false"}, "thesis": {},

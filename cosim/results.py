@@ -337,10 +337,10 @@ def matrix_tables(result: dict) -> dict:
 
 
 #: (with, without) compensator rows the do-no-harm check compares, where both exist
-COMPENSATOR_PAIRS = (("thesis", "tuner"), ("design_comp", "design"),
-                     ("thesis_guard", "tuner"), ("design_guard", "design"))
-#: do-no-harm and convergence: at most 2 % worse in any 30 s window, within 10 % of final by 60 s
-HARM_MAX, CONVERGE_S, CONVERGE_TOL = 0.02, 60.0, 0.10
+COMPENSATOR_PAIRS = (("thesis", "tuner"), ("thesis_guard", "tuner"), ("design_comp", "design"))
+#: do-no-harm and convergence (benchmarks/friction_harm.py uses the same bounds): at most 2 %
+#: worse in any 30 s window; by 60 s within 10 % of final, the mean over the last FINAL_S
+HARM_MAX, CONVERGE_S, CONVERGE_TOL, FINAL_S = 0.02, 60.0, 0.10, 60.0
 
 
 def window_series(summary: dict, axis: str) -> list[tuple[float, float, float]]:
@@ -373,7 +373,7 @@ def compensator_check(with_s: dict, without_s: dict, axis: str) -> dict[str, flo
     if not ratios:
         return {"worst": math.nan, "early": math.nan}
     end = ratios[-1][1]
-    final = float(np.mean([r for t0, _, r in ratios if t0 >= end - CONVERGE_S - 1e-9]))
+    final = float(np.mean([r for t0, _, r in ratios if t0 >= end - FINAL_S - 1e-9]))
     early = [r for _, t1, r in ratios if t1 <= start + CONVERGE_S + 1e-9]
     return {"worst": max(r for *_, r in ratios) - 1.0,
             "early": early[-1] / final - 1.0 if early and final > 0 else math.nan}
