@@ -36,6 +36,8 @@ in-process. The compiled fast path of :mod:`cosim.fastpath` is not used across t
 
 from __future__ import annotations
 
+import json
+import os
 import signal
 import time
 from collections.abc import Mapping, Sequence
@@ -381,6 +383,9 @@ def probe_plant(kind: str, section: dict, *, path: str = "plant", rate_hz: float
     """
     _, _, rest = split_section(section, path)
     label, key = ("FMU", f"{path}.fmu") if kind == "fmu" else (None, path)
+    seen = _probe_key(kind, section, path, rate_hz, seed, inputs, outputs, key_paths)
+    if seen is not None and seen in _PROBED_OK:
+        return None
     plant = None
     try:
         plant = IsolatedPlant(kind, rest, path=path, rate_hz=rate_hz, seed=seed,
@@ -393,4 +398,33 @@ def probe_plant(kind: str, section: dict, *, path: str = "plant", rate_hz: float
     finally:
         if plant is not None:
             plant.close()
+    if seen is not None:
+        _PROBED_OK.add(seen)
     return None
+
+
+#: probes that passed in this process: the same plant, file and settings are not started
+#: again (a child costs about half a second; a sweep validates each point)
+_PROBED_OK: set[str] = set()
+
+
+def _probe_key(kind, section, *args) -> str | None:
+    """The probe's identity, with the size and time of every file the section names; None
+    (probe again) when it names a plant file that is not there to be checked."""
+    files: dict[str, tuple[int, int]] = {}
+
+    def walk(v, name=""):
+        if isinstance(v, dict):
+            return all(walk(x, k) for k, x in v.items())
+        if isinstance(v, list):
+            return all(walk(x, name) for x in v)
+        if isinstance(v, str) and os.path.isfile(v):
+            st = os.stat(v)
+            files[v] = (st.st_mtime_ns, st.st_size)
+        elif isinstance(v, str) and (name == "fmu" or v.endswith((".fmu", ".ssp"))):
+            return v == "builtin"
+        return True
+
+    if not walk(section):
+        return None
+    return json.dumps([kind, section, files, *args], sort_keys=True, default=repr)

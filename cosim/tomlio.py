@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import re
 import tomllib
@@ -43,6 +44,14 @@ def load_toml(path: str | Path) -> dict:
 
 def parse_override(item: str) -> tuple[list[str | int], Any]:
     """``"a.b.c=value"`` -> (["a", "b", "c"], value); the value is read as TOML, else string."""
+    parts, value = _parse_override(item)
+    # parsed once per distinct item (a sweep applies the same few to each of its points);
+    # a table or array is handed out as a copy, as the caller may change it
+    return list(parts), copy.deepcopy(value) if isinstance(value, list | dict) else value
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse_override(item: str) -> tuple[tuple[str | int, ...], Any]:
     if "=" not in item:
         raise ConfigError("--set", f"expected key.path=value, found {item!r}")
     key, raw = item.split("=", 1)
@@ -58,7 +67,7 @@ def parse_override(item: str) -> tuple[list[str | int], Any]:
         if part == "":
             continue
         parts.append(int(part) if part.isdigit() else part)
-    return parts, value
+    return tuple(parts), value
 
 
 def apply_overrides(cfg: dict, overrides: Iterable[str]) -> dict:

@@ -524,8 +524,12 @@ def _check(case: Case, call: Callable = cli) -> None:
 
 @pytest.fixture(scope="module")
 def warm(turret_fmu2, turret_fmu3, tmp_path_factory):
-    """One validate and one short run in this process first: what they compile and cache is
-    then shared by every forked case (a simulated case takes a tenth of the time)."""
+    """One validate of each simulated example and one short run in this process first: what
+    they compile and cache (the plants they probe included) is then shared by every forked
+    case (a simulated case takes a tenth of the time)."""
+    for name in sorted(PARSED):
+        if not name.startswith("bench_"):
+            cli(["validate", str(EXAMPLES_DIR / name)])
     example = str(EXAMPLES_DIR / "two_axis_friction.toml")
     assert cli(["validate", example])[0] == 0
     out = tmp_path_factory.mktemp("warm") / "run"
@@ -566,7 +570,8 @@ def test_the_writer_reads_back():
 
 
 def _number_keys() -> list[tuple[str, str, tuple]]:
-    """Each numeric key of the examples once (list items as ``*``): pattern, example, path.
+    """Each numeric key of the examples once (list items and a sweep's variant names as
+    ``*``: every variant applies its keys the same way): pattern, example, path.
 
     A simulated example is preferred to a bench one (a bench call takes about a second).
     """
@@ -575,7 +580,8 @@ def _number_keys() -> list[tuple[str, str, tuple]]:
         for path in paths_of(PARSED[name]):
             v = get(PARSED[name], path)
             if isinstance(v, int | float) and not isinstance(v, bool):
-                pattern = ".".join("*" if isinstance(k, int) else k for k in path)
+                pattern = ".".join("*" if isinstance(k, int) or (path[0] == "variants" and i == 2)
+                                   else k for i, k in enumerate(path))
                 keys.setdefault(pattern, (name, path))
     return [(pattern, name, path) for pattern, (name, path) in keys.items()]
 

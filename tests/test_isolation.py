@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -173,6 +174,33 @@ def test_probe_plant_reports_a_crash_on_load_and_the_plants_own_errors(crash_fmu
     err = probe_plant("fmu", {"fmu": str(crash_fmu)}, outputs=["nope"],
                       key_paths={"nope": "plant.mapping.traverse.gyro"})
     assert isinstance(err, PlantConfigError) and err.path == "plant.mapping.traverse.gyro"
+
+
+def test_a_passed_probe_is_remembered_until_the_file_changes(crash_fmu, tmp_path, monkeypatch):
+    """The same plant, file and settings start no second child, but a file replaced at the
+    same path (here by one that crashes on load and has no such parameter) is probed again."""
+    import cosim.isolation as iso
+
+    started = []
+    real = iso.IsolatedPlant
+
+    def counted(*args, **kwargs):
+        started.append(args[0])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(iso, "IsolatedPlant", counted)
+    fmu = tmp_path / "plant.fmu"
+    shutil.copy(crash_fmu, fmu)
+    section = {"fmu": str(fmu), "parameters": {"crash_at_s": -1.0}}
+    assert probe_plant("fmu", section) is None
+    assert probe_plant("fmu", section) is None
+    assert len(started) == 1
+    assert probe_plant("fmu", {**section, "parameters": {"crash_at_s": -2.0}}) is None
+    assert len(started) == 2  # other settings: probed
+    shutil.copy(build_fmu("crashload2"), fmu)
+    os.utime(fmu, ns=(1, 1))  # a different time even on a coarse clock
+    assert isinstance(probe_plant("fmu", section), PlantConfigError)  # the new file's verdict
+    assert len(started) == 3
 
 
 def test_validate_reports_a_binary_that_crashes_on_load(tmp_path):
