@@ -36,8 +36,6 @@ in-process. The compiled fast path of :mod:`cosim.fastpath` is not used across t
 
 from __future__ import annotations
 
-import json
-import os
 import signal
 import time
 from collections.abc import Mapping, Sequence
@@ -62,7 +60,7 @@ from cosim.isolation_transport import (
 from cosim.plant import PlantBase
 from cosim.units import Unit
 
-__all__ = ["ISOLATION_KEYS", "IsolatedPlant", "isolated_factory", "probe_plant",
+__all__ = ["ISOLATION_KEYS", "IsolatedPlant", "isolated_factory",
            "split_section"]
 
 #: the ``[plant]`` keys of isolation (the plant in the child never sees them)
@@ -370,61 +368,3 @@ def isolated_factory(section: dict, *, path: str = "plant", rate_hz: float = 100
         return load_plant("fmu", rest, path=path, rate_hz=rate_hz, seed=seed, out_dir=out_dir)
     return IsolatedPlant("fmu", rest, path=path, rate_hz=rate_hz, seed=seed, out_dir=out_dir,
                          step_timeout_s=timeout, label="FMU", config_key=f"{path}.fmu")
-
-
-def probe_plant(kind: str, section: dict, *, path: str = "plant", rate_hz: float = 1000.0,
-                seed: int = 0, inputs: Sequence[str] = (), outputs: Sequence[str] = (),
-                key_paths: Mapping[str, str] | None = None,
-                timeout_s: float = 60.0) -> ConfigError | None:
-    """Build and configure the plant in a child process; the error it gave, or None.
-
-    A binary that crashes on load is a :class:`PlantConfigError` under ``<path>.fmu`` (the
-    ``fmu`` kind) naming the signal; config errors come back as the plant raised them.
-    """
-    _, _, rest = split_section(section, path)
-    label, key = ("FMU", f"{path}.fmu") if kind == "fmu" else (None, path)
-    seen = _probe_key(kind, section, path, rate_hz, seed, inputs, outputs, key_paths)
-    if seen is not None and seen in _PROBED_OK:
-        return None
-    plant = None
-    try:
-        plant = IsolatedPlant(kind, rest, path=path, rate_hz=rate_hz, seed=seed,
-                              startup_timeout_s=timeout_s, label=label, config_key=key)
-        plant.configure(list(inputs), list(outputs), key_paths)
-    except ConfigError as exc:
-        return exc
-    except PlantError as exc:
-        return PlantConfigError(key, str(exc))
-    finally:
-        if plant is not None:
-            plant.close()
-    if seen is not None:
-        _PROBED_OK.add(seen)
-    return None
-
-
-#: probes that passed in this process: the same plant, file and settings are not started
-#: again (a child costs about half a second; a sweep validates each point)
-_PROBED_OK: set[str] = set()
-
-
-def _probe_key(kind, section, *args) -> str | None:
-    """The probe's identity, with the size and time of every file the section names; None
-    (probe again) when it names a plant file that is not there to be checked."""
-    files: dict[str, tuple[int, int]] = {}
-
-    def walk(v, name=""):
-        if isinstance(v, dict):
-            return all(walk(x, k) for k, x in v.items())
-        if isinstance(v, list):
-            return all(walk(x, name) for x in v)
-        if isinstance(v, str) and os.path.isfile(v):
-            st = os.stat(v)
-            files[v] = (st.st_mtime_ns, st.st_size)
-        elif isinstance(v, str) and (name == "fmu" or v.endswith((".fmu", ".ssp"))):
-            return v == "builtin"
-        return True
-
-    if not walk(section):
-        return None
-    return json.dumps([kind, section, files, *args], sort_keys=True, default=repr)

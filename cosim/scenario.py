@@ -380,7 +380,7 @@ def probe_in_child(sc: Scenario) -> None:
     on load is a config error naming the FMU, never a crash of this process."""
     if sc.plant.kind != "fmu":
         return  # boards open their devices; the virtual board's plant is a child already
-    from cosim.isolation import probe_plant
+    from cosim.probe import probe_plant
 
     outs, ins, paths = [], [], {}
     for m in sc.plant.mapping.values():

@@ -25,8 +25,9 @@ import cosim.scenario
 from cosim import config
 from cosim.cli import main
 from cosim.errors import ConfigError, PlantConfigError, PlantError
-from cosim.isolation import IsolatedPlant, isolated_factory, probe_plant
+from cosim.isolation import IsolatedPlant, isolated_factory
 from cosim.isolation_transport import SharedBlock, pack_error, unpack_error
+from cosim.probe import probe_plant
 from cosim.recording import load_run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -179,16 +180,16 @@ def test_probe_plant_reports_a_crash_on_load_and_the_plants_own_errors(crash_fmu
 def test_a_passed_probe_is_remembered_until_the_file_changes(crash_fmu, tmp_path, monkeypatch):
     """The same plant, file and settings start no second child, but a file replaced at the
     same path (here by one that crashes on load and has no such parameter) is probed again."""
-    import cosim.isolation as iso
+    import cosim.probe as probe
 
     started = []
-    real = iso.IsolatedPlant
+    real = probe.IsolatedPlant
 
     def counted(*args, **kwargs):
         started.append(args[0])
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(iso, "IsolatedPlant", counted)
+    monkeypatch.setattr(probe, "IsolatedPlant", counted)
     fmu = tmp_path / "plant.fmu"
     shutil.copy(crash_fmu, fmu)
     section = {"fmu": str(fmu), "parameters": {"crash_at_s": -1.0}}
