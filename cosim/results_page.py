@@ -1,7 +1,6 @@
-"""docs/results.md and its figures from the tables of :func:`cosim.results.collect`.
-
-Markdown tables (mean ± spread per cell, the thesis' value beside ours with a verdict) and PNG
-maps next to the page. Nothing here runs a simulation; a part that was not run is said so.
+"""docs/results.md and its figures from the tables of :func:`cosim.results.collect`: markdown
+tables (mean ± spread per cell, the thesis' value beside ours with a verdict) and PNG maps next
+to the page. Nothing here runs a simulation; a part that was not run is said so.
 """
 
 from __future__ import annotations
@@ -286,14 +285,13 @@ SHORT_NOTE = ("**Shortened runs**: the parts marked *shortened* ran with another
               " few seconds they show the start-up only. `cosim results --run` without those "
               "options makes the page in full.")
 MATRIX_NOTE = ("Accuracy over the last quarter (mrad, eq. 3.26), mean ± sample sd over the seeds; "
-               "the best of each cell in bold. Rows (examples/sweep_matrix_<axis>.toml): *pid* the"
-               " best fixed PID in Table 7's ranges, *tuner* 5.1.1, *thesis* 5.1.2 (tuner + "
+               "the best of each cell in bold. Rows (examples/sweep_matrix_<axis>.toml): *pid* the "
+               "best fixed PID in Table 7's ranges, *tuner* 5.1.1, *thesis* 5.1.2 (tuner + "
                "identifier + emulator + the thesis' compensator), *thesis_guard* it with the "
                "guarded compensator, *design* the model-based design, *design_comp* it with the "
-               "guarded compensator judged on the raw least-squares gain over 5 s "
-               "(docs/controller.md, reading 17), *dob* the fixed PID with the disturbance "
-               "observer. *best vs "
-               "thesis* / *best vs PID*: the best row's change against those two.")
+               "guarded compensator on the raw gain over 5 s (docs/controller.md, reading 17), "
+               "*dob* the fixed PID with the disturbance observer. *best vs thesis* / *best vs "
+               "PID*: the best row's change against those two.")
 
 
 def _header(idx: dict) -> list[str]:
