@@ -34,7 +34,7 @@ def probe_plant(kind: str, section: dict, *, path: str = "plant", rate_hz: float
     _, _, rest = split_section(section, path)
     label, key = ("FMU", f"{path}.fmu") if kind == "fmu" else (None, path)
     seen = _probe_key(kind, section, path, rate_hz, seed, inputs, outputs, key_paths)
-    if seen is not None and seen in _PROBED_OK:
+    if seen in _PROBED_OK:
         return None
     plant = None
     try:
@@ -48,28 +48,22 @@ def probe_plant(kind: str, section: dict, *, path: str = "plant", rate_hz: float
     finally:
         if plant is not None:
             plant.close()
-    if seen is not None:
-        _PROBED_OK.add(seen)
+    _PROBED_OK.add(seen)
     return None
 
 
-def _probe_key(kind, section, *args) -> str | None:
-    """The probe's identity, with the size and time of every file the section names; None
-    (probe again) when it names a plant file that is not there to be checked."""
+def _probe_key(kind, section, *args) -> str:
+    """The probe's identity, with the size and time of every file the section names (a missing
+    file fails the probe, so it is never remembered)."""
     files: dict[str, tuple[int, int]] = {}
 
-    def walk(v, name=""):
-        if isinstance(v, dict):
-            return all(walk(x, k) for k, x in v.items())
-        if isinstance(v, list):
-            return all(walk(x, name) for x in v)
-        if isinstance(v, str) and os.path.isfile(v):
+    def walk(v):
+        if isinstance(v, dict | list):
+            for x in v.values() if isinstance(v, dict) else v:
+                walk(x)
+        elif isinstance(v, str) and os.path.isfile(v):
             st = os.stat(v)
             files[v] = (st.st_mtime_ns, st.st_size)
-        elif isinstance(v, str) and (name == "fmu" or v.endswith((".fmu", ".ssp"))):
-            return v == "builtin"
-        return True
 
-    if not walk(section):
-        return None
+    walk(section)
     return json.dumps([kind, section, files, *args], sort_keys=True, default=repr)
