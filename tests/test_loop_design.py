@@ -322,6 +322,32 @@ def test_noise_limit_bounds_the_gain_at_nyquist():
     assert d.objective_db > free.objective_db  # the bound costs rejection
 
 
+def bandwidth(G, gains):
+    """The loop's lowest gain crossover (rad/s), read from python-control's response."""
+    w = np.logspace(-2, math.log10(math.pi / DT), 20000)
+    m = np.abs(control.frequency_response(pid(*gains) * G, w).complex).ravel()
+    return float(w[np.nonzero(m < 1.0)[0][0]])
+
+
+def test_integral_floor_keeps_the_pi_corner_against_the_bandwidth():
+    # on the resonant plant the objective (the hull band) buys nothing with Ki: unconstrained,
+    # the design leaves it at its bound, a loop whose pointing error drifts under an offset
+    G = resonant_plant()
+    free = design_pid(G, DT, kinds=("PI",), n_grid=9)
+    assert free.ki / (free.kp * DT) < 0.01 * bandwidth(G, free.gains)
+    d = design_pid(G, DT, kinds=("PI",), n_grid=9, ki_corner_min=0.1)
+    assert d.met, d.reason
+    assert d.ki / (d.kp * DT) >= 0.1 * bandwidth(G, d.gains) * (1 - 0.01)
+    for g, dly in Uncertainty().corners():
+        assert_meets(g * G * Z1**dly if dly else g * G, d.gains)
+    assert d.objective_db >= free.objective_db - 1e-9  # the floor costs rejection in the band
+    # a floor the margins cannot carry is flagged, never handed over as met
+    tight = design_pid(G, DT, kinds=("PI",), n_grid=9, ki_corner_min=1.0)
+    assert not tight.met and tight.reason
+    with pytest.raises(ValueError):
+        design_pid(G, DT, ki_corner_min=1.5)
+
+
 def test_tuner_box_every_corner_meets_the_margins_and_it_is_the_largest():
     G = rate_plant()
     d = design_pid(G, DT, kinds=("PI",), tuner_box=0.2, n_grid=9)
@@ -443,7 +469,8 @@ def test_design_keys_are_bounded(tmp_path):
                         ("max_hf_gain = 1e308", "max_hf_gain"), ("rate_hz = 1e308", "rate_hz"),
                         ("tuner_box = 0.99", "tuner_box"), ("tuner_ranges = 'both'",
                                                             "tuner_ranges"),
-                        ("filters = ['comb']", "filters")):
+                        ("filters = ['comb']", "filters"),
+                        ("ki_corner_min = 2.0", "ki_corner_min")):
         f = tmp_path / "s.toml"
         f.write_text(base + line + "\n")
         with pytest.raises(ConfigError) as exc:
