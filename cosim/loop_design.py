@@ -18,11 +18,12 @@ closed loop stable (roots of the characteristic polynomial), upward gain margin 
 phase margin (smallest over all gain crossovers) >= ``pm_min_deg``, ``Ms <= ms_max``, and the
 controller's gain at Nyquist ``|C(-1) F(-1)| <= max_hf_gain`` (the measurement-noise limit:
 white gyro noise reaches the command through ``C S``, and ``S`` is about 1 there), and the
-integral action's floor: the PI's corner ``Ki / (Kp dt)`` at least ``ki_corner_min`` times the
-loop's bandwidth (its lowest gain crossover on the model). The objective sees the rate loop
-over the hull band only, where ``Ki`` buys little; but the pointing error is the rate error's
-integral, and a redesign on a compensated plant that took ``Ki`` to its bound let a torque
-offset drift the gun by mrad (docs/analysis.md). With
+integral action's floor: the PI's corner ``Ki / (Kp dt)`` at or above ``ki_corner_min_hz``, or a
+tenth of the loop's bandwidth (its lowest gain crossover, nominal model) where that is lower, so
+that a slow plant keeps its phase margin (a corner at a tenth of the crossover costs about
+6 deg). The objective sees the rate loop over the hull band only, where ``Ki`` buys little; but
+the pointing error is the rate error's integral, and a redesign on a compensated plant that
+took ``Ki`` to its bound let a torque offset drift the gun by mrad (docs/analysis.md). With
 ``tuner_box`` they must also hold on every corner of the box ``gains x [1 -+ tuner_box]`` the
 tuner may then adapt in; the box returned is the largest such around the gains.
 
@@ -199,7 +200,7 @@ class _Problem:
         if filt.kind != "none":
             num, den = np.polymul(num, filt.b), np.polymul(den, filt.a)
         self.dt, self.spec, self.filt, self.box = dt, spec, filt, box
-        self.ki_corner_min = spec.get("ki_corner_min", 0.0)
+        self.ki_corner_w = 2.0 * math.pi * spec.get("ki_corner_min_hz", 0.0)
         w_nyq = math.pi / dt
         w = np.logspace(math.log10(w_nyq * 1e-5), math.log10(w_nyq), n_omega)
         self.w = np.append(w[:-1], w_nyq)  # Nyquist exactly (L real there)
@@ -235,17 +236,17 @@ class _Problem:
                                                   for g in _box_corners(gains, self.box))
 
     def integral_deficit(self, gains) -> float:
-        """``log10`` of how far the PI's corner ``Ki / (Kp dt)`` is below ``ki_corner_min``
-        times the loop's bandwidth (the lowest gain crossover, nominal model); 0 when met."""
+        """``log10`` of how far the PI's corner ``Ki / (Kp dt)`` is below its floor (the
+        smaller of ``ki_corner_min_hz`` and a tenth of the nominal loop's lowest gain
+        crossover); 0 when met."""
         kp, ki = gains[0], gains[1]
-        if not self.ki_corner_min > 0.0 or kp <= 0.0:
+        if not self.ki_corner_w > 0.0 or kp <= 0.0:
             return 0.0
         mag = np.abs((np.asarray(gains, float) @ self.cw) * self.corners[0][0])
         below = np.nonzero(mag < 1.0)[0]
-        if not below.size:
-            return 0.0
-        need = self.ki_corner_min * self.w[below[0]] * kp * self.dt
-        return max(0.0, math.log10(need / max(ki, 1e-300)))
+        w_floor = min(self.ki_corner_w, 0.1 * self.w[below[0]]) if below.size \
+            else self.ki_corner_w
+        return max(0.0, math.log10(w_floor * kp * self.dt / max(ki, 1e-300)))
 
     def _violation(self, gains) -> float:
         self.n += 1
@@ -386,7 +387,7 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
                bounds: dict | None = None, n_grid: int = 13, n_omega: int = 400,
                kd_min_gain_db: float = 0.5, start=None, max_hf_gain: float = math.inf,
                filters: tuple[str, ...] = (), filter_min_gain_db: float = 0.5,
-               tuner_box: float = 0.0, ki_corner_min: float = 0.0) -> Design:
+               tuner_box: float = 0.0, ki_corner_min_hz: float = 0.0) -> Design:
     """Design the incremental PID (eq. 3.1) for ``model`` with robust margins.
 
     Parameters
@@ -427,9 +428,10 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
         With ``> 0``: every corner of the box ``gains x [1 - tuner_box, 1 + tuner_box]`` must
         meet the constraints too (the tuner adapts inside it); the result's ``box`` is then the
         largest such half-width around the designed gains (at most 0.95).
-    ki_corner_min : float
-        Floor on the integral action: the PI's corner ``Ki / (Kp dt)`` at least this times the
-        loop's bandwidth on the nominal model (0: none; the designer's default is 0.1).
+    ki_corner_min_hz : float
+        Floor on the integral action: the PI's corner ``Ki / (Kp dt)`` at or above this
+        frequency, or a tenth of the nominal loop's bandwidth where that is lower (0: none; the
+        designer's default is 2 Hz).
 
     Returns
     -------
@@ -446,14 +448,15 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
         raise ValueError(f"design_pid: filters must be 'notch' and/or 'lead', got {filters!r}")
     if not 0.0 <= tuner_box < 1.0:
         raise ValueError(f"design_pid: tuner_box must be in [0, 1), got {tuner_box!r}")
-    if not 0.0 <= ki_corner_min <= 1.0:
-        raise ValueError(f"design_pid: ki_corner_min must be in [0, 1], got {ki_corner_min!r}")
+    if not 0.0 <= ki_corner_min_hz < 0.5 / dt:
+        raise ValueError("design_pid: ki_corner_min_hz must be in [0, Nyquist), got "
+                         f"{ki_corner_min_hz!r}")
     b = {"kp": (1e-2, 1e3), "ki": (1e-4, 1e2), "kd": (1e-2, 1e2)}
     b.update(bounds or {})
     spec = {"gm_min_db": float(gm_min_db), "pm_min_deg": float(pm_min_deg),
             "ms_max": float(ms_max), "gain_uncertainty": unc.gain, "extra_delay": unc.delay,
             "band_hz": list(band_hz), "max_hf_gain": float(max_hf_gain),
-            "tuner_box": float(tuner_box), "ki_corner_min": float(ki_corner_min)}
+            "tuner_box": float(tuner_box), "ki_corner_min_hz": float(ki_corner_min_hz)}
 
     def solve(filt):
         prob = _Problem(model, dt, unc, band_hz, n_omega, spec, filt, tuner_box)
@@ -502,7 +505,7 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
     met = deficit == 0.0 and all(x.meets(gm_min_db, pm_min_deg, ms_max)
                                  and x.hf_gain <= max_hf_gain * (1 + 1e-9) for x in figs)
     reason = "" if met else (f"the integral's corner is {10 ** deficit:.3g}x below its floor "
-                             f"({ki_corner_min:g} of the bandwidth)") if deficit > 0.0 else (
+                             f"({ki_corner_min_hz:g} Hz)") if deficit > 0.0 else (
         f"no gains meet the constraints on every corner; closest: gain x{worst.gain:g}, "
         f"+{worst.extra_delay} sample(s){'' if worst.gains is None else ', box corner'}: "
         f"stable={worst.stable}, GM {worst.gm_db:.2f} dB, PM {worst.pm_deg:.1f} deg, "

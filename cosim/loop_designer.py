@@ -64,9 +64,9 @@ class DesignSettings:
     tuner_ranges: str = "thesis"  # "design": the tuner adapts inside a box around the design
     tuner_box: float = 0.25  # the design holds on every corner of gains x (1 +- this)
     max_hf_gain: float = math.inf  # bound on the controller's gain at Nyquist (gyro noise)
-    # the PI's corner Ki / (Kp dt) at least this times the bandwidth: without a floor a
-    # redesign on a compensated plant took Ki to its bound and the gun drifted (docs/analysis.md)
-    ki_corner_min: float = 0.1
+    # the PI's corner Ki / (Kp dt) at least this (or a tenth of the bandwidth): without a floor
+    # a redesign on a compensated plant took Ki to its bound and the gun drifted
+    ki_corner_min_hz: float = 2.0
     filters: tuple[str, ...] = ()  # "notch", "lead": a filter on the PID output, where it pays
     filter_min_gain_db: float = 0.5  # kept only when the objective improves by this much
 
@@ -193,7 +193,7 @@ class LoopDesigner:
                                max_hf_gain=s.max_hf_gain, filters=s.filters,
                                filter_min_gain_db=s.filter_min_gain_db,
                                tuner_box=s.tuner_box if s.tuner_ranges == "design" else 0.0,
-                               ki_corner_min=s.ki_corner_min)
+                               ki_corner_min_hz=s.ki_corner_min_hz)
         except Exception as exc:  # noqa: BLE001 - a failed design is skipped, the run goes on
             d, why = None, f"design failed: {exc}"
         with self._lock:

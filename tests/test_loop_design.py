@@ -329,23 +329,34 @@ def bandwidth(G, gains):
     return float(w[np.nonzero(m < 1.0)[0][0]])
 
 
-def test_integral_floor_keeps_the_pi_corner_against_the_bandwidth():
+def test_integral_floor_keeps_the_pi_corner_and_gives_way_on_a_slow_loop():
     # on the resonant plant the objective (the hull band) buys nothing with Ki: unconstrained,
     # the design leaves it at its bound, a loop whose pointing error drifts under an offset
     G = resonant_plant()
     free = design_pid(G, DT, kinds=("PI",), n_grid=9)
-    assert free.ki / (free.kp * DT) < 0.01 * bandwidth(G, free.gains)
-    d = design_pid(G, DT, kinds=("PI",), n_grid=9, ki_corner_min=0.1)
-    assert d.met, d.reason
-    assert d.ki / (d.kp * DT) >= 0.1 * bandwidth(G, d.gains) * (1 - 0.01)
-    for g, dly in Uncertainty().corners():
-        assert_meets(g * G * Z1**dly if dly else g * G, d.gains)
-    assert d.objective_db >= free.objective_db - 1e-9  # the floor costs rejection in the band
-    # a floor the margins cannot carry is flagged, never handed over as met
-    tight = design_pid(G, DT, kinds=("PI",), n_grid=9, ki_corner_min=1.0)
-    assert not tight.met and tight.reason
+
+    def corner_hz(d):
+        return d.ki / (d.kp * DT) / (2 * math.pi)
+
+    assert corner_hz(free) < 0.01
+    low = design_pid(G, DT, kinds=("PI",), n_grid=9, ki_corner_min_hz=0.1)
+    # this loop's bandwidth is about 2 Hz: a 2 Hz floor gives way to a tenth of it
+    high = design_pid(G, DT, kinds=("PI",), n_grid=9, ki_corner_min_hz=2.0)
+    bw_hz = bandwidth(G, high.gains) / (2 * math.pi)
+    assert 0.1 * bw_hz < 0.5
+    assert corner_hz(low) >= 0.1 * (1 - 1e-6)
+    assert corner_hz(high) >= 0.1 * bw_hz * (1 - 0.01)
+    # a corner at 2 Hz itself would have cost this loop its phase margin on the uncertainty
+    at_2hz = (high.kp, high.kp * 2 * math.pi * 2.0 * DT, 0.0)
+    assert min(figures(g * G * Z1**dly if dly else g * G, at_2hz)[2]
+               for g, dly in Uncertainty().corners()) < 45.0
+    for d in (low, high):
+        assert d.met, d.reason
+        for g, dly in Uncertainty().corners():
+            assert_meets(g * G * Z1**dly if dly else g * G, d.gains)
+        assert d.objective_db >= free.objective_db - 1e-9  # the floor costs rejection
     with pytest.raises(ValueError):
-        design_pid(G, DT, ki_corner_min=1.5)
+        design_pid(G, DT, ki_corner_min_hz=0.5 / DT)
 
 
 def test_tuner_box_every_corner_meets_the_margins_and_it_is_the_largest():
@@ -470,7 +481,7 @@ def test_design_keys_are_bounded(tmp_path):
                         ("tuner_box = 0.99", "tuner_box"), ("tuner_ranges = 'both'",
                                                             "tuner_ranges"),
                         ("filters = ['comb']", "filters"),
-                        ("ki_corner_min = 2.0", "ki_corner_min")):
+                        ("ki_corner_min_hz = 1000.0", "ki_corner_min_hz")):
         f = tmp_path / "s.toml"
         f.write_text(base + line + "\n")
         with pytest.raises(ConfigError) as exc:
