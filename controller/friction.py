@@ -69,6 +69,7 @@ from .layout import (
     P_F_GLEVEL,
     P_F_GSEED,
     P_F_GSLEW,
+    P_F_GSPEED,
     P_F_GTAU,
     P_F_GUARD,
     P_F_GZ,
@@ -156,15 +157,16 @@ def coulomb_input(buf, off, p):
 @njit(**BLOCK_JIT)
 def guard_estimate(buf, off, p, sc, rel, f_net):
     """The full compensation the guard judges: the network's estimate ``f_net`` plus the
-    identifier's Coulomb friction ``c tanh(v / friction_speed_scale)`` (``friction_guard_seed``),
-    clamped to ``friction_guard_level |c|``; kept for :func:`friction_guard`, with the
-    forgetting sum of its agreement with ``c sign(v)`` while sliding (above the activation
-    speed, where the identifier learns ``c``). Neither seed nor clamp without a model."""
+    identifier's Coulomb friction ``c tanh(v / friction_guard_seed_speed)``
+    (``friction_guard_seed``), clamped to ``friction_guard_level |c|``; kept for
+    :func:`friction_guard`, with the forgetting sum of its agreement with ``c sign(v)`` while
+    sliding (above the activation speed, where the identifier learns ``c``). Neither seed nor
+    clamp without a model."""
     c = coulomb_input(buf, off, p)
     f_full = f_net
     if math.isfinite(c):
         if p[P_F_GSEED] > 0.5:
-            f_full += c * math.tanh(rel / p[P_F_VSCALE])
+            f_full += c * math.tanh(rel / p[P_F_GSPEED])
         lim = p[P_F_GLEVEL] * abs(c)
         if math.isfinite(lim):
             f_full = clip(f_full, -lim, lim)

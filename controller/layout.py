@@ -50,7 +50,7 @@ __all__ = [
     "P_F_VSCALE", "P_FF_ON", "P_FF_GAIN", "P_WMAX", "P_GUNIT", "P_DT", "P_F_CLIP", "P_I_FTERM",
     "P_I_LEAK", "P_T_RANGE", "P_I_ALG", "P_I_NMU", "P_I_RLAM", "P_I_RTRMAX",
     "P_F_GUARD", "P_F_GTAU", "P_F_GHP", "P_F_GSLEW", "P_F_GLEVEL", "P_F_GZ", "P_F_GSEED",
-    "P_PF_ON", "P_PF_B0", "P_PF_B1", "P_PF_B2", "P_PF_A1", "P_PF_A2",
+    "P_F_GSPEED", "P_PF_ON", "P_PF_B0", "P_PF_B1", "P_PF_B2", "P_PF_A1", "P_PF_A2",
     # state fields
     "F_SC", "F_TX", "F_TW1", "F_TB1", "F_TW2", "F_TB2", "F_TDW1", "F_TDB1", "F_TDW2", "F_TDB2",
     "F_TH", "F_TO", "F_TD", "F_IU", "F_IY", "F_IW", "F_IDW", "F_EU", "F_EY", "F_FX", "F_FW1",
@@ -97,7 +97,7 @@ PARAM_NAMES = (
     "friction_guard", "friction_guard_tau_s", "friction_guard_hp_s", "friction_guard_slew",
     "friction_guard_level", "friction_guard_z", "friction_guard_seed",
     "pid_filter_enabled", "pid_filter_b0", "pid_filter_b1", "pid_filter_b2", "pid_filter_a1",
-    "pid_filter_a2",
+    "pid_filter_a2", "friction_guard_seed_speed",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -112,7 +112,7 @@ PARAM_NAMES = (
  P_T_RANGE, P_I_ALG, P_I_NMU, P_I_RLAM, P_I_RTRMAX,
  P_D_ON, P_D_MODEL, P_D_J, P_D_FC, P_D_N, P_D_LIM, P_FF_MODEL, P_F_GUARD, P_F_GTAU, P_F_GHP,
  P_F_GSLEW, P_F_GLEVEL, P_F_GZ, P_F_GSEED,
- P_PF_ON, P_PF_B0, P_PF_B1, P_PF_B2, P_PF_A1, P_PF_A2) = range(len(PARAM_NAMES))
+ P_PF_ON, P_PF_B0, P_PF_B1, P_PF_B2, P_PF_A1, P_PF_A2, P_F_GSPEED) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------

@@ -198,8 +198,12 @@ class AxisParams:
     )
     friction_guard_seed: bool = _f(
         True, "-", "with the guard, add the identifier's Coulomb friction (its offset weight as "
-        "an input, w_off / sum a_i) times tanh(relative rate / friction_speed_scale) to the "
+        "an input, w_off / sum a_i) times tanh(relative rate / friction_guard_seed_speed) to the "
         "network's output, which then learns only the rest (needs ident_friction_term)"
+    )
+    friction_guard_seed_speed: float = _f(
+        0.5 * DEG, "rad/s", "relative rate that the seed's tanh is divided by: its shape, "
+        "sharper than the network's input scale where the friction law switches sharply"
     )
 
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
@@ -264,7 +268,8 @@ class AxisParams:
         for name in ("torque_max_nm", "tuner_error_limit", "ident_y_scale",
                      "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz",
                      "dob_inertia_kgm2", "dob_cutoff_hz", "friction_guard_tau_s",
-                     "friction_guard_hp_s", "friction_guard_slew", "friction_guard_level"):
+                     "friction_guard_hp_s", "friction_guard_slew", "friction_guard_level",
+                     "friction_guard_seed_speed"):
             if not getattr(self, name) > 0:
                 raise ParamError(name, f"expected > 0, got {getattr(self, name)!r}")
         if not self.friction_guard_z >= 0.0:

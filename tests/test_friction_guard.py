@@ -69,11 +69,14 @@ def test_guard_applies_the_confidence_bound_of_its_ratio():
     assert np.all(strict[:, i] == 0.0)
 
 
-def test_guard_seeds_the_compensation_with_the_identified_coulomb_friction():
+@pytest.mark.parametrize("seed_speed", [None, 1.745e-3])  # the default, the matrix' 0.1 deg/s
+def test_guard_seeds_the_compensation_with_the_identified_coulomb_friction(seed_speed):
     """With the network's output at 0, the full compensation is the identifier's Coulomb
-    friction ``c tanh(v / friction_speed_scale)``, ``c = w_off / sum a_i``, times the gain."""
+    friction ``c tanh(v / friction_guard_seed_speed)``, ``c = w_off / sum a_i``, times the
+    gain; the seed's shape is its own, not the network's input scale."""
+    kw = {} if seed_speed is None else {"friction_guard_seed_speed": seed_speed}
     p = AxisParams.elevation(friction_guard=True, friction_train=False, ident_ready_threshold=1e9,
-                             ident_ready_min_train_s=0.0, ident_activation_speed=0.0)
+                             ident_ready_min_train_s=0.0, ident_activation_speed=0.0, **kw)
     ctrl = MultiAxisController({"elevation": p}, dt=1e-3, seed=3)
     st = ctrl.state["elevation"]
     st["f_w2"][:] = 0.0
@@ -87,7 +90,7 @@ def test_guard_seeds_the_compensation_with_the_identified_coulomb_friction():
         ctrl.step(np.array([[0.0, v, v, 0.0, 0.0]]))
         sa = w[: r + 1].sum()
         c = w[2 * r + 1] / sa if sa != 0.0 else 0.0  # no model yet: nothing applied
-        expected = g * c * np.tanh(v / p.friction_speed_scale)
+        expected = g * c * np.tanh(v / p.friction_guard_seed_speed)
         assert ctrl.signals[0][i("friction_estimate")] == pytest.approx(expected, rel=1e-9,
                                                                        abs=1e-12)
         seen += g > 0.05 and abs(expected) > 1e-4
