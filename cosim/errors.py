@@ -21,6 +21,9 @@ class ConfigError(CosimError):
         self.message = message
         super().__init__(f"{path}: {message}" if path else message)
 
+    def __reduce__(self):  # picklable: a worker process or a Dask task may raise it
+        return type(self), (self.path, self.message)
+
 
 class PlantConfigError(ConfigError):
     """A mapped signal the plant does not have, or has with the wrong causality or type."""
@@ -33,7 +36,11 @@ class PlantError(CosimError):
 
     def __init__(self, message: str, time: float | None = None):
         self.time = time
+        self.message = message
         super().__init__(message if time is None else f"t = {time:.6g} s: {message}")
+
+    def __reduce__(self):
+        return type(self), (self.message, self.time)
 
 
 class PlantFault(PlantError):

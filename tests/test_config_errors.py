@@ -214,3 +214,28 @@ def test_toml_writer_escapes_control_characters():
 
     data = {"title": "tab\there, bell\x07, quote \" and back\\slash, del\x7f", "k": ["\x00"]}
     assert tomllib.loads(dumps_toml(data)) == data
+
+
+def test_errors_cross_a_process_boundary_intact():
+    """A worker process or a Dask task pickles what it raises: each error comes back with
+    its key path, message and time (a ConfigError used to fail to unpickle, which breaks the
+    process pool)."""
+    import pickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    from cosim.errors import PlantConfigError, PlantError, PlantFault
+
+    errors = [ConfigError("controller.elevation.pid.kp", "expected a number, found 'x'"),
+              PlantConfigError("plant.outputs.y", "no such variable"),
+              PlantError("FMU status error", 1.25), PlantFault("watchdog", None)]
+    for e in errors:
+        back = pickle.loads(pickle.dumps(e))
+        assert type(back) is type(e) and str(back) == str(e)
+        assert vars(back) == vars(e)
+    with ProcessPoolExecutor(1) as ex, pytest.raises(ConfigError) as exc:
+        ex.submit(_raise, errors[0]).result()
+    assert exc.value.path == "controller.elevation.pid.kp"
+
+
+def _raise(e):
+    raise e
