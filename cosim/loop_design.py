@@ -504,12 +504,16 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
     deficit = prob.integral_deficit(g)
     met = deficit == 0.0 and all(x.meets(gm_min_db, pm_min_deg, ms_max)
                                  and x.hf_gain <= max_hf_gain * (1 + 1e-9) for x in figs)
-    reason = "" if met else (f"the integral's corner is {10 ** deficit:.3g}x below its floor "
-                             f"({ki_corner_min_hz:g} Hz)") if deficit > 0.0 else (
-        f"no gains meet the constraints on every corner; closest: gain x{worst.gain:g}, "
-        f"+{worst.extra_delay} sample(s){'' if worst.gains is None else ', box corner'}: "
-        f"stable={worst.stable}, GM {worst.gm_db:.2f} dB, PM {worst.pm_deg:.1f} deg, "
-        f"Ms {worst.ms:.2f}, gain at Nyquist {worst.hf_gain:.3g}")
+    reason = ""
+    if deficit > 0.0:
+        reason = (f"the integral's corner is {10 ** deficit:.3g}x below its floor "
+                  f"({ki_corner_min_hz:g} Hz)")
+    elif not met:
+        reason = (f"no gains meet the constraints on every corner; closest: gain "
+                  f"x{worst.gain:g}, +{worst.extra_delay} sample(s)"
+                  f"{'' if worst.gains is None else ', box corner'}: stable={worst.stable}, "
+                  f"GM {worst.gm_db:.2f} dB, PM {worst.pm_deg:.1f} deg, Ms {worst.ms:.2f}, "
+                  f"gain at Nyquist {worst.hf_gain:.3g}")
     return Design(kind=kind, kp=float(g[0]), ki=float(g[1]), kd=float(g[2]), met=met,
                   objective_db=f, nominal=figs[0], worst=worst, corners=figs, spec=spec,
                   reason=reason, evaluations=sum(p.n for p in probs),
