@@ -160,7 +160,9 @@ def test_a_good_write_is_applied_and_recorded(live):
     assert reply["type"] == "ack", reply
     ev = wait_for(lambda: _state(mon)["events"], what="the change to be applied")[0]
     assert ev["target"] == "elevation.tuner_eta" and ev["value"] == 0.02
-    assert _state(mon)["options"]["elevation"]["tuner_eta"] == 0.02
+    # an applied change is in the options at once, even before its step's frame is drained
+    st = _state(mon)
+    assert st["t"] >= ev["time_s"] and st["options"]["elevation"]["tuner_eta"] == 0.02
     tables = tomllib.loads((run_dir / "events.live.toml").read_text())["events"]
     assert tables == [{"time_s": ev["time_s"], "controller": "elevation.tuner_eta",
                        "value": 0.02, "name": "live"}]

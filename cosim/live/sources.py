@@ -227,6 +227,9 @@ class LiveSource(Source):
                   "id": seq}
             self.events.append(ev)
             new.append(ev)
+            # the loop has reached the step that applied it, even if that step's frame is not
+            # drained yet: the options shown must already include the change
+            self.t = t if self.t is None else max(self.t, t)
         finished = int(h.header[handoff.H_STATE]) == handoff.STATE_FINISHED
         if new and self.run_dir is not None and not finished:
             write_live_events(self.run_dir, self.events)
