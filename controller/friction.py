@@ -57,6 +57,7 @@ from .layout import (
     F_FW2,
     F_FX,
     F_FXP,
+    F_GPF,
     F_IW,
     FLAG_FRICTION,
     P_DT,
@@ -82,6 +83,7 @@ from .layout import (
     P_I_FTERM,
     P_I_R,
     P_I_YSCALE,
+    P_PF_ON,
     P_SIGN,
     P_WMAX,
     S_ERUN,
@@ -101,7 +103,7 @@ from .layout import (
     S_IREADY,
     field,
 )
-from .low_level import clip, copy_into, pid_increment, shift_in
+from .low_level import clip, copy_into, pid_filter, pid_increment, shift_in
 from .networks import mlp_forward, mlp_update
 
 __all__ = ["friction_forward", "friction_guard", "friction_update"]
@@ -217,16 +219,16 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     17); returns ``(gain, de)``: the gain :func:`friction_forward` applies from the next step
     on and the correction of ``e~`` that the network trains on.
 
-    The identified model in closed loop with a copy of the PID (the emulator's structure),
-    driven by the network's full compensation ``-gain * tanh(.)`` (clamped, see
-    :func:`guard_estimate`) alone, gives ``y1``: what the
-    full compensation adds to the rate. By superposition on the linear model, the loop
-    without compensation would have had the error ``e + g y1`` (``g`` the applied gain) and
-    with gain ``g'`` it has ``e + (g - g') y1``. Over leaky integrals (pointing errors, the
-    quantity of eq. 3.26) and forgetting sums, the ``g'`` that minimises the pointing error is
-    the least-squares ratio ``<th_n th_1> / <th_1 th_1>``; applied is that less
-    ``friction_guard_z`` standard errors (from the fit's residual), clipped to [0, 1], and 0
-    while the full compensation disagrees in sign with the identified friction (the sum kept by
+    The identified model in closed loop with a copy of the PID (the emulator's structure, with
+    its copy of the section on the PID output when that is on), driven by the network's full
+    compensation ``-gain * tanh(.)`` (clamped, see :func:`guard_estimate`) alone, gives ``y1``:
+    what the full compensation adds to the rate. By superposition on the linear model, the loop
+    without compensation would have had the error ``e + g y1`` (``g`` the applied gain) and with
+    gain ``g'`` it has ``e + (g - g') y1``. Over leaky integrals (pointing errors, the quantity
+    of eq. 3.26) and forgetting sums, the ``g'`` that minimises the pointing error is the
+    least-squares ratio ``<th_n th_1> / <th_1 th_1>``; applied is that less ``friction_guard_z``
+    standard errors (from the fit's residual), clipped to [0, 1], and 0 while the full
+    compensation disagrees in sign with the identified friction (the sum kept by
     :func:`guard_estimate`). The applied gain falls to it at once and rises towards it at most
     ``friction_guard_slew`` per second. Nothing is applied until the identifier is ready; when
     the response loop runs away (``|y1|`` above the emulator's limit), the loop and the
@@ -256,6 +258,9 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
             gu[i] = 0.0
             if i < r:
                 gy[i] = 0.0
+        gpf = field(buf, off, F_GPF)
+        gpf[0] = 0.0
+        gpf[1] = 0.0
         for j in (S_FGU, S_FGE1, S_FGE2, S_FGTN, S_FGT1, S_FGS11, S_FGSN1, S_FGSNN):
             sc[j] = 0.0
         g = 0.0
@@ -272,7 +277,10 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     sc[S_FGE2] = sc[S_FGE1]
     sc[S_FGE1] = ec
     u_full = -sc[S_FGFULL]
-    shift_in(gu, r + 1, sc[S_FGU] + u_full)
+    u_in = sc[S_FGU]
+    if p[P_PF_ON] > 0.5:  # the model's input is after the section on the PID output
+        u_in = pid_filter(buf, off, p, u_in, F_GPF)
+    shift_in(gu, r + 1, u_in + u_full)
     shift_in(gy, r, y1)
     dt = p[P_DT]
     leak = 1.0 - dt / p[P_F_GHP]

@@ -44,6 +44,7 @@ from numba import njit
 from .estimators import nlms_update, rls_update
 from .layout import (
     BLOCK_JIT,
+    F_EPF,
     F_EU,
     F_EY,
     F_IDW,
@@ -52,6 +53,7 @@ from .layout import (
     F_IU,
     F_IW,
     F_IY,
+    F_PF,
     FLAG_EMULATOR,
     FLAG_IDENT,
     P_DT,
@@ -71,6 +73,7 @@ from .layout import (
     P_I_TRAIN,
     P_I_VACT,
     P_I_YSCALE,
+    P_PF_ON,
     P_UMAX,
     P_UMIN,
     P_WMAX,
@@ -85,7 +88,7 @@ from .layout import (
     S_RELP,
     field,
 )
-from .low_level import clip, copy_into, pid_increment, shift_in
+from .low_level import clip, copy_into, pid_filter, pid_increment, shift_in
 
 __all__ = ["arx_predict", "emulator_step", "identifier_step", "lms_update", "random_arx_model"]
 
@@ -223,9 +226,11 @@ def emulator_step(buf, off, p, sc, cmd, e, e1, u_pid, kpa, kia, kda, flags):
     """The virtual linear emulator; returns ``(y, e~, flags)``, ``e~ = u - u~`` of eq. 3.32.
 
     The identified model of eq. 3.27 (without the offset term) driven by a copy of the PID
-    (eq. 3.35) with the same applied gains and command, clamped to the actuator range. It
-    starts from the real loop's state (histories, this step's PID output and errors: "the same
-    initial conditions") and is re-synchronised at the next step when its output is
+    (eq. 3.35) with the same applied gains and command, clamped to the actuator range, and
+    through a copy of the section on the PID output when it is on (the model was identified
+    from the plant's input, after the section). It starts from the real loop's state
+    (histories, the section's states, this step's PID output and errors: "the same initial
+    conditions") and is re-synchronised at the next step when its output is
     non-finite or beyond ``emulator_y_limit`` (flagged). ``sc`` is the scalar field.
     """
     r = int(p[P_I_R])
@@ -234,6 +239,7 @@ def emulator_step(buf, off, p, sc, cmd, e, e1, u_pid, kpa, kia, kda, flags):
     if sc[S_ERUN] < 0.5:  # start from the real loop's state
         copy_into(eu, field(buf, off, F_IU))
         copy_into(ey, field(buf, off, F_IY))
+        copy_into(field(buf, off, F_EPF), field(buf, off, F_PF))
         sc[S_EU] = u_pid
         sc[S_EE1] = e
         sc[S_EE2] = e1
@@ -247,7 +253,10 @@ def emulator_step(buf, off, p, sc, cmd, e, e1, u_pid, kpa, kia, kda, flags):
         sc[S_EU] = ue
         sc[S_EE2] = sc[S_EE1]
         sc[S_EE1] = ee
-        shift_in(eu, r + 1, ue)
+        u_in = ue
+        if p[P_PF_ON] > 0.5:
+            u_in = clip(pid_filter(buf, off, p, ue, F_EPF), p[P_UMIN], p[P_UMAX])
+        shift_in(eu, r + 1, u_in)
         shift_in(ey, r, ypred)
         return ey_rad, u_pid - ue, flags  # e~ = u - u~, eq. 3.32
     sc[S_ERUN] = 0.0  # re-synchronise next step

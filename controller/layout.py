@@ -56,7 +56,7 @@ __all__ = [
     "F_TH", "F_TO", "F_TD", "F_IU", "F_IY", "F_IW", "F_IDW", "F_EU", "F_EY", "F_FX", "F_FW1",
     "F_FB1", "F_FW2", "F_FB2", "F_FDW1", "F_FDB1", "F_FDW2", "F_FDB2", "F_FH", "F_FO", "F_FXP",
     "F_FHP", "F_FOP", "F_MLAST", "F_IP", "F_IQ", "F_DU", "F_DY", "F_DQ", "F_FGU",
-    "F_FGY", "F_PF",
+    "F_FGY", "F_PF", "F_EPF", "F_GPF",
     # scalar slots
     "S_STEP", "S_E1", "S_E2", "S_UPID", "S_KP", "S_KI", "S_KD", "S_TSUM", "S_TFROZEN", "S_ISUM",
     "S_IFROZEN", "S_ITRAINED", "S_IREADY", "S_ERUN", "S_EU", "S_EE1", "S_EE2", "S_FFROZEN",
@@ -137,14 +137,15 @@ FIELD_NAMES = (
     "d_u", "d_y", "d_q",
     # friction guard: input and output histories of the compensation's response loop
     "f_gu", "f_gy",
-    # section on the PID output: its two states (transposed direct form II)
-    "p_f",
+    # section on the PID output: its two states (transposed direct form II), and those of its
+    # copies in the emulator's and the guard's PID copies
+    "p_f", "e_pf", "g_pf",
 )
 (F_SC, F_TX, F_TW1, F_TB1, F_TW2, F_TB2, F_TDW1, F_TDB1, F_TDW2, F_TDB2, F_TH, F_TO, F_TD,
  F_IU, F_IY, F_IW, F_IDW, F_EU, F_EY,
  F_FX, F_FW1, F_FB1, F_FW2, F_FB2, F_FDW1, F_FDB1, F_FDW2, F_FDB2, F_FH, F_FO, F_FXP, F_FHP,
  F_FOP, F_MLAST, F_IP, F_IQ, F_DU, F_DY, F_DQ, F_FGU, F_FGY,
- F_PF) = range(len(FIELD_NAMES))
+ F_PF, F_EPF, F_GPF) = range(len(FIELD_NAMES))
 N_FIELDS = len(FIELD_NAMES)
 
 # ---- scalar slots inside the "scalars" field ---------------------------------------------------
@@ -220,7 +221,7 @@ def field_sizes(p: AxisParams) -> list[int]:
         "i_q": 2 * (2 * r + 2) if p.ident_algorithm != "lms" else 0,
         "d_u": r + 1, "d_y": r, "d_q": p.dob_order,
         "f_gu": r + 1 if p.friction_guard else 0, "f_gy": r if p.friction_guard else 0,
-        "p_f": 2,
+        "p_f": 2, "e_pf": 2, "g_pf": 2 if p.friction_guard else 0,
     }
     return [sizes[name] for name in FIELD_NAMES]
 

@@ -145,10 +145,11 @@ def applied_gains(p, sc, gscale):
 
 
 @njit(**BLOCK_JIT)
-def pid_filter(buf, off, p, x):
+def pid_filter(buf, off, p, x, f):
     """The section ``(b0 + b1/z + b2/z^2) / (1 + a1/z + a2/z^2)`` on the PID output, one
-    sample (transposed direct form II, its two states in the ``p_f`` field)."""
-    s = field(buf, off, F_PF)
+    sample (transposed direct form II, its two states in field ``f``: the PID's own ``p_f``,
+    or the ``e_pf`` / ``g_pf`` of the emulator's and the guard's copies of the PID)."""
+    s = field(buf, off, f)
     y = p[P_PF_B0] * x + s[0]
     s[0] = p[P_PF_B1] * x - p[P_PF_A1] * y + s[1]
     s[1] = p[P_PF_B2] * x - p[P_PF_A2] * y
@@ -178,7 +179,7 @@ def pid_command(buf, off, p, sc, kpa, kia, kda, e, e1, e2, u_unb, u_ff, u_fric, 
         flags |= FLAG_OUTPUT
     u_out = u_pid
     if p[P_PF_ON] > 0.5:
-        u_out = pid_filter(buf, off, p, u_pid)
+        u_out = pid_filter(buf, off, p, u_pid, F_PF)
         if not math.isfinite(u_out):
             pf = field(buf, off, F_PF)
             pf[0] = 0.0

@@ -19,6 +19,8 @@ from .layout import (
     FIELD_NAMES,
     G_SUPN,
     INPUT_NAMES,
+    S_EU,
+    S_FGU,
     S_IREADY,
     S_KD,
     S_KI,
@@ -235,11 +237,14 @@ class MultiAxisController:
             sc = self.state[a]["scalars"]
             sc[S_KP], sc[S_KI], sc[S_KD] = p.pid_kp, p.pid_ki, p.pid_kd
         if name.startswith("pid_filter_"):
-            # bumpless: the section's states as if the PID's output had always been this
-            x = float(self.state[a]["scalars"][S_UPID])
+            # bumpless: the section's states as if the PID's output had always been this, and
+            # those of its copies in the emulator and the guard as if theirs had
             b0, b1, b2 = p.pid_filter_b0, p.pid_filter_b1, p.pid_filter_b2
-            y = x * (b0 + b1 + b2) / (1.0 + p.pid_filter_a1 + p.pid_filter_a2)
-            self.state[a]["p_f"][:] = (y - b0 * x, b2 * x - p.pid_filter_a2 * y)
+            for f, s in (("p_f", S_UPID), ("e_pf", S_EU), ("g_pf", S_FGU)):
+                x = float(self.state[a]["scalars"][s])
+                y = x * (b0 + b1 + b2) / (1.0 + p.pid_filter_a1 + p.pid_filter_a2)
+                if self.state[a][f].size:
+                    self.state[a][f][:] = (y - b0 * x, b2 * x - p.pid_filter_a2 * y)
         if name == "supervisor_enabled":
             if not p.supervisor_enabled:
                 self.gain_scale[i] = 1.0
