@@ -56,7 +56,7 @@ def rms(x):
                          ids=["notch", "lead"])
 def test_the_emulator_runs_the_section_of_the_real_loop(make):
     """On an exact model the emulator reproduces the loop: e~ stays at the level it has without
-    a section (with the section left out of the emulator it was 8 to 24 % of the PID output)."""
+    a section (with the section left out of the emulator it was 10 to 36 % of the PID output)."""
     ee, up = closed_loop(None)
     assert 0.0 < rms(ee) < 1e-4 * rms(up)
     ee, up = closed_loop(make())
