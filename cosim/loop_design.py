@@ -13,19 +13,20 @@ the rate is ``G S d`` or ``S d``, and ``log|G S| = log|G| + log|S|`` with ``G`` 
 readings have the same optimum. Maximising ``Ki`` alone would only shape the lowest
 frequencies; the band also covers 5 Hz, where ``Kp`` matters as much.
 
-Constraints (all must hold on every corner of the uncertainty set, nominal included):
-closed loop stable (roots of the characteristic polynomial), upward gain margin >= ``gm_min_db``,
-phase margin (smallest over all gain crossovers) >= ``pm_min_deg``, ``Ms <= ms_max``, and the
+Constraints (all must hold on every corner of the uncertainty set, nominal included): closed
+loop stable (roots of the characteristic polynomial), upward gain margin >= ``gm_min_db``, phase
+margin (smallest over all gain crossovers) >= ``pm_min_deg``, ``Ms <= ms_max``, and the
 controller's gain at Nyquist ``|C(-1) F(-1)| <= max_hf_gain`` (the measurement-noise limit:
 white gyro noise reaches the command through ``C S``, and ``S`` is about 1 there), and the
 integral action's floor: the PI's corner ``Ki / (Kp dt)`` at or above ``ki_corner_min_hz``, or a
 tenth of the loop's bandwidth (its lowest gain crossover, nominal model) where that is lower, so
 that a slow plant keeps its phase margin (a corner at a tenth of the crossover costs about
-6 deg). The objective sees the rate loop over the hull band only, where ``Ki`` buys little; but
-the pointing error is the rate error's integral, and a redesign on a compensated plant that
-took ``Ki`` to its bound let a torque offset drift the gun by mrad (docs/analysis.md). With
-``tuner_box`` they must also hold on every corner of the box ``gains x [1 -+ tuner_box]`` the
-tuner may then adapt in; the box returned is the largest such around the gains.
+6 deg); the search runs with the floor only when the design without it misses it. The objective
+sees the rate loop over the hull band only, where ``Ki`` buys little; but the pointing error is
+the rate error's integral, and a redesign on a compensated plant that took ``Ki`` to its bound
+let a torque offset drift the gun by mrad (docs/analysis.md). With ``tuner_box`` they must also
+hold on every corner of the box ``gains x [1 -+ tuner_box]`` the tuner may then adapt in; the
+box returned is the largest such around the gains.
 
 Filters (:mod:`cosim.loop_filter`): a notch at the model's least damped resonance and/or a lead
 at the crossover, in series with the PID; the PID is designed anew on ``F G`` for each
@@ -463,7 +464,14 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
         s0 = start
         if isinstance(start, Design):  # its gains fit only a loop with the same filter kind
             s0 = start.gains if start.filter.kind == filt.kind else None
-        return prob, _best_structure(prob, kinds, b, n_grid, s0, kd_min_gain_db)
+        # the floor only where the design without it misses it: its penalty, even where it
+        # does not bind at the end, moves the search's path (a PID that met the floor was lost)
+        floor_w, prob.ki_corner_w = prob.ki_corner_w, 0.0
+        choice = _best_structure(prob, kinds, b, n_grid, s0, kd_min_gain_db)
+        prob.ki_corner_w = floor_w
+        if prob.integral_deficit(choice[1]) > 0.0:
+            choice = _best_structure(prob, kinds, b, n_grid, s0, kd_min_gain_db)
+        return prob, choice
 
     prob, choice = solve(IDENTITY)
     base, probs = choice, [prob]

@@ -359,6 +359,18 @@ def test_integral_floor_keeps_the_pi_corner_and_gives_way_on_a_slow_loop():
         design_pid(G, DT, ki_corner_min_hz=0.5 / DT)
 
 
+@pytest.mark.parametrize("kinds", [("PI",), ("PI", "PID")])
+@pytest.mark.parametrize("plant", [rate_plant, arx_plant])
+def test_integral_floor_leaves_a_design_that_meets_it_alone(plant, kinds):
+    """Where the design without the floor meets it, the floor changes nothing: searched with
+    its penalty from the start, these designs ended elsewhere (Kp 49 against 53 on the rate
+    plant), although the penalty was 0 at both ends."""
+    G = plant()
+    free = design_pid(G, DT, kinds=kinds, n_grid=9)
+    assert free.ki / (free.kp * DT) / (2 * math.pi) > 2.0  # the free corner is above 2 Hz
+    assert design_pid(G, DT, kinds=kinds, n_grid=9, ki_corner_min_hz=2.0).gains == free.gains
+
+
 def test_tuner_box_every_corner_meets_the_margins_and_it_is_the_largest():
     G = rate_plant()
     d = design_pid(G, DT, kinds=("PI",), tuner_box=0.2, n_grid=9)
