@@ -243,7 +243,8 @@ def _design(table: Any, path: str) -> dict | None:
         return None
     if not isinstance(table, dict):
         raise ConfigError(path, f"expected a table, found {type_name(table)}")
-    check_keys(table, ["enabled", "kinds", "filters", "tuner_ranges", *_DESIGN_BOUNDS], path)
+    check_keys(table, ["enabled", "kinds", "filters", "tuner_ranges", "friction_on_handover",
+                       *_DESIGN_BOUNDS], path)
     if not get_bool(table, "enabled", path, False):
         return None
     from cosim.loop_designer import TUNER_RANGES, DesignSettings
@@ -265,6 +266,8 @@ def _design(table: Any, path: str) -> dict | None:
                 raise ConfigError(f"{path}.{key}", f"expected a{size} array of {allowed[0]!r} "
                                   f"and/or {allowed[1]!r}, found {what}")
             out[key] = list(v)
+    if "friction_on_handover" in table:
+        out["friction_on_handover"] = get_bool(table, "friction_on_handover", path, False)
     if "tuner_ranges" in table:
         out["tuner_ranges"] = get_str(table, "tuner_ranges", path, choices=TUNER_RANGES)
     return out

@@ -13,7 +13,8 @@ the tuner's ranges ``tuner_<g>_min/max`` (the design's box around its gains, in 
 keeps each minimum below its maximum) and ``tuner_enabled = True``, and the tuner adapts inside
 them. With ``filters`` the section on the PID output follows (``pid_filter_enabled = False``,
 the five coefficients, then ``pid_filter_enabled``). With ``supervisor_enabled`` the
-controller's gain supervisor still scales the handed-over gains.
+controller's gain supervisor still scales the handed-over gains. With ``friction_on_handover``
+the first hand-over ends with ``friction_enabled = True``.
 
 :class:`MonitorGroup` forwards the protocol to several monitors (the live page and the
 designer), each at its own ``every``.
@@ -69,6 +70,9 @@ class DesignSettings:
     ki_corner_min_hz: float = 2.0
     filters: tuple[str, ...] = ()  # "notch", "lead": a filter on the PID output, where it pays
     filter_min_gain_db: float = 0.5  # kept only when the objective improves by this much
+    # switch the friction compensator on with the first hand-over: it then starts on the loop
+    # it will work with, not on the soft one before (docs/controller.md, reading 17)
+    friction_on_handover: bool = False
 
     def __post_init__(self):
         for name in ("kinds", "filters"):  # a config's arrays arrive as lists
@@ -239,6 +243,9 @@ class LoopDesigner:
             fp = d.filter.params()
             opts += [("pid_filter_enabled", False)] + [(c, fp[c]) for c in _FILTER_COEFFS]
             opts.append(("pid_filter_enabled", fp["pid_filter_enabled"]))
+        if s.friction_on_handover and not ax.get("friction_on"):
+            ax["friction_on"] = True
+            opts.append(("friction_enabled", True))
         evs = [Event(step=k, time_s=t, kind="controller", target=f"{a}.{o}",
                      value=v if isinstance(v, bool) else float(v), name="design", axis=a,
                      option=o, origin="design") for o, v in opts]

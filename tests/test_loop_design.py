@@ -7,6 +7,7 @@ gains come from :mod:`cosim.loop_design`.
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from pathlib import Path
 
@@ -14,7 +15,7 @@ import control
 import numpy as np
 import pytest
 
-from cosim import config, scenario
+from cosim import config, recording, scenario
 from cosim.analysis.linear import arx_tf
 from cosim.loop_design import Uncertainty, design_pid
 from cosim.loop_designer import DesignSettings, LoopDesigner, MonitorGroup, model_problem
@@ -188,6 +189,29 @@ def test_designer_hands_over_gains_in_a_closed_loop_run(tmp_path):
     assert len(counter.calls) > 1 and min(np.diff(counter.calls)) >= counter.every
 
 
+def test_compensator_starts_with_the_first_hand_over_in_a_closed_loop_run(tmp_path):
+    ax = "controller.elevation."
+    cfg = config.load(EXAMPLES / "elevation_apg_tuner.toml", [
+        "controller.design_latency_s=1.0", ax + "ident.enabled=true",
+        ax + "ident.algorithm=rls", ax + "emulator.enabled=true", ax + "friction.enabled=false",
+        ax + "friction.guard=true", ax + "design.enabled=true",
+        ax + "design.friction_on_handover=true", "plant.parameters.friction_el_nm=1000"],
+        stop_time=60.0)
+    out = scenario.run(cfg, tmp_path / "run", progress=False, plots=False)
+    ev = [e for e in out.result.events if e.origin == "design"]
+    on = [e for e in ev if e.option == "friction_enabled"]
+    assert len(on) == 1 and on[0].value is True
+    t_on = on[0].fired_at_s
+    assert t_on == min(e.fired_at_s for e in ev)  # with the first hand-over
+    run = recording.load_run(tmp_path / "run")
+    t, g = run.time, run.signals["elevation.friction_guard_gain"]
+    u = run.signals["elevation.u_friction"]
+    assert np.all(g[t < t_on] == 0.0) and np.all(u[t < t_on] == 0.0)
+    assert g[-1] > 0.0  # and it acts after it
+    start = out.summary["axes"]["elevation"]["friction_start_s"]
+    assert start is not None and t_on <= start < 60.0
+
+
 class FakeMaster:
     """What LoopDesigner.start reads from the master: one axis with an identified model."""
 
@@ -204,8 +228,6 @@ class FakeMaster:
 
 
 def test_designer_never_waits_for_a_slow_design(monkeypatch):
-    import time
-
     import cosim.loop_designer as ld
 
     real = ld.design_pid
@@ -483,6 +505,35 @@ def test_designer_hands_over_tuner_ranges_and_filter_in_design_mode():
     assert not p.pid_filter_enabled
 
 
+def test_designer_switches_the_friction_compensator_on_with_its_first_hand_over():
+    m = FakeMaster()
+    des = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",),
+                                                    friction_on_handover=True)},
+                       latency_s=0.0)
+    des.start(m)
+    des.exchange(0, 0.0, np.zeros(3), m.sig)
+    first = list(des.exchange(50, 0.05, np.zeros(3), m.sig))
+    assert [e.option for e in first][-1] == "friction_enabled" and first[-1].value is True
+    # a model twice as stiff: a new design is handed over, the compensator is not switched again
+    sig = m.sig.copy()
+    sig[0, 4] *= 2.0
+    got = []
+    for k in range(1000, 4000, 50):
+        got += des.exchange(k, k * DT, np.zeros(3), sig)
+        if got:
+            break
+        time.sleep(0.01)
+    assert got and "pid_kp" in [e.option for e in got]
+    assert "friction_enabled" not in [e.option for e in got]
+    # off (the default): no hand-over touches the compensator
+    plain = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",))},
+                         latency_s=0.0)
+    plain.start(m)
+    plain.exchange(0, 0.0, np.zeros(3), m.sig)
+    assert "friction_enabled" not in [e.option for e in plain.exchange(50, 0.05, np.zeros(3),
+                                                                       m.sig)]
+
+
 def test_design_keys_are_bounded(tmp_path):
     from cosim.errors import ConfigError
 
@@ -493,17 +544,18 @@ def test_design_keys_are_bounded(tmp_path):
                         ("tuner_box = 0.99", "tuner_box"), ("tuner_ranges = 'both'",
                                                             "tuner_ranges"),
                         ("filters = ['comb']", "filters"),
-                        ("ki_corner_min_hz = 1000.0", "ki_corner_min_hz")):
+                        ("ki_corner_min_hz = 1000.0", "ki_corner_min_hz"),
+                        ("friction_on_handover = 1", "friction_on_handover")):
         f = tmp_path / "s.toml"
         f.write_text(base + line + "\n")
         with pytest.raises(ConfigError) as exc:
             config.load(f)
         assert f"controller.elevation.design.{where}" in str(exc.value)
     f.write_text(base + "tuner_ranges = 'design'\nfilters = ['notch', 'lead']\n"
-                 "max_hf_gain = 50.0\ntuner_box = 0.3\n")
+                 "max_hf_gain = 50.0\ntuner_box = 0.3\nfriction_on_handover = true\n")
     d = config.load(f).axis("elevation").design
     assert d == {"tuner_ranges": "design", "filters": ["notch", "lead"], "max_hf_gain": 50.0,
-                 "tuner_box": 0.3}
+                 "tuner_box": 0.3, "friction_on_handover": True}
 
 
 @pytest.mark.parametrize(("a_sum_of_b", "b0", "usable"), [
