@@ -63,7 +63,8 @@ from scipy.optimize import minimize
 from cosim.analysis.linear import closed_loop_poles, grid_margins, margins, pid_polynomials
 from cosim.loop_filter import IDENTITY, PidFilter, lead, notch, resonances
 
-__all__ = ["Uncertainty", "LoopFigures", "Design", "design_pid", "loop_figures"]
+__all__ = ["Uncertainty", "LoopFigures", "Design", "design_pid", "loop_figures",
+           "predicted_ratio"]
 
 #: back-off of the search's constraints, so that python-control's check on a denser grid passes
 _SEARCH_TOL = {"gm_db": 0.1, "pm_deg": 0.5, "ms": 0.02}
@@ -294,6 +295,40 @@ def loop_figures(G, gains, dt, *, gain: float = 1.0, extra_delay: int = 0,
     return LoopFigures(stable=rho < 1.0 - 1e-9, spectral_radius=rho, gm_db=m.gm_up_db,
                        pm_deg=m.pm_min_deg, ms=m.ms, gain=gain, extra_delay=extra_delay,
                        hf_gain=hf, w_gc=m.w_gc)
+
+
+def predicted_ratio(G, cur, new, rate_error, ts: float, *, filt_cur: PidFilter = IDENTITY,
+                    filt_new: PidFilter = IDENTITY) -> float:
+    """The accuracy (eq. 3.26) with the PID gains ``new`` over that with ``cur``, predicted on
+    the loop's own error: ``rate_error`` recorded under ``cur`` (rad/s, one sample every
+    ``ts``; ``ts`` a multiple of the model's sample time) is the hull motion as the loop in
+    force let it through, so with ``new`` it becomes ``S_new / S_cur`` times it (the
+    sensitivities on ``G``, with the filters on the PID output). Returns the root of the
+    pointing error's power weighted by ``|S_new / S_cur|^2`` over its power (its mean
+    removed, as eq. 3.26 does); below 1: predicted better. The design's objective weighs the
+    hull band alone; this weighs where the loop's error actually is (on a compensated plant a
+    redesign that halved ``Ki`` was better on the band and let the gun drift)."""
+    num, den, dt = _tf_nd(G)
+    e = np.asarray(rate_error, dtype=float).ravel()
+    if e.size < 4 or not np.all(np.isfinite(e)):
+        return math.nan
+    p = np.cumsum(e) * ts
+    X = np.fft.rfft(p - p.mean())[1:]
+    w = 2.0 * math.pi * np.fft.rfftfreq(p.size, ts)[1:]
+    g = np.asarray(control.frequency_response(control.tf(num, den, dt), w).complex).ravel()
+    zi = np.exp(-1j * w * dt)
+
+    def sens(k, filt):
+        c = k[0] + k[1] / (1.0 - zi) + k[2] * (1.0 - zi)
+        if filt.kind != "none":
+            c = c * np.asarray(control.frequency_response(filt.tf(dt), w).complex).ravel()
+        return 1.0 / (1.0 + c * g)
+
+    power = np.abs(X) ** 2
+    if not np.sum(power) > 0.0:
+        return math.nan
+    r = sens(np.asarray(new, float), filt_new) / sens(np.asarray(cur, float), filt_cur)
+    return float(math.sqrt(np.sum(np.abs(r) ** 2 * power) / np.sum(power)))
 
 
 def _search(prob: _Problem, kind: str, bounds: dict, n_grid: int, start=None):

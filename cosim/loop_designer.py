@@ -14,7 +14,9 @@ keeps each minimum below its maximum) and ``tuner_enabled = True``, and the tune
 them. With ``filters`` the section on the PID output follows (``pid_filter_enabled = False``,
 the five coefficients, then ``pid_filter_enabled``). With ``supervisor_enabled`` the
 controller's gain supervisor still scales the handed-over gains. With ``friction_on_handover``
-the first hand-over ends with ``friction_enabled = True``.
+the first hand-over ends with ``friction_enabled = True``. With ``judge_s`` a redesign is handed
+over only when it is predicted better on the rate error the loop in force had over the last
+``judge_s`` (sampled at each check, :func:`cosim.loop_design.predicted_ratio`).
 
 :class:`MonitorGroup` forwards the protocol to several monitors (the live page and the
 designer), each at its own ``every``.
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import math
 import threading
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -31,7 +34,8 @@ import numpy as np
 
 from cosim.analysis.linear import arx_tf, dc_gain
 from cosim.events import Event
-from cosim.loop_design import Design, Uncertainty, design_pid
+from cosim.loop_design import Design, Uncertainty, design_pid, predicted_ratio
+from cosim.loop_filter import IDENTITY
 
 __all__ = ["TUNER_RANGES", "DesignSettings", "LoopDesigner", "MonitorGroup", "model_problem"]
 
@@ -73,6 +77,9 @@ class DesignSettings:
     # switch the friction compensator on with the first hand-over: it then starts on the loop
     # it will work with, not on the soft one before (docs/controller.md, reading 17)
     friction_on_handover: bool = False
+    # judge a redesign on the loop's rate error over this long before handing it over (0: off):
+    # only a design predicted better there is (cosim.loop_design.predicted_ratio)
+    judge_s: float = 0.0
 
     def __post_init__(self):
         for name in ("kinds", "filters"):  # a config's arrays arrive as lists
@@ -136,6 +143,9 @@ class LoopDesigner:
             self._axes.append({
                 "axis": a, "ai": ai, "s": s, "ia": ia, "ib": ib,
                 "ready": names.index("ident_ready"),
+                "err": names.index("error") if s.judge_s > 0 else None,
+                "hist": deque(maxlen=max(1, int(round(s.judge_s / (self.every * self.dt))))),
+                "filter": IDENTITY,
                 "gains": [names.index(g) for g in ("kp", "ki", "kd")],
                 "y_scale": p.ident_y_scale, "unit": p.pid_gain_unit,
                 "ranges": {g: (getattr(p, f"tuner_{g}_min"), getattr(p, f"tuner_{g}_max"))
@@ -156,13 +166,17 @@ class LoopDesigner:
         if res is not None:
             out = self._handover(k, t, *res)
         for ax in self._axes:
+            if ax["err"] is not None:
+                ax["hist"].append(float(signals[ax["ai"]][ax["err"]]))
             if k >= ax["next"]:
                 ax["next"] = k + ax["period"]
                 row = signals[ax["ai"]]
                 if row[ax["ready"]] > 0.5:  # the newest model replaces a waiting one
                     self._queue = [q for q in self._queue if q["ax"] is not ax]
                     self._queue.append({"ax": ax, "t": t, "a": row[ax["ia"]].copy(),
-                                        "b": row[ax["ib"]].copy()})
+                                        "b": row[ax["ib"]].copy(),
+                                        "gains": row[ax["gains"]] * ax["unit"],
+                                        "err": np.array(ax["hist"])})
         if self._queue and (self._thread is None or not self._thread.is_alive()):
             job = self._queue.pop(0)
             self._thread = threading.Thread(target=self._work, args=(job,), daemon=True,
@@ -198,6 +212,13 @@ class LoopDesigner:
                                filter_min_gain_db=s.filter_min_gain_db,
                                tuner_box=s.tuner_box if s.tuner_ranges == "design" else 0.0,
                                ki_corner_min_hz=s.ki_corner_min_hz)
+            if d is not None and d.met and s.judge_s > 0 and ax["current"] is not None:
+                # a redesign (not the first design) on the error of the loop in force
+                job["ratio"] = r = predicted_ratio(
+                    G, job["gains"], d.gains, job["err"], self.every * self.dt,
+                    filt_cur=ax["filter"], filt_new=d.filter)
+                if not r < 1.0:  # NaN (too little error recorded) hands nothing over either
+                    d, why = None, f"not better on the loop's error (predicted x{r:.3g})"
         except Exception as exc:  # noqa: BLE001 - a failed design is skipped, the run goes on
             d, why = None, f"design failed: {exc}"
         with self._lock:
@@ -228,6 +249,7 @@ class LoopDesigner:
             self.skipped.append((t, a, "no meaningful change"))
             return []
         ax["current"] = new
+        ax["filter"] = d.filter if s.filters else IDENTITY
         opts: list[tuple[str, float | bool]] = []
         if s.tuner_ranges == "design":
             for g in _GAINS:  # in an order that keeps min <= max after each event

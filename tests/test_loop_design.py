@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from cosim import config, recording, scenario
-from cosim.analysis.linear import arx_tf
-from cosim.loop_design import Uncertainty, design_pid
+from cosim.analysis.linear import arx_tf, pid_polynomials
+from cosim.loop_design import Uncertainty, design_pid, predicted_ratio
 from cosim.loop_designer import DesignSettings, LoopDesigner, MonitorGroup, model_problem
 
 DT = 1e-3
@@ -534,6 +534,75 @@ def test_designer_switches_the_friction_compensator_on_with_its_first_hand_over(
                                                                        m.sig)]
 
 
+@pytest.mark.parametrize(("cur", "new"), [((1.0, 0.002, 0.0), (5.0, 0.02, 0.0)),
+                                          ((5.0, 0.02, 0.0), (1.0, 0.002, 0.0)),
+                                          ((3.0, 0.01, 0.0), (3.0, 0.001, 2.0))])
+def test_predicted_ratio_matches_the_two_loops_simulated(cur, new):
+    """The accuracy ratio predicted from the error of one loop against both loops simulated by
+    python-control on the same input disturbance."""
+    G = control.c2d(control.tf([10000.0], [3400.0, 200.0]), DT, "zoh")
+    rng = np.random.default_rng(3)
+    t = np.arange(60000) * DT
+    shape = control.c2d(control.tf([1.0], [1.0 / (2 * math.pi * 2.0), 1.0]), DT, "zoh")
+    d = control.forced_response(shape, t, rng.standard_normal(t.size)).outputs * 0.01
+
+    def error(k):
+        nc, dc = pid_polynomials(*k)
+        C = control.tf(nc, dc, DT)
+        return control.forced_response(control.feedback(G, C), t, d).outputs  # G S d
+
+    e_cur, e_new = error(cur), error(new)
+    acc = [float(np.std(np.cumsum(e) * DT)) for e in (e_cur, e_new)]
+    want = acc[1] / acc[0]
+    got = predicted_ratio(G, cur, new, e_cur, DT)
+    assert got == pytest.approx(want, rel=0.1)
+    # sampled coarser, as the designer records it (every 50 steps): still the right side of 1
+    assert (predicted_ratio(G, cur, new, e_cur[::50], 50 * DT) < 1.0) == (want < 1.0)
+    assert math.isnan(predicted_ratio(G, cur, new, e_cur[:2], DT))
+
+
+class JudgedMaster(FakeMaster):
+    """FakeMaster with the rate error among the signals."""
+
+    def __init__(self):
+        super().__init__()
+        self.signal_names = [self.signal_names[0] + ("error",)]
+        self.sig = np.append(self.sig, [[0.0]], axis=1)
+
+
+def run_judged(gains_in_force):
+    """A first design handed over, then the loop runs with ``gains_in_force`` and a slow rate
+    error (0.2 Hz) on a model twice as stiff: the events of the redesign (or none) and why."""
+    m = JudgedMaster()
+    des = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",), judge_s=5.0)},
+                       latency_s=0.0)
+    des.start(m)
+    des.exchange(0, 0.0, np.zeros(3), m.sig)
+    assert "pid_kp" in [e.option for e in des.exchange(50, 0.05, np.zeros(3), m.sig)]
+    sig = m.sig.copy()
+    sig[0, :3] = gains_in_force
+    sig[0, 4] *= 2.0
+    got = []
+    for k in range(100, 6000, 50):
+        sig[0, -1] = 1e-3 * math.sin(2 * math.pi * 0.2 * k * DT)
+        got = list(des.exchange(k, k * DT, np.zeros(3), sig))
+        if got:
+            break
+        time.sleep(0.002)
+    return got, des
+
+
+def test_designer_hands_over_a_redesign_only_when_the_loops_error_predicts_it_better():
+    # a soft loop in force: the redesign is better on its error and is handed over
+    got, des = run_judged((0.2, 1e-4, 0.0))
+    assert "pid_kp" in [e.option for e in got]
+    # a much stiffer loop in force (say, tuned by hand): the redesign would be worse, it waits
+    got, des = run_judged((200.0, 5.0, 0.0))
+    assert got == []
+    why = [w for _, _, w in des.skipped if w.startswith("not better on the loop's error")]
+    assert why and float(why[-1].split("x")[-1].rstrip(")")) > 1.0
+
+
 def test_design_keys_are_bounded(tmp_path):
     from cosim.errors import ConfigError
 
@@ -545,7 +614,8 @@ def test_design_keys_are_bounded(tmp_path):
                                                             "tuner_ranges"),
                         ("filters = ['comb']", "filters"),
                         ("ki_corner_min_hz = 1000.0", "ki_corner_min_hz"),
-                        ("friction_on_handover = 1", "friction_on_handover")):
+                        ("friction_on_handover = 1", "friction_on_handover"),
+                        ("judge_s = -1.0", "judge_s")):
         f = tmp_path / "s.toml"
         f.write_text(base + line + "\n")
         with pytest.raises(ConfigError) as exc:
