@@ -145,7 +145,7 @@ class LoopDesigner:
                 "ready": names.index("ident_ready"),
                 "err": names.index("error") if s.judge_s > 0 else None,
                 "hist": deque(maxlen=max(1, int(round(s.judge_s / (self.every * self.dt))))),
-                "filter": IDENTITY,
+                "filter": IDENTITY, "friction_on": False,
                 "gains": [names.index(g) for g in ("kp", "ki", "kd")],
                 "y_scale": p.ident_y_scale, "unit": p.pid_gain_unit,
                 "ranges": {g: (getattr(p, f"tuner_{g}_min"), getattr(p, f"tuner_{g}_max"))
@@ -265,7 +265,7 @@ class LoopDesigner:
             fp = d.filter.params()
             opts += [("pid_filter_enabled", False)] + [(c, fp[c]) for c in _FILTER_COEFFS]
             opts.append(("pid_filter_enabled", fp["pid_filter_enabled"]))
-        if s.friction_on_handover and not ax.get("friction_on"):
+        if s.friction_on_handover and not ax["friction_on"]:
             ax["friction_on"] = True
             opts.append(("friction_enabled", True))
         evs = [Event(step=k, time_s=t, kind="controller", target=f"{a}.{o}",

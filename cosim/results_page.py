@@ -291,7 +291,8 @@ MATRIX_NOTE = ("Accuracy over the last quarter (mrad, eq. 3.26), mean ± sample 
                "guarded compensator, *design* the model-based design, *design_comp* it with the "
                "guarded compensator on the raw gain over 5 s, seeded at 0.1 deg/s (on the "
                "elevation switched on with the design's first hand-over, and redesigns judged "
-               "on the loop's error; docs/controller.md, reading 17), *dob* the fixed PID with the disturbance observer. "
+               "on the loop's error; docs/controller.md, reading 17), *dob* the fixed PID with "
+               "the disturbance observer. "
                "*best vs thesis* / *best vs PID*: the best row's change against those two.")
 
 
