@@ -60,7 +60,7 @@ import control
 import numpy as np
 from scipy.optimize import minimize
 
-from cosim.analysis.linear import closed_loop_poles, grid_margins, margins, pid_polynomials
+from cosim.analysis.linear import closed_loop_poles, grid_margins, margins, pid_polynomials, pid_tf
 from cosim.loop_filter import IDENTITY, PidFilter, lead, notch, resonances
 
 __all__ = ["Uncertainty", "LoopFigures", "Design", "design_pid", "loop_figures",
@@ -309,25 +309,22 @@ def predicted_ratio(G, cur, new, rate_error, ts: float, *, filt_cur: PidFilter =
     hull band alone; this weighs where the loop's error actually is (on a compensated plant a
     redesign that halved ``Ki`` was better on the band and let the gun drift)."""
     num, den, dt = _tf_nd(G)
+    G = control.tf(num, den, dt)
     e = np.asarray(rate_error, dtype=float).ravel()
     if e.size < 4 or not np.all(np.isfinite(e)):
         return math.nan
     p = np.cumsum(e) * ts
     X = np.fft.rfft(p - p.mean())[1:]
     w = 2.0 * math.pi * np.fft.rfftfreq(p.size, ts)[1:]
-    g = np.asarray(control.frequency_response(control.tf(num, den, dt), w).complex).ravel()
-    zi = np.exp(-1j * w * dt)
 
     def sens(k, filt):
-        c = k[0] + k[1] / (1.0 - zi) + k[2] * (1.0 - zi)
-        if filt.kind != "none":
-            c = c * np.asarray(control.frequency_response(filt.tf(dt), w).complex).ravel()
-        return 1.0 / (1.0 + c * g)
+        L = pid_tf(*k, dt) * G if filt.kind == "none" else pid_tf(*k, dt) * filt.tf(dt) * G
+        return 1.0 / (1.0 + np.asarray(control.frequency_response(L, w).complex).ravel())
 
     power = np.abs(X) ** 2
     if not np.sum(power) > 0.0:
         return math.nan
-    r = sens(np.asarray(new, float), filt_new) / sens(np.asarray(cur, float), filt_cur)
+    r = sens(new, filt_new) / sens(cur, filt_cur)
     return float(math.sqrt(np.sum(np.abs(r) ** 2 * power) / np.sum(power)))
 
 
