@@ -395,7 +395,7 @@ def _recording(cfg: dict) -> RecordingSpec:
 def _metrics(cfg: dict, stop: float) -> MetricsSpec:
     t = get_table(cfg, "metrics", "")
     p = "metrics"
-    check_keys(t, ("windows", "last_fraction", "settle_s"), p)
+    check_keys(t, ("windows", "last_fraction", "settle_s", "sliding"), p)
     out_w = []
     for wp, w in get_table_array(t, "windows", p):
         check_keys(w, ("name", "start_s", "stop_s"), wp)
@@ -404,8 +404,16 @@ def _metrics(cfg: dict, stop: float) -> MetricsSpec:
         if not end > start:
             raise ConfigError(f"{wp}.stop_s", f"expected > start_s ({start:g}), found {end:g}")
         out_w.append(MetricsWindow(get_str(w, "name", wp), start, end))
+    sliding = None
+    if "sliding" in t:
+        sp = f"{p}.sliding"
+        st = get_table(t, "sliding", p)
+        check_keys(st, ("length_s", "step_s"), sp)
+        length = get_number(st, "length_s", sp, 30.0, minimum=0, exclusive_min=True)
+        sliding = (length, get_number(st, "step_s", sp, length, minimum=0, exclusive_min=True))
     return MetricsSpec(
         windows=tuple(out_w),
+        sliding=sliding,
         last_fraction=get_number(t, "last_fraction", p, 0.25, minimum=0, exclusive_min=True,
                                  maximum=1),
         settle_s=get_number(t, "settle_s", p, 0.0, minimum=0),

@@ -202,10 +202,15 @@ class MetricsSpec:
     windows: tuple[MetricsWindow, ...] = ()
     last_fraction: float = 0.25
     settle_s: float = 0.0
+    #: ``[metrics.sliding]``: (length_s, step_s) of windows slid over the whole run, or None
+    sliding: tuple[float, float] | None = None
 
     def resolved(self) -> dict:
-        return {"windows": [vars(w) for w in self.windows], "last_fraction": self.last_fraction,
-                "settle_s": self.settle_s}
+        out = {"windows": [vars(w) for w in self.windows], "last_fraction": self.last_fraction,
+               "settle_s": self.settle_s}
+        if self.sliding is not None:
+            out["sliding"] = {"length_s": self.sliding[0], "step_s": self.sliding[1]}
+        return out
 
 
 @dataclass(frozen=True)

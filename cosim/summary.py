@@ -14,6 +14,9 @@ recording is decimated. Windows:
   the activation speed), or the time a ``friction_enabled = true`` event switches it on;
 - one ``segments`` entry per interval between plant events (e.g. each vehicle speed of 6.2.1);
 - the ``[[metrics.windows]]`` of the config.
+
+With ``[metrics.sliding]``, ``sliding`` lists the accuracy of windows slid over the run (the
+results page's compensator checks read them).
 """
 
 from __future__ import annotations
@@ -52,6 +55,17 @@ def _window(err: np.ndarray, dt: float, t0: float, start: float, stop: float) ->
     i1 = min(err.shape[0], int(round((stop - t0) / dt)))
     acc = accuracy_mrad(err[i0:i1], dt) if i1 - i0 >= 2 else float("nan")
     return {"start_s": t0 + i0 * dt, "stop_s": t0 + i1 * dt, "accuracy_mrad": acc}
+
+
+def _sliding(err: np.ndarray, dt: float, t0: float, end: float, length: float,
+             step: float) -> dict:
+    """Complete windows of ``length`` s every ``step`` s from the run's start: their starts
+    and accuracies as two lists (compact: a 350 s run slid by 5 s has 64)."""
+    starts = t0 + step * np.arange(max(0, int(np.floor((end - t0 - length) / step + 1e-9)) + 1))
+    starts = starts[starts + length <= end + 1e-9]
+    return {"length_s": length, "step_s": step, "start_s": [float(a) for a in starts],
+            "accuracy_mrad": [_window(err, dt, t0, a, a + length)["accuracy_mrad"]
+                              for a in starts]}
 
 
 def _first_time(t: np.ndarray, x: np.ndarray | None) -> float | None:
@@ -115,6 +129,8 @@ def axis_summary(axis: str, *, err: np.ndarray, dt: float, t0: float, stop: floa
     for w in metrics_cfg.windows:
         wins[w.name] = _window(err, dt, t0, w.start_s, min(w.stop_s, end))
     out["windows"] = wins
+    if metrics_cfg.sliding is not None:
+        out["sliding"] = _sliding(err, dt, t0, end, *metrics_cfg.sliding)
 
     # segments between plant events
     cuts = sorted({e["time_s"] for e in events if e.get("kind") == "plant"

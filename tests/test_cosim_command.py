@@ -124,3 +124,20 @@ def test_axis_summary_windows():
                           "real_time_factor": 40.0, "axes": {"elevation": s}})
     assert "before_friction [mrad]" in table and "speed_kmh=30" in table
     json.dumps(s)  # the summary is JSON-serializable
+    assert "sliding" not in s  # only when asked for
+
+
+def test_axis_summary_sliding_windows_are_the_accuracy_of_each_span():
+    dt = 1e-3
+    t = np.arange(4000) * dt
+    err = np.where(t < 2.0, 0.02, 0.005) * np.cos(2 * np.pi * 5 * t)
+    s = axis_summary("elevation", err=err, dt=dt, t0=0.0, stop=4.0, signals={}, time=t,
+                     params={}, friction_truth=None, events=[],
+                     metrics_cfg=MetricsSpec(sliding=(1.0, 0.75)))["sliding"]
+    # complete windows only: 0, 0.75, 1.5, 2.25 (2.25 + 1 <= 4; 3.0 + 1 = 4 too)
+    assert s["start_s"] == pytest.approx([0.0, 0.75, 1.5, 2.25, 3.0])
+    for a, acc in zip(s["start_s"], s["accuracy_mrad"], strict=True):
+        seg = err[int(round(a / dt)):int(round((a + 1.0) / dt))]
+        assert acc == pytest.approx(accuracy_mrad(seg, dt))
+    # the window across the step at 2 s lies between the two levels
+    assert s["accuracy_mrad"][4] < s["accuracy_mrad"][2] < s["accuracy_mrad"][0]
