@@ -11,15 +11,20 @@ sees no terrain, only the path's yaw: its ISO cells repeat its course cells). Fr
 compensator starts acting (the summary's ``friction_start_s``) to the end, 30 s windows slid by
 5 s give the stabilization accuracy (eq. 3.26, :func:`controller.metrics.windowed_accuracy_mrad`
 on the full-rate rate error) of each run, and per window the ratio on / off (the hull motion is
-the same in both runs, so the ratio normalises out the course). Reported per cell:
+the same in both runs, so the ratio normalises out the course). A third run, ``fixed`` (the
+matrix files' fixed PID row: Kp 5, Ki 0.5, nothing adaptive), takes the course out of the
+compensated run's own accuracy for the convergence figures, as on the results page
+(:func:`cosim.results.compensator_check`). Reported per cell:
 
-- ``worst``: the largest window ratio (the bound: never above 1.02);
-- ``final``: the mean ratio of the windows inside the run's last 60 s (a long run,
+- ``worst``: the largest window ratio on / off (the bound: never above 1.02);
+- ``final``: the mean ratio on / off of the windows inside the run's last 60 s (a long run,
   ``--stop-time 300``, tells how final it is);
-- ``r60``: the ratio of the last window that ends within 60 s of the start of acting
-  (converged: at most 1.1 x ``final``);
+- ``r60``: the on-run's own accuracy (over the fixed run's) in the last window that ends within
+  60 s of the start of acting, against its mean over the last 60 s (converged: at most 1.1);
 - ``conv_s``: time from the start of acting to the end of the first window within 10 % of
-  ``final``; 30 is the least.
+  that final; 30 is the least;
+- ``r60_effect``: the same for the ratio on / off, the compensator's effect (against
+  ``final``): it converges where both runs adapt alike, as the own accuracy does not.
 
 The default run is a short subset (Stribeck at 2 and 10 %, guarded, every condition, both
 axes: a few minutes on 2 cores); ``--full`` runs every law, level, condition and variant.
@@ -56,6 +61,9 @@ SLIDE_S = 5.0
 #: compensator variants: the [controller.<axis>] keys set on top of the example (the guard
 #: judges on the identified model and assumes the RLS identifier, reading 17)
 VARIANTS = {"off": {"friction.enabled": "false"}, "thesis": {},
+            "fixed": {f"{k}.enabled": "false" for k in ("tuner", "ident", "emulator", "friction",
+                                                          "design")}
+            | {"pid.kp": "5.0", "pid.ki": "0.5", "pid.kd": "0.0"},
             "guarded": {"friction.guard": "true", "ident.algorithm": '"rls"'}}
 #: the scenario matrix's conditions and the drive family: plant parameters per axis suffix
 #: (the lag and the backlash are estimates: a 5 ms current loop, 0.05 deg of backlash)
@@ -74,7 +82,7 @@ FULL = {"laws": [0, 1, 2], "levels": [2.0, 4.0, 10.0, 25.0, 40.0],
         "variants": ["thesis", "guarded"], "conditions": list(CONDITIONS)}
 
 __all__ = ["CONDITIONS", "VARIANTS", "cell_figures", "condition_overrides", "plant_overrides",
-           "run_cell", "run_error", "variant_overrides", "window_ratios"]
+           "run_cell", "run_error", "variant_overrides", "window_accuracies"]
 
 
 def plant_overrides(axis: str, law: int, level_pct: float) -> list[str]:
@@ -112,33 +120,35 @@ def run_error(axis: str, overrides: list[str], stop_time: float, out_dir: Path
     return err, sc.simulation.h, out.summary["axes"][axis]["friction_start_s"]
 
 
-def window_ratios(err_on: np.ndarray, err_off: np.ndarray, dt: float, start_s: float
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Window starts (s from ``start_s``), accuracy on / off per window (mrad)."""
+def window_accuracies(errs: list[np.ndarray], dt: float, start_s: float
+                      ) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Window starts (s from ``start_s``) and each run's accuracy per window (mrad)."""
     from controller.metrics import windowed_accuracy_mrad
 
-    end = min(err_on.size, err_off.size) * dt
+    end = min(e.size for e in errs) * dt
     starts = np.arange(start_s, end - WINDOW_S + 1e-9, SLIDE_S)
     spans = [(a, a + WINDOW_S) for a in starts]
-    return (starts - start_s, windowed_accuracy_mrad(err_on, dt, spans),
-            windowed_accuracy_mrad(err_off, dt, spans))
+    return starts - start_s, [windowed_accuracy_mrad(e, dt, spans) for e in errs]
 
 
-def cell_figures(err_on, err_off, dt, start_s) -> dict:
-    """worst / final window ratio and the convergence time of one on-run against its off-run."""
+def cell_figures(err_on, err_off, err_fixed, dt, start_s) -> dict:
+    """worst / final window ratio of one on-run against its off-run, and its convergence
+    (``r60``, ``conv_s``: NaN without the fixed run, ``err_fixed`` None)."""
     if start_s is None:
         return {"start_s": None, "worst": float("nan"), "final": float("nan"),
-                "r60": float("nan"), "conv_s": float("nan")}
-    rel, on, off = window_ratios(err_on, err_off, dt, start_s)
-    r = on / off
+                "r60": float("nan"), "r60_effect": float("nan"), "conv_s": float("nan")}
+    rel, (on, off, fixed) = window_accuracies(
+        [err_on, err_off, err_off if err_fixed is None else err_fixed], dt, start_s)
     ends = rel + WINDOW_S
-    # the final accuracy: the mean ratio of the windows inside the run's last FINAL_S (one
-    # window alone is noisy: the sinus track's ratio rises ~10 % every 80 s, converged or not)
-    final = float(r[rel >= ends[-1] - FINAL_S - 1e-9].mean())
-    within = np.flatnonzero(r <= (1.0 + CONVERGE_TOL) * final)
+    last = rel >= ends[-1] - FINAL_S - 1e-9  # the windows inside the run's last FINAL_S
+    r = on / off
+    own = on / fixed  # the course out, and no other loop's adaptation in
+    own = own / own[last].mean() if err_fixed is not None else np.full(r.size, np.nan)
+    within = np.flatnonzero(own <= 1.0 + CONVERGE_TOL)
     at60 = np.flatnonzero(ends <= CONVERGE_S + 1e-9)
-    return {"start_s": start_s, "worst": float(r.max()), "final": final,
-            "r60": float(r[at60[-1]]) if at60.size else float("nan"),
+    return {"start_s": start_s, "worst": float(r.max()), "final": float(r[last].mean()),
+            "r60": float(own[at60[-1]]) if at60.size else float("nan"),
+            "r60_effect": float(r[at60[-1]] / r[last].mean()) if at60.size else float("nan"),
             "conv_s": float(ends[within[0]]) if within.size else float("nan"),
             "off_mrad": float(off[-1]), "on_mrad": float(on[-1])}
 
@@ -154,10 +164,12 @@ def run_cell(axis: str, law: int, level: float, condition: str, variants: list[s
                              Path(tmp) / variant)
 
         err_off, dt, _ = run("off")
+        err_fixed, _, _ = run("fixed")
         for variant in variants:
             err_on, _, start = run(variant)
             rows.append({"axis": axis, "law": law, "level_pct": level, "condition": condition,
-                         "variant": variant, **cell_figures(err_on, err_off, dt, start)})
+                         "variant": variant,
+                         **cell_figures(err_on, err_off, err_fixed, dt, start)})
     return rows
 
 
@@ -170,7 +182,7 @@ def main(argv=None) -> int:
     ap.add_argument("--levels", nargs="+", type=float, default=None)
     ap.add_argument("--conditions", nargs="+", default=None, choices=list(CONDITIONS))
     ap.add_argument("--variants", nargs="+", default=None,
-                    choices=[v for v in VARIANTS if v != "off"])
+                    choices=[v for v in VARIANTS if v not in ("off", "fixed")])
     ap.add_argument("--set", action="append", default=[], help="extra --set for every run")
     ap.add_argument("--jobs", type=int, default=2, help="cells run in parallel")
     ap.add_argument("--json", type=Path, default=None, help="write the figures here")
@@ -191,6 +203,7 @@ def main(argv=None) -> int:
                       f"condition={row['condition']} variant={row['variant']} "
                       f"start={row['start_s']} worst={row['worst']:.3f} "
                       f"final={row['final']:.3f} r60={row['r60']:.3f} conv={row['conv_s']:.0f}s "
+                      f"r60_effect={row['r60_effect']:.3f} "
                       f"off={row.get('off_mrad', 0):.4f} on={row.get('on_mrad', 0):.4f}",
                       flush=True)
     if args.json is not None:

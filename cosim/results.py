@@ -338,45 +338,65 @@ def matrix_tables(result: dict) -> dict:
 
 #: (with, without) compensator rows the do-no-harm check compares, where both exist
 COMPENSATOR_PAIRS = (("thesis", "tuner"), ("thesis_guard", "tuner"), ("design_comp", "design"))
+#: the fixed-gain row whose windows take the course's own changes out of the convergence check
+COURSE_REFERENCE = "pid"
 #: do-no-harm and convergence (benchmarks/friction_harm.py uses the same bounds): at most 2 %
 #: worse in any 30 s window; by 60 s within 10 % of final, the mean over the last FINAL_S
 HARM_MAX, CONVERGE_S, CONVERGE_TOL, FINAL_S = 0.02, 60.0, 0.10, 60.0
 
 
 def window_series(summary: dict, axis: str) -> list[tuple[float, float, float]]:
-    """(start, stop, accuracy) of the run's 30 s windows (``w<start>``, from
-    ``[[metrics.windows]]``), in time order, complete windows only."""
-    wins = ((summary.get("axes") or {}).get(axis) or {}).get("windows") or {}
-    out = []
-    for name, w in wins.items():
-        if name.startswith("w") and name[1:].isdigit() and w.get("accuracy_mrad") is not None \
-                and w["stop_s"] - w["start_s"] > 0.99 * 30.0:
-            out.append((float(w["start_s"]), float(w["stop_s"]), float(w["accuracy_mrad"])))
-    return sorted(out)
+    """(start, stop, accuracy) of the run's sliding windows (``[metrics.sliding]``), in time
+    order; empty without them."""
+    sl = ((summary.get("axes") or {}).get(axis) or {}).get("sliding") or {}
+    length = sl.get("length_s")
+    return [(float(a), float(a) + float(length), float(x))
+            for a, x in zip(sl.get("start_s", []), sl.get("accuracy_mrad", []), strict=True)
+            if x is not None and math.isfinite(x)]
 
 
-def compensator_check(with_s: dict, without_s: dict, axis: str) -> dict[str, float]:
-    """The compensator's do-no-harm and convergence in one run pair (same scenario and seed),
-    on the window ratios with / without (the hull motion is the same in both runs, so the
-    ratio takes the course's own changes out): ``worst`` — the largest ratio less 1 in any
-    30 s window that starts after the compensator does; ``early`` — the ratio of the last
-    window that ends within 60 s of the compensator's start against the final one (the mean
-    over the windows in the last 60 s), less 1 (within ``CONVERGE_TOL``: converged within
-    60 s; benchmarks/friction_harm.py measures the same on sliding windows). NaN without
-    windows or start."""
+def compensator_check(with_s: dict, without_s: dict, reference_s: dict | None,
+                      axis: str) -> dict[str, float]:
+    """The compensator's do-no-harm and convergence in one run triple (same scenario and seed),
+    on the sliding windows after the compensator's start:
+
+    - ``worst``: the largest ratio with / without less 1 (the hull motion is the same in both
+      runs, so the ratio takes the course's own changes out);
+    - ``early``: the compensated loop's own accuracy in the last window that ends within 60 s
+      of the start against its final one (the mean over the windows in the last 60 s), less 1
+      (within ``CONVERGE_TOL``: converged within 60 s). Each window is divided by the fixed-gain
+      reference run's (``COURSE_REFERENCE``): that takes the course's changes out and brings
+      in no adaptation of its own;
+    - ``early_effect``: the same for the ratio with / without, the compensator's effect. The
+      two differ where the loops adapt: a design that keeps stiffening in both runs slows the
+      loop's own convergence but not the effect's, and one that redesigns itself worse only
+      without the compensator slows the effect's.
+
+    benchmarks/friction_harm.py measures the same. NaN without windows or start (``early``
+    also without the reference run)."""
+    nan = {"worst": math.nan, "early": math.nan, "early_effect": math.nan}
     start = ((with_s.get("axes") or {}).get(axis) or {}).get("friction_start_s")
     a, b = window_series(with_s, axis), window_series(without_s, axis)
     if start is None or not a or len(a) != len(b):
-        return {"worst": math.nan, "early": math.nan}
-    ratios = [(wa[0], wa[1], wa[2] / wb[2]) for wa, wb in zip(a, b, strict=True)
-              if wa[0] >= start and wb[2] > 0]
-    if not ratios:
-        return {"worst": math.nan, "early": math.nan}
-    end = ratios[-1][1]
-    final = float(np.mean([r for t0, _, r in ratios if t0 >= end - FINAL_S - 1e-9]))
-    early = [r for _, t1, r in ratios if t1 <= start + CONVERGE_S + 1e-9]
-    return {"worst": max(r for *_, r in ratios) - 1.0,
-            "early": early[-1] / final - 1.0 if early and final > 0 else math.nan}
+        return nan
+    after = [(wa[0], wa[1], wa[2], wb[2]) for wa, wb in zip(a, b, strict=True)
+             if wa[0] >= start - 1e-9 and wb[2] > 0]
+    if not after:
+        return nan
+    ref = {w[0]: w[2] for w in window_series(reference_s, axis)} if reference_s else {}
+    own = [(t0, t1, x / ref[t0]) for t0, t1, x, _ in after if ref.get(t0, 0) > 0]
+    return {"worst": max(x / y for *_, x, y in after) - 1.0,
+            "early": _early(own, start) if len(own) == len(after) else math.nan,
+            "early_effect": _early([(t0, t1, x / y) for t0, t1, x, y in after], start)}
+
+
+def _early(series: list[tuple[float, float, float]], start: float) -> float:
+    """The value of the last window to end within ``CONVERGE_S`` of ``start`` against the
+    mean over the windows in the last ``FINAL_S``, less 1."""
+    end = series[-1][1]
+    final = float(np.mean([q for t0, _, q in series if t0 >= end - FINAL_S - 1e-9]))
+    early = [q for _, t1, q in series if t1 <= start + CONVERGE_S + 1e-9]
+    return early[-1] / final - 1.0 if early and final > 0 else math.nan
 
 
 def compensator_checks(out: Path, part: str) -> list[dict] | None:
@@ -399,20 +419,23 @@ def compensator_checks(out: Path, part: str) -> list[dict] | None:
         for w, wo in pairs:
             if key[-1] != w or (*key[:-1], wo) not in summaries:
                 continue
-            c = compensator_check(s_with, summaries[(*key[:-1], wo)], axis)
-            cell = cells.setdefault((*key[:-2], w, wo), {"worst": [], "early": []})
-            cell["worst"].append(c["worst"])
-            cell["early"].append(c["early"])
+            c = compensator_check(s_with, summaries[(*key[:-1], wo)],
+                                  summaries.get((*key[:-1], COURSE_REFERENCE)), axis)
+            cell = cells.setdefault((*key[:-2], w, wo), {k: [] for k in c})
+            for k, v in c.items():
+                cell[k].append(v)
     rows = []
     for key, c in cells.items():
-        worst = max(c["worst"], default=math.nan) if all(map(math.isfinite, c["worst"])) \
-            else math.nan
-        early = max(c["early"], default=math.nan) if all(map(math.isfinite, c["early"])) \
-            else math.nan
+        # the worst seed; NaN when a seed has no figure
+        f = {k: max(v) if v and all(map(math.isfinite, v)) else math.nan for k, v in c.items()}
+
+        def within(x, tol):
+            return x <= tol if math.isfinite(x) else None
+
         rows.append({"cell": dict(zip(dims, key[:-2], strict=True)), "with": key[-2],
-                     "without": key[-1], "worst": worst, "early": early,
-                     "no_harm": worst <= HARM_MAX if math.isfinite(worst) else None,
-                     "converged": early <= CONVERGE_TOL if math.isfinite(early) else None})
+                     "without": key[-1], **f, "no_harm": within(f["worst"], HARM_MAX),
+                     "converged": within(f["early"], CONVERGE_TOL),
+                     "effect": within(f["early_effect"], CONVERGE_TOL)})
     return rows
 
 

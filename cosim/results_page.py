@@ -102,12 +102,12 @@ def _checks_section(axis: str, checks: list[dict] | None) -> list[str]:
     if not any(math.isfinite(c["worst"]) for c in checks):
         return [f"Compensator checks, {axis}: no complete 30 s windows after the compensator's "
                 "start in these runs (too short).", ""]
-    out = [f"Compensator checks, {axis} (worst seed; 30 s windows, `[[metrics.windows]]` of the "
-           "matrix file; per window the ratio of the row with the compensator to the same row "
-           "without it): *worst window* — the largest ratio less 1 in any window after the "
-           "compensator starts (do-no-harm: at most +2 %); *by 60 s* — the ratio of the last "
-           "window to end within 60 s of that start against the final one, the mean over the "
-           "last 60 s (converged: within +10 %).", ""]
+    out = [f"Compensator checks, {axis} (worst seed; `[metrics.sliding]`: 30 s windows slid "
+           "by 5 s): *worst window* — the largest ratio of the row with the compensator to the "
+           "same row without it, less 1, in any window after the compensator starts (do-no-harm: "
+           "at most +2 %); *by 60 s* — the last window to end within 60 s of that start against "
+           "the mean over the last 60 s, less 1 (converged: within +10 %), of the *loop*'s own "
+           "accuracy (over the fixed PID's: the course out) and of the *effect*, the ratio.", ""]
     pairs = list(dict.fromkeys((c["with"], c["without"]) for c in checks))
     dims = list(checks[0]["cell"])
     by = {(tuple(c["cell"].values()), c["with"]): c for c in checks}
@@ -116,17 +116,17 @@ def _checks_section(axis: str, checks: list[dict] | None) -> list[str]:
         row = [_label(v) for v in cell]
         for w, _ in pairs:
             c = by.get((cell, w))
-            row += [fmt(c["worst"], "%"), fmt(c["early"], "%")] if c else ["—", "—"]
+            row += [fmt(c[k], "%") if c else "—" for k in ("worst", "early", "early_effect")]
         rows.append(row)
-    header = [*(_dim_name(d) for d in dims),
-              *(h for w, wo in pairs for h in (f"{w} vs {wo}: worst window", "by 60 s"))]
+    header = [*(_dim_name(d) for d in dims), *(h for w, wo in pairs for h in (
+        f"{w} vs {wo}: worst window", "by 60 s, loop", "effect"))]
     out += [md_table(header, rows), ""]
     for w, wo in pairs:
         cs = [c for c in checks if c["with"] == w]
-        harm = sum(c["no_harm"] is False for c in cs)
-        slow = sum(c["converged"] is False for c in cs)
-        out.append(f"- {w} against {wo}: do-no-harm missed in {harm} of {len(cs)} cells, "
-                   f"60 s convergence missed in {slow} of {len(cs)}.")
+        n = {k: sum(c[k] is False for c in cs) for k in ("no_harm", "converged", "effect")}
+        out.append(f"- {w} against {wo}: do-no-harm missed in {n['no_harm']} of {len(cs)} "
+                   f"cells; 60 s convergence missed in {n['converged']} (the loop) and "
+                   f"{n['effect']} (the effect) of {len(cs)}.")
     return out + [""]
 
 

@@ -8,7 +8,8 @@ The guard (``[controller.<axis>.friction] guard = true`` on the RLS identifier,
 docs/controller.md, reading 17):
 compensator off against on over the friction laws of the plant and the drive family, judged as
 ``benchmarks/friction_harm.py`` does (30 s windows slid by 5 s from the start of acting, ratio
-of the accuracies on / off). At 2 % of the maximum torque, where the thesis' compensator makes
+of the accuracies on / off; the convergence on the compensated run's own accuracy, the course
+taken out by a fixed-gain run). At 2 % of the maximum torque, where the thesis' compensator makes
 some windows several times worse, the guarded one stays within 2 % of "off" in every window,
 also with the drive family's current-loop lag and gear backlash and on the ISO 8608 terrain;
 at 10-25 % it still helps, and on the traverse at 40 km/h it is within 10 % of its final
@@ -38,17 +39,19 @@ def _harm():
     return mod
 
 
-def _figures(tmp_path, axis, law, level, variant, stop, condition="course10"):
-    """Window figures of one variant against the compensator off (same plant, same seed)."""
+def _figures(tmp_path, axis, law, level, variant, stop, condition="course10", fixed=False):
+    """Window figures of one variant against the compensator off (same plant, same seed);
+    with ``fixed`` also its convergence (on the fixed-gain run)."""
     fh = _harm()
     base = fh.plant_overrides(axis, law, level) + fh.condition_overrides(axis, condition)
-
-    err_off, dt, _ = fh.run_error(axis, base + fh.variant_overrides(axis, "off"), stop,
-                                  tmp_path / "off")
-    err_on, _, start = fh.run_error(axis, base + fh.variant_overrides(axis, variant), stop,
-                                    tmp_path / variant)
+    errs = {}
+    for name in ("off", variant, *(("fixed",) if fixed else ())):
+        errs[name] = fh.run_error(axis, base + fh.variant_overrides(axis, name), stop,
+                                  tmp_path / name)
+    dt, start = errs[variant][1], errs[variant][2]
     assert start is not None and start < 60.0, start  # the compensator starts acting
-    return fh.cell_figures(err_on, err_off, dt, start)
+    return fh.cell_figures(errs[variant][0], errs["off"][0],
+                           errs["fixed"][0] if fixed else None, dt, start)
 
 
 @pytest.mark.parametrize("law", [0, 1, 2])
@@ -84,12 +87,12 @@ def test_guarded_compensator_still_helps_at_10_to_25_percent(tmp_path, axis, law
 
 def test_guarded_compensator_converges_within_60_s(tmp_path):
     """Traverse, Stribeck 10 %, 40 km/h: the window ending 60 s after the start of acting is
-    within 10 % of the final accuracy, the mean over the last 60 s (measured: ratio 0.056 at
-    60 s; final 0.054 after 200 s, 0.053 after 300 s)."""
-    fig = _figures(tmp_path, "traverse", 1, 10.0, "guarded", 150.0, "course40")
+    within 10 % of the final accuracy, the mean over the last 60 s (each window over the fixed
+    PID's, the course out)."""
+    fig = _figures(tmp_path, "traverse", 1, 10.0, "guarded", 150.0, "course40", fixed=True)
     assert fig["worst"] <= 1.02, fig
     assert fig["final"] < 0.5, fig
-    assert fig["r60"] <= 1.1 * fig["final"] and fig["conv_s"] <= 60.0, fig
+    assert fig["r60"] <= 1.1 and fig["conv_s"] <= 60.0, fig
 
 
 @pytest.mark.slow

@@ -229,64 +229,103 @@ def test_hull_rate_growth_compares_the_last_segment_with_the_first():
 
 
 def _windows_summary(accs, start=10.0, axis="elevation"):
-    wins = {f"w{30 * i:03d}": {"start_s": 30.0 * i, "stop_s": 30.0 * i + 30.0,
-                               "accuracy_mrad": a} for i, a in enumerate(accs)}
-    wins["whole"] = {"start_s": 0.0, "stop_s": 30.0 * len(accs), "accuracy_mrad": 1.0}
-    return {"axes": {axis: {"friction_start_s": start, "windows": wins}}}
+    sliding = {"length_s": 30.0, "step_s": 30.0, "start_s": [30.0 * i for i in range(len(accs))],
+               "accuracy_mrad": list(accs)}
+    return {"axes": {axis: {"friction_start_s": start, "sliding": sliding}}}
 
 
 def test_compensator_check_finds_the_worst_window_after_the_start_and_the_convergence():
     from cosim.results import compensator_check
 
-    without = _windows_summary([1.0, 1.0, 1.0, 1.0, 1.0])
+    flat = _windows_summary([1.0, 1.0, 1.0, 1.0, 1.0])
     # the first window (before the start at 10 s) is far worse and must not count
     with_ = _windows_summary([3.0, 1.05, 0.9, 0.5, 0.5])
-    c = compensator_check(with_, without, "elevation")
-    assert c["worst"] == pytest.approx(0.05)  # w030: +5 %, do-no-harm missed
-    # the last window ending within 60 s of the start (10 s) is w030: 1.05 against the final
-    # 0.5 (the mean of w090 and w120, the windows in the last 60 s)
+    c = compensator_check(with_, flat, flat, "elevation")
+    assert c["worst"] == pytest.approx(0.05)  # the window at 30 s: +5 %, do-no-harm missed
+    # the last window ending within 60 s of the start (10 s) is the one at 30 s: 1.05 against
+    # the final 0.5 (the mean of the windows at 90 and 120 s, the ones in the last 60 s)
     assert c["early"] == pytest.approx(1.05 / 0.5 - 1)
     better = _windows_summary([3.0, 0.52, 0.5, 0.5, 0.48])
-    c = compensator_check(better, without, "elevation")
+    c = compensator_check(better, flat, flat, "elevation")
     assert c["worst"] == pytest.approx(-0.48) and c["early"] == pytest.approx(0.52 / 0.49 - 1)
-    # a stretch of the course that is harder for both runs is not a slow convergence
+    # the run without the compensator growing worse over the run (its own adaptation) is no
+    # slow convergence of the compensated loop, which is flat from the start
+    drifting = _windows_summary([3.0, 1.0, 2.0, 3.0, 4.0])
+    c = compensator_check(_windows_summary([3.0, 0.5, 0.5, 0.5, 0.5]), drifting, flat,
+                          "elevation")
+    assert c["worst"] == pytest.approx(-0.5) and c["early"] == pytest.approx(0.0)
+    # ... though the compensator's effect, the ratio with / without, is still changing
+    assert c["early_effect"] == pytest.approx(0.5 / ((0.5 / 3 + 0.5 / 4) / 2) - 1)
+    # both loops stiffening alike: the loop's own accuracy is slow, the effect converged
+    both = compensator_check(_windows_summary([3.0, 1.0, 0.5, 0.25, 0.25]),
+                             _windows_summary([3.0, 2.0, 1.0, 0.5, 0.5]), flat, "elevation")
+    assert both["early"] == pytest.approx(3.0) and both["early_effect"] == pytest.approx(0.0)
+    # a stretch of the course that is harder for every loop is not a slow convergence either
     harder = _windows_summary([1.0, 2.0, 1.0, 1.0, 1.0])
-    c = compensator_check(_windows_summary([3.0, 1.8, 0.9, 0.9, 0.9]), harder, "elevation")
+    c = compensator_check(_windows_summary([3.0, 1.8, 0.9, 0.9, 0.9]), harder, harder,
+                          "elevation")
     assert c["worst"] == pytest.approx(-0.1) and c["early"] == pytest.approx(0.0)
-    none = compensator_check(with_, _windows_summary([1.0, 1.0]), "elevation")
+    # without the fixed-gain reference only do-no-harm is judged; without windows, nothing
+    c = compensator_check(with_, flat, None, "elevation")
+    assert c["worst"] == pytest.approx(0.05) and math.isnan(c["early"])
+    assert c["early_effect"] == pytest.approx(1.05 / 0.5 - 1)
+    none = compensator_check(with_, _windows_summary([1.0, 1.0]), flat, "elevation")
     assert math.isnan(none["worst"]) and math.isnan(none["early"])
 
 
 def test_compensator_checks_on_real_runs(tmp_path):
-    """Two real 95 s runs, with and without the compensator, checked window by window."""
+    """Three real 95 s runs, with and without the compensator and a fixed PID, checked window
+    by window."""
     import json
 
     from cosim.results import compensator_checks
 
-    wins = ", ".join(f'{{name = "w{a:03d}", start_s = {a:.1f}, stop_s = {a + 30:.1f}}}'
-                     for a in (0, 30, 60))
-    (tmp_path / "m.toml").write_text(MATRIX + f"""
+    (tmp_path / "m.toml").write_text(MATRIX + """
 stop_time_s = 95.0
 [set]
-"metrics.windows" = [{wins}]
+"metrics.sliding" = {length_s = 30.0, step_s = 30.0}
 [variants.scenario.apg10]
 "plant.parameters.speed_kmh" = 10.0
-""" + THESIS_ROWS)
+""" + THESIS_ROWS + """
+[variants.controller.pid]
+"controller.elevation.tuner.enabled" = false
+"controller.elevation.pid.kp" = 20.0
+"controller.elevation.pid.ki" = 0.5
+""")
     out = tmp_path / "runs"
     run_sweep(load_sweep(tmp_path / "m.toml"), out / "matrix_elevation", workers=2)
     (check,) = compensator_checks(out, "matrix_elevation")
     assert (check["with"], check["without"], check["cell"]) == ("thesis", "tuner",
                                                                 {"scenario": "apg10"})
     s = [json.loads((out / "matrix_elevation" / "points" / f"{i:04d}" / "summary.json")
-                    .read_text())["axes"]["elevation"] for i in (0, 1)]
+                    .read_text())["axes"]["elevation"] for i in (0, 1, 2)]  # tuner, thesis, pid
     start = s[1]["friction_start_s"]
     assert 0 < start < 30  # the compensator starts in the first window
-    acc = [[x["windows"][f"w{a:03d}"]["accuracy_mrad"] for a in (0, 30, 60)] for x in s]
+    acc = [x["sliding"]["accuracy_mrad"] for x in s]
+    assert [len(a) for a in acc] == [3, 3, 3]  # windows at 0, 30 and 60 s
     assert check["worst"] == pytest.approx(max(acc[1][k] / acc[0][k] - 1 for k in (1, 2)))
+    own = [acc[1][k] / acc[2][k] for k in (1, 2)]
+    # the window at 30 s is the last to end within 60 s of the start; both lie in the last 60 s
+    assert check["early"] == pytest.approx(own[0] / (sum(own) / 2) - 1)
     ratio = [acc[1][k] / acc[0][k] for k in (1, 2)]
-    # w030 is the last window to end within 60 s of the start; both lie in the last 60 s
-    assert check["early"] == pytest.approx(ratio[0] / (sum(ratio) / 2) - 1)
+    assert check["early_effect"] == pytest.approx(ratio[0] / (sum(ratio) / 2) - 1)
     assert check["no_harm"] == (check["worst"] <= 0.02)
+    assert check["converged"] == (check["early"] <= 0.1)
+
+
+def test_the_checks_section_shows_both_convergence_readings():
+    from cosim.results_page import _checks_section
+
+    def row(scen, worst, early, effect):
+        return {"cell": {"scenario": scen}, "with": "design_comp", "without": "design",
+                "worst": worst, "early": early, "early_effect": effect,
+                "no_harm": worst <= 0.02, "converged": early <= 0.1, "effect": effect <= 0.1}
+
+    text = "\n".join(_checks_section("elevation", [row("apg10", -0.5, 0.4, 0.05),
+                                                    row("apg40", 0.03, 0.02, 0.3)]))
+    assert "| apg10 | -50 % | +40 % | +5 % |" in text.replace("−", "-")
+    assert ("design_comp against design: do-no-harm missed in 1 of 2 cells; 60 s convergence "
+            "missed in 1 (the loop) and 1 (the effect) of 2.") in text
 
 
 def test_the_page_says_which_parts_ran_shorter_or_on_fewer_seeds():
