@@ -137,13 +137,14 @@ def cell_figures(err_on, err_off, err_fixed, dt, start_s) -> dict:
     if start_s is None:
         return {"start_s": None, "worst": float("nan"), "final": float("nan"),
                 "r60": float("nan"), "r60_effect": float("nan"), "conv_s": float("nan")}
-    rel, (on, off, fixed) = window_accuracies(
-        [err_on, err_off, err_off if err_fixed is None else err_fixed], dt, start_s)
+    rel, accs = window_accuracies([err_on, err_off, *([] if err_fixed is None else [err_fixed])],
+                                  dt, start_s)
+    on, off = accs[:2]
     ends = rel + WINDOW_S
     last = rel >= ends[-1] - FINAL_S - 1e-9  # the windows inside the run's last FINAL_S
     r = on / off
-    own = on / fixed  # the course out, and no other loop's adaptation in
-    own = own / own[last].mean() if err_fixed is not None else np.full(r.size, np.nan)
+    own = on / accs[2] if err_fixed is not None else np.full(r.size, np.nan)  # the course out
+    own = own / own[last].mean()
     within = np.flatnonzero(own <= 1.0 + CONVERGE_TOL)
     at60 = np.flatnonzero(ends <= CONVERGE_S + 1e-9)
     return {"start_s": start_s, "worst": float(r.max()), "final": float(r[last].mean()),

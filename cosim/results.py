@@ -400,7 +400,9 @@ def _early(series: list[tuple[float, float, float]], start: float) -> float:
 
 
 def compensator_checks(out: Path, part: str) -> list[dict] | None:
-    """:func:`compensator_check` per matrix cell and pair, worst over the seeds."""
+    """:func:`compensator_check` per matrix cell and pair, worst over the seeds: per row the
+    cell, ``with`` and ``without``, the figures, and ``no_harm``, ``converged`` (the loop) and
+    ``effect`` (converged on the effect) as booleans, None without the figure."""
     res = _load_result(out / part)
     if res is None:
         return None
@@ -424,14 +426,13 @@ def compensator_checks(out: Path, part: str) -> list[dict] | None:
             cell = cells.setdefault((*key[:-2], w, wo), {k: [] for k in c})
             for k, v in c.items():
                 cell[k].append(v)
+    def within(x, tol):
+        return x <= tol if math.isfinite(x) else None
+
     rows = []
     for key, c in cells.items():
         # the worst seed; NaN when a seed has no figure
         f = {k: max(v) if v and all(map(math.isfinite, v)) else math.nan for k, v in c.items()}
-
-        def within(x, tol):
-            return x <= tol if math.isfinite(x) else None
-
         rows.append({"cell": dict(zip(dims, key[:-2], strict=True)), "with": key[-2],
                      "without": key[-1], **f, "no_harm": within(f["worst"], HARM_MAX),
                      "converged": within(f["early"], CONVERGE_TOL),

@@ -60,9 +60,8 @@ def _window(err: np.ndarray, dt: float, t0: float, start: float, stop: float) ->
 def _sliding(err: np.ndarray, dt: float, t0: float, end: float, length: float,
              step: float) -> dict:
     """Complete windows of ``length`` s every ``step`` s from the run's start: their starts
-    and accuracies as two lists (compact: a 350 s run slid by 5 s has 64)."""
+    and accuracies as two lists (compact: a 350 s run has 65 windows of 30 s slid by 5 s)."""
     starts = t0 + step * np.arange(max(0, int(np.floor((end - t0 - length) / step + 1e-9)) + 1))
-    starts = starts[starts + length <= end + 1e-9]
     return {"length_s": length, "step_s": step, "start_s": [float(a) for a in starts],
             "accuracy_mrad": [_window(err, dt, t0, a, a + length)["accuracy_mrad"]
                               for a in starts]}
