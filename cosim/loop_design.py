@@ -318,7 +318,7 @@ def predicted_ratio(G, cur, new, rate_error, ts: float, *, filt_cur: PidFilter =
     w = 2.0 * math.pi * np.fft.rfftfreq(p.size, ts)[1:]
 
     def sens(k, filt):
-        L = pid_tf(*k, dt) * G if filt.kind == "none" else pid_tf(*k, dt) * filt.tf(dt) * G
+        L = pid_tf(*k, dt) * filt.tf(dt) * G
         return 1.0 / (1.0 + np.asarray(control.frequency_response(L, w).complex).ravel())
 
     power = np.abs(X) ** 2

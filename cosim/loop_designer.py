@@ -144,7 +144,9 @@ class LoopDesigner:
                 "axis": a, "ai": ai, "s": s, "ia": ia, "ib": ib,
                 "ready": names.index("ident_ready"),
                 "err": names.index("error") if s.judge_s > 0 else None,
-                "hist": deque(maxlen=max(1, int(round(s.judge_s / (self.every * self.dt))))),
+                # the rate error at each check, over the last judge_s (only when judging)
+                "hist": deque(maxlen=max(1, int(round(s.judge_s / (self.every * self.dt)))))
+                if s.judge_s > 0 else None,
                 "filter": IDENTITY, "friction_on": False,
                 "gains": [names.index(g) for g in ("kp", "ki", "kd")],
                 "y_scale": p.ident_y_scale, "unit": p.pid_gain_unit,
@@ -176,7 +178,7 @@ class LoopDesigner:
                     self._queue.append({"ax": ax, "t": t, "a": row[ax["ia"]].copy(),
                                         "b": row[ax["ib"]].copy(),
                                         "gains": row[ax["gains"]] * ax["unit"],
-                                        "err": np.array(ax["hist"])})
+                                        "err": np.array(ax["hist"] or ())})
         if self._queue and (self._thread is None or not self._thread.is_alive()):
             job = self._queue.pop(0)
             self._thread = threading.Thread(target=self._work, args=(job,), daemon=True,
