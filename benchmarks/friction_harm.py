@@ -64,7 +64,10 @@ VARIANTS = {"off": {"friction.enabled": "false"}, "thesis": {},
             "fixed": {f"{k}.enabled": "false" for k in ("tuner", "ident", "emulator", "friction",
                                                           "design")}
             | {"pid.kp": "5.0", "pid.ki": "0.5", "pid.kd": "0.0"},
-            "guarded": {"friction.guard": "true", "ident.algorithm": '"rls"'}}
+            "guarded": {"friction.guard": "true", "ident.algorithm": '"rls"'},
+            # the guarded curve fitted by RLS through the identified model (reading 18)
+            "curve": {"friction.guard": "true", "ident.algorithm": '"rls"',
+                      "friction.estimator": '"rls"', "friction.guard_level": "2.0"}}
 #: the scenario matrix's conditions and the drive family: plant parameters per axis suffix
 #: (the lag and the backlash are estimates: a 5 ms current loop, 0.05 deg of backlash)
 CONDITIONS = {
@@ -79,7 +82,7 @@ CONDITIONS = {
 SHORT = {"laws": [1], "levels": [2.0, 10.0], "variants": ["guarded"],
          "conditions": list(CONDITIONS)}
 FULL = {"laws": [0, 1, 2], "levels": [2.0, 4.0, 10.0, 25.0, 40.0],
-        "variants": ["thesis", "guarded"], "conditions": list(CONDITIONS)}
+        "variants": ["thesis", "guarded", "curve"], "conditions": list(CONDITIONS)}
 
 __all__ = ["CONDITIONS", "VARIANTS", "cell_figures", "condition_overrides", "plant_overrides",
            "run_cell", "run_error", "variant_overrides", "window_accuracies"]

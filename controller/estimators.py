@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["ALGORITHMS", "nlms_update", "rls_init", "rls_update"]
+__all__ = ["ALGORITHMS", "nlms_update", "rls_init", "rls_step", "rls_update"]
 
 #: ``ident_algorithm`` choices, in the order of their code in the parameter row
 ALGORITHMS = ("lms", "nlms", "rls")
@@ -91,19 +91,29 @@ def rls_init(pmat: np.ndarray, r: int, p0: float, p0_high: float | None = None) 
 
 @njit(cache=True)
 def rls_update(w, pmat, q, pq, uh, yh, r, err, lam, trace_max, wmax, q_off=0.0, n_off=0):
-    """RLS with directional forgetting ``lam`` (covariance ``pmat``, flat row-major ``n x n``).
+    """RLS with directional forgetting on the ARX regressor: :func:`rls_step` on the regressor
+    of :func:`controller.identifier.arx_predict` and the optional offset term. ``pmat`` is
+    sized for the offset term (``2r + 2`` square); ``q`` and ``pq`` are scratch arrays of at
+    least ``2r + 2`` entries.
+    """
+    n = _regressor(q, uh, yh, r, q_off, n_off)
+    return rls_step(w, pmat, 2 * r + 2, q, pq, n, err, lam, trace_max, wmax)
+
+
+@njit(cache=True)
+def rls_step(w, pmat, nn, q, pq, n, err, lam, trace_max, wmax):
+    """One RLS step with directional forgetting ``lam`` on the first ``n`` entries of the
+    regressor ``q`` (covariance ``pmat``, flat row-major with row stride ``nn``).
 
     ``w += P q err / (1 + q' P q)``; ``P -= eps P q q' P / (1 + eps q' P q)`` with
     ``eps = lam - (1 - lam) / (q' P q)`` (Kulhavy's directional forgetting: information is
     forgotten only along the regressor, so directions the data never excite keep their
     covariance instead of winding up; ``lam = 1`` is plain RLS, the ridge least squares
     ``(Q'Q + I/p0)^-1 Q'y`` of the data). While ``trace(P)`` is at ``trace_max`` no
-    information is removed (``eps >= 0``). ``q`` and ``pq`` are scratch arrays of at least
-    ``2r + 2`` entries. Returns False (weights and covariance untouched) when a new weight
-    would be non-finite or beyond ``wmax``.
+    information is removed (``eps >= 0``). ``pq`` is a scratch array of at least ``n``
+    entries. Returns False (weights and covariance untouched) when a new weight would be
+    non-finite or beyond ``wmax``.
     """
-    n = _regressor(q, uh, yh, r, q_off, n_off)
-    nn = pmat.shape[0] // (2 * r + 2)  # stride: the matrix is sized for the offset term
     rq = 0.0
     tr = 0.0
     for i in range(n):

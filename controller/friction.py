@@ -29,6 +29,9 @@ readings 10 to 12):
   applied through a gain judged on the identified model (:func:`friction_guard`), nothing while
   it disagrees in sign with the identified friction, and the network trains as if it were
   applied in full.
+- ``friction_estimator = "rls"`` (reading 18): instead of the network, a curve linear in its
+  parameters fitted by RLS to the identifier's one-step error through the identified
+  numerator, from the identifier's ready on (:mod:`controller.friction_curve`).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .friction_curve import friction_curve
 from .identifier import arx_predict
 from .layout import (
     BLOCK_JIT,
@@ -64,6 +68,7 @@ from .layout import (
     P_E_YLIM,
     P_F_ALPHA,
     P_F_CLIP,
+    P_F_EST,
     P_F_ETA,
     P_F_GAIN,
     P_F_GHP,
@@ -122,6 +127,19 @@ def friction_forward(buf, off, p, sc, rel):
     if not p[P_F_ON] > 0.5:
         sc[S_FPREV] = 0.0
         return 0.0, 0.0
+    if p[P_F_EST] > 0.5:  # "rls": the fitted curve at this rate
+        f_est = friction_curve(buf, off, p, rel)
+    else:
+        f_est = network_estimate(buf, off, p, rel)
+    if p[P_F_GUARD] > 0.5:
+        f_est = sc[S_FGGAIN] * guard_estimate(buf, off, p, sc, rel, f_est)
+    return -f_est, f_est
+
+
+@njit(**BLOCK_JIT)
+def network_estimate(buf, off, p, rel):
+    """The network's estimate at the relative rate ``rel``, keeping the activations of
+    ``k-1`` for :func:`friction_update`."""
     fx = field(buf, off, F_FX)
     fh = field(buf, off, F_FH)
     fo = field(buf, off, F_FO)
@@ -135,10 +153,7 @@ def friction_forward(buf, off, p, sc, rel):
     shift_in(fx, fnin, clip(rel, -vclip, vclip) / p[P_F_VSCALE])
     mlp_forward(fx, field(buf, off, F_FW1), field(buf, off, F_FB1), field(buf, off, F_FW2),
                 field(buf, off, F_FB2), fh, fo, fnin, int(p[P_F_H]), 1)
-    f_est = p[P_F_GAIN] * fo[0]
-    if p[P_F_GUARD] > 0.5:
-        f_est = sc[S_FGGAIN] * guard_estimate(buf, off, p, sc, rel, f_est)
-    return -f_est, f_est
+    return p[P_F_GAIN] * fo[0]
 
 
 @njit(**BLOCK_JIT)
@@ -167,7 +182,7 @@ def guard_estimate(buf, off, p, sc, rel, f_net):
     c = coulomb_input(buf, off, p)
     f_full = f_net
     if math.isfinite(c):
-        if p[P_F_GSEED] > 0.5:
+        if p[P_F_GSEED] > 0.5 and p[P_F_EST] < 0.5:  # the "rls" curve has its own step
             f_full += c * math.tanh(rel / p[P_F_GSPEED])
         lim = p[P_F_GLEVEL] * abs(c)
         if math.isfinite(lim):
@@ -194,7 +209,7 @@ def friction_update(buf, off, p, sc, rel, emu_err, flags):
     so its common term is ``f'(n)`` (eq. 3.44).
     """
     training = 0.0
-    if p[P_F_ON] > 0.5:
+    if p[P_F_ON] > 0.5 and p[P_F_EST] < 0.5:  # "rls" has no network
         if (p[P_F_TRAIN] > 0.5 and sc[S_FFROZEN] < 0.5 and sc[S_ERUN] > 0.5
                 and sc[S_FPREV] > 0.5 and abs(rel) < p[P_F_VACT]):
             training = 1.0
@@ -269,8 +284,13 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     ec = -y1_rad  # the PID copy holds the response loop at command 0
     # the PID's answer to the compensation is bounded by the largest compensation: on a model
     # whose response loop runs away (traverse/RLS, sum a ~ 0) it was 20 x e~
-    seed = abs(coulomb_input(buf, off, p)) if p[P_F_GSEED] > 0.5 else 0.0
-    ulim = p[P_F_GAIN] + (seed if math.isfinite(seed) else 0.0)
+    if p[P_F_EST] > 0.5:  # the "rls" curve is bounded by the clamp alone
+        ulim = p[P_F_GLEVEL] * abs(coulomb_input(buf, off, p))
+        if not ulim == ulim:
+            ulim = p[P_F_GAIN]
+    else:
+        seed = abs(coulomb_input(buf, off, p)) if p[P_F_GSEED] > 0.5 else 0.0
+        ulim = p[P_F_GAIN] + (seed if math.isfinite(seed) else 0.0)
     sc[S_FGU] = clip(sc[S_FGU] + pid_increment(kpa, kia, kda, ec, sc[S_FGE1], sc[S_FGE2]),
                      -ulim, ulim)
     de = (1.0 - g) * sc[S_FGU]

@@ -32,13 +32,13 @@ import numpy as np
 from numba import njit
 
 from .estimators import ALGORITHMS
-from .params import DOB_MODELS, AxisParams
+from .params import DOB_MODELS, FRICTION_ESTIMATORS, AxisParams
 
 __all__ = [
     "BLOCK_JIT", "FIELD_NAMES", "FLAG_EMULATOR", "FLAG_FRICTION", "FLAG_IDENT", "FLAG_MEASUREMENT",
-    "FLAG_OUTPUT", "FLAG_TUNER", "INPUT_NAMES", "N_FIELDS", "N_FIXED_SIGNALS", "N_PARAMS",
-    "N_SCALARS", "PARAM_NAMES", "SCALAR_NAMES", "SIGNAL_NAMES", "field", "field_offsets",
-    "field_sizes",
+    "FRICTION_BASIS", "FLAG_OUTPUT", "FLAG_TUNER", "INPUT_NAMES", "N_FIELDS", "N_FIXED_SIGNALS",
+    "N_PARAMS", "N_SCALARS", "PARAM_NAMES", "SCALAR_NAMES", "SIGNAL_NAMES", "field",
+    "field_offsets", "field_sizes",
     "param_row", "signal_names_for",
     # parameter row indices
     "P_TMAX", "P_SIGN", "P_KP", "P_KI", "P_KD", "P_UMIN", "P_UMAX", "P_UNB_ON", "P_UNB_M",
@@ -50,13 +50,14 @@ __all__ = [
     "P_F_VSCALE", "P_FF_ON", "P_FF_GAIN", "P_WMAX", "P_GUNIT", "P_DT", "P_F_CLIP", "P_I_FTERM",
     "P_I_LEAK", "P_T_RANGE", "P_I_ALG", "P_I_NMU", "P_I_RLAM", "P_I_RTRMAX",
     "P_F_GUARD", "P_F_GTAU", "P_F_GHP", "P_F_GSLEW", "P_F_GLEVEL", "P_F_GZ", "P_F_GSEED",
-    "P_F_GSPEED", "P_PF_ON", "P_PF_B0", "P_PF_B1", "P_PF_B2", "P_PF_A1", "P_PF_A2",
+    "P_F_GSPEED", "P_F_EST", "P_F_RTAU", "P_F_RPRE", "P_F_RP0", "P_F_RSTEP", "P_PF_ON",
+    "P_PF_B0", "P_PF_B1", "P_PF_B2", "P_PF_A1", "P_PF_A2",
     # state fields
     "F_SC", "F_TX", "F_TW1", "F_TB1", "F_TW2", "F_TB2", "F_TDW1", "F_TDB1", "F_TDW2", "F_TDB2",
     "F_TH", "F_TO", "F_TD", "F_IU", "F_IY", "F_IW", "F_IDW", "F_EU", "F_EY", "F_FX", "F_FW1",
     "F_FB1", "F_FW2", "F_FB2", "F_FDW1", "F_FDB1", "F_FDW2", "F_FDB2", "F_FH", "F_FO", "F_FXP",
     "F_FHP", "F_FOP", "F_MLAST", "F_IP", "F_IQ", "F_DU", "F_DY", "F_DQ", "F_FGU",
-    "F_FGY", "F_PF", "F_EPF", "F_GPF",
+    "F_FGY", "F_PF", "F_EPF", "F_GPF", "F_FRW", "F_FRP", "F_FRH", "F_FRQ", "F_FRZ",
     # scalar slots
     "S_STEP", "S_E1", "S_E2", "S_UPID", "S_KP", "S_KI", "S_KD", "S_TSUM", "S_TFROZEN", "S_ISUM",
     "S_IFROZEN", "S_ITRAINED", "S_IREADY", "S_ERUN", "S_EU", "S_EE1", "S_EE2", "S_FFROZEN",
@@ -71,6 +72,9 @@ __all__ = [
 
 #: numba options of the block functions of the step (see the module docstring)
 BLOCK_JIT = {"cache": True, "_nrt": False}
+
+#: basis functions of the "rls" friction curve (controller.friction_curve.friction_basis)
+FRICTION_BASIS = 10
 
 #: columns of the measurement matrix passed to the step (one row per axis)
 INPUT_NAMES = ("command", "feedback", "rel_rate", "accel", "hull_rate")
@@ -98,6 +102,8 @@ PARAM_NAMES = (
     "friction_guard_level", "friction_guard_z", "friction_guard_seed",
     "pid_filter_enabled", "pid_filter_b0", "pid_filter_b1", "pid_filter_b2", "pid_filter_a1",
     "pid_filter_a2", "friction_guard_seed_speed",
+    "friction_estimator", "friction_rls_tau_s", "friction_rls_presliding_rad", "friction_rls_p0",
+    "friction_rls_step_speed",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -112,7 +118,8 @@ PARAM_NAMES = (
  P_T_RANGE, P_I_ALG, P_I_NMU, P_I_RLAM, P_I_RTRMAX,
  P_D_ON, P_D_MODEL, P_D_J, P_D_FC, P_D_N, P_D_LIM, P_FF_MODEL, P_F_GUARD, P_F_GTAU, P_F_GHP,
  P_F_GSLEW, P_F_GLEVEL, P_F_GZ, P_F_GSEED,
- P_PF_ON, P_PF_B0, P_PF_B1, P_PF_B2, P_PF_A1, P_PF_A2, P_F_GSPEED) = range(len(PARAM_NAMES))
+ P_PF_ON, P_PF_B0, P_PF_B1, P_PF_B2, P_PF_A1, P_PF_A2, P_F_GSPEED,
+ P_F_EST, P_F_RTAU, P_F_RPRE, P_F_RP0, P_F_RSTEP) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------
@@ -140,12 +147,17 @@ FIELD_NAMES = (
     # section on the PID output: its two states (transposed direct form II), and those of its
     # copies in the emulator's and the guard's PID copies
     "p_f", "e_pf", "g_pf",
+    # friction curve of the "rls" estimator: weights, covariance (flat n x n), the basis'
+    # history phi(v(k-1)) .. phi(v(k-1-r)) (row-major, r + 1 rows), scratch regressors (2 x n)
+    "f_rw", "f_rp", "f_rh", "f_rq",
+    # its pre-sliding states (controller.friction_curve.friction_basis)
+    "f_rz",
 )
 (F_SC, F_TX, F_TW1, F_TB1, F_TW2, F_TB2, F_TDW1, F_TDB1, F_TDW2, F_TDB2, F_TH, F_TO, F_TD,
  F_IU, F_IY, F_IW, F_IDW, F_EU, F_EY,
  F_FX, F_FW1, F_FB1, F_FW2, F_FB2, F_FDW1, F_FDB1, F_FDW2, F_FDB2, F_FH, F_FO, F_FXP, F_FHP,
  F_FOP, F_MLAST, F_IP, F_IQ, F_DU, F_DY, F_DQ, F_FGU, F_FGY,
- F_PF, F_EPF, F_GPF) = range(len(FIELD_NAMES))
+ F_PF, F_EPF, F_GPF, F_FRW, F_FRP, F_FRH, F_FRQ, F_FRZ) = range(len(FIELD_NAMES))
 N_FIELDS = len(FIELD_NAMES)
 
 # ---- scalar slots inside the "scalars" field ---------------------------------------------------
@@ -206,6 +218,7 @@ def field_sizes(p: AxisParams) -> list[int]:
     n, h = p.tuner_inputs, p.tuner_hidden
     r = p.ident_order
     fn, fh = p.friction_inputs, p.friction_hidden
+    nb = FRICTION_BASIS if p.friction_estimator == "rls" else 0
     sizes = {
         "scalars": N_SCALARS,
         "t_x": n, "t_w1": h * n, "t_b1": h, "t_w2": 3 * h, "t_b2": 3,
@@ -222,6 +235,7 @@ def field_sizes(p: AxisParams) -> list[int]:
         "d_u": r + 1, "d_y": r, "d_q": p.dob_order,
         "f_gu": r + 1 if p.friction_guard else 0, "f_gy": r if p.friction_guard else 0,
         "p_f": 2, "e_pf": 2, "g_pf": 2 if p.friction_guard else 0,
+        "f_rw": nb, "f_rp": nb * nb, "f_rh": (r + 1) * nb, "f_rq": 2 * nb, "f_rz": 2 if nb else 0,
     }
     return [sizes[name] for name in FIELD_NAMES]
 
@@ -248,11 +262,16 @@ def param_row(p: AxisParams, dt: float) -> np.ndarray:
     values["dt"] = dt
     values["ident_algorithm"] = ALGORITHMS.index(p.ident_algorithm)
     values["dob_model"] = DOB_MODELS.index(p.dob_model)
+    values["friction_estimator"] = FRICTION_ESTIMATORS.index(p.friction_estimator)
     return np.array([float(values[name]) for name in PARAM_NAMES], dtype=np.float64)
 
 
 def signal_names_for(p: AxisParams) -> tuple[str, ...]:
-    """Names of an axis' signal row: ``SIGNAL_NAMES``, then the ARX weights of its order."""
+    """Names of an axis' signal row: ``SIGNAL_NAMES``, then the ARX weights of its order, then
+    with ``friction_estimator = "rls"`` the friction curve's weights
+    (:func:`controller.friction_curve.friction_basis`)."""
     r = p.ident_order
+    curve = (tuple(f"friction_w{j}" for j in range(FRICTION_BASIS))
+             if p.friction_estimator == "rls" else ())
     return (SIGNAL_NAMES + tuple(f"arx_a{i}" for i in range(r + 1))
-            + tuple(f"arx_b{i}" for i in range(1, r + 1)))
+            + tuple(f"arx_b{i}" for i in range(1, r + 1)) + curve)

@@ -17,6 +17,7 @@ import numpy as np
 from .estimators import rls_init
 from .layout import (
     FIELD_NAMES,
+    FRICTION_BASIS,
     G_SUPN,
     INPUT_NAMES,
     S_EU,
@@ -114,6 +115,8 @@ class MultiAxisController:
                 st[name][:] = rng.uniform(-fr, fr, st[name].size)
             if p.ident_algorithm == "rls":
                 rls_init(st["i_p"], p.ident_order, p.ident_rls_p0, p.ident_rls_p0_high)
+            if p.friction_estimator == "rls":
+                st["f_rp"][:: FRICTION_BASIS + 1] = p.friction_rls_p0
             sc = st["scalars"]
             sc[S_KP], sc[S_KI], sc[S_KD] = (p.tuner_kp_min, p.tuner_ki_min, p.tuner_kd_min) \
                 if p.tuner_enabled else (p.pid_kp, p.pid_ki, p.pid_kd)

@@ -17,12 +17,14 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["DEG", "DOB_MODELS", "AxisParams", "ParamError"]
+__all__ = ["DEG", "DOB_MODELS", "FRICTION_ESTIMATORS", "AxisParams", "ParamError"]
 
 DEG = math.pi / 180.0
 
 #: ``dob_model`` choices, in the order of their code in the parameter row
 DOB_MODELS = ("nominal", "identified")
+#: ``friction_estimator`` choices, in the order of their code in the parameter row
+FRICTION_ESTIMATORS = ("network", "rls")
 
 
 class ParamError(ValueError):
@@ -205,6 +207,27 @@ class AxisParams:
         0.5 * DEG, "rad/s", "relative rate that the seed's tanh is divided by: its shape, "
         "sharper than the network's input scale where the friction law switches sharply"
     )
+    friction_estimator: str = _f(
+        "network", "-", "what learns the friction: 'network' (the thesis' network, trained on "
+        "e~) or 'rls' (a curve linear in its parameters, fitted by RLS to the identifier's "
+        "one-step error through the identified numerator: it learns whenever the identifier "
+        "is ready, applied or not; needs the identifier)"
+    )
+    friction_rls_tau_s: float = _f(
+        10.0, "s", "forgetting time of the 'rls' curve (directional: only along the basis "
+        "functions the data excite)"
+    )
+    friction_rls_p0: float = _f(
+        1e4, "-", "initial covariance of the 'rls' curve (its inverse is a ridge towards no "
+        "friction)"
+    )
+    friction_rls_step_speed: float = _f(
+        0.1 * DEG, "rad/s", "the 'rls' curve's Coulomb step is tanh(relative rate / this)"
+    )
+    friction_rls_presliding_rad: float = _f(
+        1e-4, "rad", "the 'rls' curve's pre-sliding states switch over a travel of 1 and 10 x "
+        "this (a bristle law's pre-sliding: the plant's LuGre default is 0.1 mrad)"
+    )
 
     # --- disturbance feed-forward (thesis section 2.2, second generation) -------------------
     ff_enabled: bool = _f(False, "-", "feed the measured hull rate forward (off by default)")
@@ -269,7 +292,8 @@ class AxisParams:
                      "friction_speed_scale", "friction_input_clip", "supervisor_rate_hz",
                      "dob_inertia_kgm2", "dob_cutoff_hz", "friction_guard_tau_s",
                      "friction_guard_hp_s", "friction_guard_slew", "friction_guard_level",
-                     "friction_guard_seed_speed"):
+                     "friction_guard_seed_speed", "friction_rls_tau_s", "friction_rls_p0",
+                     "friction_rls_presliding_rad", "friction_rls_step_speed"):
             if not getattr(self, name) > 0:
                 raise ParamError(name, f"expected > 0, got {getattr(self, name)!r}")
         if not self.friction_guard_z >= 0.0:
@@ -303,6 +327,9 @@ class AxisParams:
         if not 0.0 <= self.supervisor_phase_margin_deg < 180.0:
             raise ParamError("supervisor_phase_margin_deg", "expected in [0, 180) deg, got "
                              f"{self.supervisor_phase_margin_deg!r}")
+        if self.friction_estimator not in FRICTION_ESTIMATORS:
+            raise ParamError("friction_estimator", f"expected one of {FRICTION_ESTIMATORS}, got "
+                             f"{self.friction_estimator!r}")
         if self.dob_model not in DOB_MODELS:
             raise ParamError("dob_model", f"expected one of {DOB_MODELS}, got {self.dob_model!r}")
         if not 0.0 <= self.dob_limit <= self.pid_u_max - self.pid_u_min:

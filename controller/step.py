@@ -13,9 +13,12 @@ advances one axis. Order of one axis step ``k``:
 4. PID increment (eq. 3.1), clamped so that the total command stays in the actuator range,
    through the section on its output when one is set (:mod:`controller.low_level`); the
    observer's histories;
-5. identifier: one-step prediction, error, forgetting sum, LMS (eq. 3.31) above the activation
-   speed; readiness; emulator (identified model + PID copy) (:mod:`controller.identifier`);
-6. friction network update with ``e~(k) = u(k) - u~(k)`` on the activations of ``k-1``
+5. with ``friction_estimator = "rls"`` the friction curve's fit on the identifier's prediction
+   of this step (:func:`controller.friction_curve.friction_rls_update`); identifier: one-step
+   prediction, error, forgetting sum, LMS (eq. 3.31) above the activation speed; readiness;
+   emulator (identified model + PID copy) (:mod:`controller.identifier`);
+6. friction network update (not with the "rls" curve) with ``e~(k) = u(k) - u~(k)`` on the
+   activations of ``k-1``
    (eq. 3.48) below the activation speed; with ``friction_guard``, the guard's gain on the
    compensation of the next step;
 
@@ -30,11 +33,14 @@ from numba import njit
 
 from .disturbance import dob_command, dob_record, ff_gain
 from .friction import friction_forward, friction_guard, friction_update
+from .friction_curve import friction_rls_update
 from .identifier import emulator_step, identifier_step
 from .layout import (
     BLOCK_JIT,
+    F_FRW,
     F_IW,
     F_SC,
+    FRICTION_BASIS,
     G_EERR,
     G_ERR,
     G_EU,
@@ -64,6 +70,7 @@ from .layout import (
     N_FIXED_SIGNALS,
     P_D_ON,
     P_E_ON,
+    P_F_EST,
     P_F_GUARD,
     P_FF_ON,
     P_I_ON,
@@ -153,7 +160,10 @@ def axis_step(buf, off, p, meas, gscale, sig):
     ident_training = 0.0
     emu_y = 0.0
     emu_err = 0.0
+    friction_training = 0.0
     if p[P_I_ON] > 0.5:
+        if p[P_F_EST] > 0.5:  # before the identifier's step: on its prediction of this step
+            friction_training, flags = friction_rls_update(buf, off, p, sc, fb, rel, flags)
         ident_y, ident_err, ident_training, flags = identifier_step(
             buf, off, p, sc, fb, rel, u, u_unb, k, flags)
         if p[P_E_ON] > 0.5 and sc[S_IREADY] > 0.5:
@@ -166,7 +176,8 @@ def axis_step(buf, off, p, meas, gscale, sig):
     # the guard's correction de is 0 when it is off; e~ stays the emulator's error exactly then
     friction_gain, de = friction_guard(buf, off, p, sc, e, kpa, kia, kda)
     e_train = emu_err + de if p[P_F_GUARD] > 0.5 else emu_err
-    friction_training, flags = friction_update(buf, off, p, sc, rel, e_train, flags)
+    if p[P_F_EST] < 0.5:
+        friction_training, flags = friction_update(buf, off, p, sc, rel, e_train, flags)
 
     sc[S_FLAGS] = flags
     sc[S_U] = u
@@ -200,8 +211,13 @@ def axis_step(buf, off, p, meas, gscale, sig):
     sig[G_FFGAIN] = kff if p[P_FF_ON] > 0.5 else 0.0
     sig[G_FGGAIN] = friction_gain
     iw = field(buf, off, F_IW)
-    for i in range(2 * int(p[P_I_R]) + 1):
+    nw = 2 * int(p[P_I_R]) + 1
+    for i in range(nw):
         sig[N_FIXED_SIGNALS + i] = iw[i]
+    if p[P_F_EST] > 0.5:
+        fw = field(buf, off, F_FRW)
+        for j in range(FRICTION_BASIS):
+            sig[N_FIXED_SIGNALS + nw + j] = fw[j]
     return u
 
 

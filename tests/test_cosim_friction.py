@@ -54,9 +54,10 @@ def _figures(tmp_path, axis, law, level, variant, stop, condition="course10", fi
                            errs["fixed"][0] if fixed else None, dt, start)
 
 
+@pytest.mark.parametrize("variant", ["guarded", "curve"])
 @pytest.mark.parametrize("law", [0, 1, 2])
-def test_guarded_compensator_does_no_harm_at_2_percent(tmp_path, law):
-    fig = _figures(tmp_path, "elevation", law, 2.0, "guarded", 120.0)
+def test_guarded_compensator_does_no_harm_at_2_percent(tmp_path, law, variant):
+    fig = _figures(tmp_path, "elevation", law, 2.0, variant, 120.0)
     assert fig["worst"] <= 1.02, fig
 
 
