@@ -26,8 +26,11 @@ compensated run's own accuracy for the convergence figures, as on the results pa
 - ``r60_effect``: the same for the ratio on / off, the compensator's effect (against
   ``final``): it converges where both runs adapt alike, as the own accuracy does not.
 
-The default run is a short subset (Stribeck at 2 and 10 %, guarded, every condition, both
-axes: a few minutes on 2 cores); ``--full`` runs every law, level, condition and variant.
+Variants (:data:`VARIANTS`): ``thesis`` (the example's compensator), ``guarded`` (the guard
+on the network, reading 17), ``curve`` (the guard on the friction curve fitted by RLS,
+reading 18), all in the tuner's loop. The default run is a short subset (Stribeck at 2 and
+10 %, guarded, every condition, both axes: a few minutes on 2 cores); ``--full`` runs every
+law, level, condition and variant.
 Cells run in ``--jobs`` processes.
 
 Usage: ``python benchmarks/friction_harm.py [--full] [--stop-time 150] [--axes elevation

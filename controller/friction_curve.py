@@ -5,13 +5,15 @@
 (through the guard when it is on); :func:`friction_rls_update` fits the curve's weights at
 every step from the identifier's ready on, called by :mod:`controller.step` before the
 identifier's step; :func:`friction_basis` is the curve's basis and :func:`friction_advance`
-steps its pre-sliding states.
+steps its pre-sliding states. :func:`steady_curve` evaluates a learned curve offline (the
+run's figure, the tests).
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .estimators import rls_step
@@ -42,9 +44,12 @@ from .layout import (
     S_IREADY,
     S_STEP,
     field,
+    field_offsets,
+    param_row,
 )
 
-__all__ = ["friction_advance", "friction_basis", "friction_curve", "friction_rls_update"]
+__all__ = ["friction_advance", "friction_basis", "friction_curve", "friction_rls_update",
+           "steady_curve"]
 
 
 @njit(**BLOCK_JIT)
@@ -124,15 +129,21 @@ def friction_rls_update(buf, off, p, sc, fb, rel, flags):
     form of least squares. RLS with directional forgetting (``friction_rls_tau_s``) fits
     ``w`` at every step once the identifier is ready, at all speeds and whether the
     compensation is applied or not (the compensation is part of ``u``, so ``e`` does not
-    depend on it). Then the basis of this step's rate joins the history.
+    depend on it), while the model keeps the input's lasting effect (``|sum a| >= |a_0| /
+    2``). Then the basis of this step's rate joins the history.
     """
     nb = FRICTION_BASIS
     r = int(p[P_I_R])
     hist = field(buf, off, F_FRH)
     training = 0.0
+    iw = field(buf, off, F_IW)
+    sa = 0.0
+    for i in range(r + 1):
+        sa += iw[i]
+    # a model whose numerator sums to about 0 has no lasting effect of the input (the fit that
+    # cancels it, reading 6): the friction's level is then not in its error
     if (p[P_F_TRAIN] > 0.5 and sc[S_IREADY] > 0.5 and sc[S_FFROZEN] < 0.5
-            and sc[S_STEP] > r):
-        iw = field(buf, off, F_IW)
+            and sc[S_STEP] > r and abs(sa) >= 0.5 * abs(iw[0])):
         fq = field(buf, off, F_FRQ)
         q = fq[:nb]
         pq = fq[nb:]
@@ -157,3 +168,22 @@ def friction_rls_update(buf, off, p, sc, fb, rel, flags):
     friction_basis(buf, off, p, rel, hist[:nb])
     friction_advance(buf, off, p, rel)
     return training, flags
+
+
+def steady_curve(p, weights, rates) -> np.ndarray:
+    """The curve with ``weights`` (the signals ``friction_w*``) while sliding steadily at each
+    of ``rates`` (rad/s; the pre-sliding states at the rate's sign), in command units: the
+    friction as an input, ``u_friction = -`` this. ``p`` is the axis' :class:`AxisParams`."""
+    offsets, size = field_offsets([p])
+    off = offsets[0]
+    buf = np.zeros(size)
+    row = param_row(p, 1e-3)
+    z = buf[off[F_FRZ]:off[F_FRZ + 1]]
+    phi = np.zeros(FRICTION_BASIS)
+    w = np.asarray(weights, dtype=np.float64)
+    out = np.empty(len(rates))
+    for i, v in enumerate(np.asarray(rates, dtype=np.float64)):
+        z[:] = np.sign(v)
+        friction_basis(buf, off, row, float(v), phi)
+        out[i] = w @ phi
+    return out

@@ -211,7 +211,8 @@ class AxisParams:
         "network", "-", "what learns the friction: 'network' (the thesis' network, trained on "
         "e~) or 'rls' (a curve linear in its parameters, fitted by RLS to the identifier's "
         "one-step error through the identified numerator: it learns whenever the identifier "
-        "is ready, applied or not; needs the identifier)"
+        "is ready, applied or not, while the model keeps the input's lasting effect: |sum a| >= "
+        "|a_0| / 2, e.g. the RLS with ident_rls_p0_high 1)"
     )
     friction_rls_tau_s: float = _f(
         10.0, "s", "forgetting time of the 'rls' curve (directional: only along the basis "

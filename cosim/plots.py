@@ -10,6 +10,10 @@ Per axis (file names ``<axis>_<figure>.png`` in ``plots/``):
 - ``gains``: Kp, Ki, Kd of the neural PID tuner (Figures 5.10, 5.14, 5.15, 5.17);
 - ``friction``: friction estimate of the compensator vs the plant's true friction, both in
   command units (Figures 3.24, 5.21, 6.9, 6.10);
+- ``friction_curve``: with ``friction_estimator = "rls"``, the fitted curve in steady
+  sliding against the relative rate at a quarter, half and the end of the run, over the
+  plant's friction against the relative rate in the last quarter (docs/controller.md,
+  reading 18);
 - ``identifier``: identification error of the LMS identifier (Figures 5.19, 5.20);
 - ``pid_outputs``: PID output of the real loop and of the emulated linear loop (Figures 5.29,
   5.30).
@@ -214,6 +218,10 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                         f"{lab}: Coulomb friction, estimate vs truth ({span})")
             paths.append(_save(fig, out_dir / f"{axis}_friction.png", title))
 
+        curve = _friction_curve(plt, run, axis, m, lab, title, out_dir)
+        if curve is not None:
+            paths.append(curve)
+
         ie = s.get(f"{axis}.ident_error")
         if ie is not None and np.any(ie != 0):
             fig, ax = plt.subplots(figsize=(9, 4))
@@ -239,3 +247,41 @@ def plot_run(run_dir, out_dir: Path | None = None) -> list[Path]:
                         f"{lab}: PID outputs of the real and the emulated loop ({span})")
             paths.append(_save(fig, out_dir / f"{axis}_pid_outputs.png", title))
     return paths
+
+
+def _friction_curve(plt, run, axis, m, lab, title, out_dir) -> Path | None:
+    """The ``friction_curve`` figure, or None without the curve's weights."""
+    from controller import AxisParams
+    from controller.friction_curve import steady_curve
+    from controller.layout import FRICTION_BASIS
+
+    s, t = run.signals, run.time
+    names = [f"{axis}.friction_w{j}" for j in range(FRICTION_BASIS)]
+    if not all(n in s for n in names):
+        return None
+    cfg = run.config.get("controller", {}).get(axis, {})
+    fr = cfg.get("friction", {})
+    p = AxisParams(friction_estimator="rls", **{
+        f"friction_{k}": fr[k] for k in ("speed_scale", "rls_step_speed", "rls_presliding_rad")
+        if k in fr})
+    rel = s.get(f"plant.{m.get('rel_rate')}") if isinstance(m.get("rel_rate"), str) else None
+    vmax = (float(np.max(np.abs(rel))) if rel is not None and rel.size
+            else 4 * p.friction_speed_scale)
+    v = np.linspace(-vmax, vmax, 401)
+    v = v[v != 0.0]
+    fig, ax = plt.subplots(figsize=(9, 5))
+    ft, tmax = m.get("friction_torque"), cfg.get("torque_max_nm")
+    if rel is not None and ft and f"plant.{ft}" in s and tmax:
+        last = np.flatnonzero(t >= t[0] + 0.75 * (t[-1] - t[0]))
+        last = last[:: max(1, last.size // 5000)]
+        ax.plot(rel[last] * 180 / np.pi, s[f"plant.{ft}"][last] / float(tmax), ".", ms=1.5,
+                color="tab:blue", alpha=0.4, label="plant's friction, last quarter")
+    for frac, style in ((0.25, ":"), (0.5, "--"), (1.0, "-")):
+        k = min(int(round(frac * (t.size - 1))), t.size - 1)
+        w = np.array([s[n][k] for n in names])
+        ax.plot(v * 180 / np.pi, steady_curve(p, w, v), style, color="tab:red", lw=1.2,
+                label=f"fitted curve at {t[k]:.0f} s")
+    _finish(ax, "friction [command units, -]",
+            f"{lab}: friction curve fitted by RLS, steady sliding")
+    ax.set_xlabel("relative rate [deg/s]")
+    return _save(fig, out_dir / f"{axis}_friction_curve.png", title)

@@ -289,9 +289,9 @@ MATRIX_NOTE = ("Accuracy over the last quarter (mrad, eq. 3.26), mean ± sample 
                "best fixed PID in Table 7's ranges, *tuner* 5.1.1, *thesis* 5.1.2 (tuner + "
                "identifier + emulator + the thesis' compensator), *thesis_guard* it with the "
                "guarded compensator, *design* the model-based design, *design_comp* it with the "
-               "guarded compensator, set as the matrix files set it (docs/controller.md, reading "
-               "17), *dob* the fixed PID with the disturbance observer. *best vs thesis* / *best "
-               "vs PID*: the best row's change against those two.")
+               "guarded friction curve fitted by RLS (docs/controller.md, readings 17, 18), "
+               "*dob* the fixed PID with the disturbance observer. *best vs thesis* / *best vs "
+               "PID*: the best row's change against those two.")
 
 
 def _header(idx: dict) -> list[str]:

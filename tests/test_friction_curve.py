@@ -4,9 +4,10 @@ closed loop on a known plant.
 The axis written here is elevation-like (J 3400 kg m^2, 10 kN m, viscous 200 N m s, explicit
 Euler at 1 kHz) with a Stribeck law that sticks: Coulomb 1000 N m in the positive direction and
 700 N m in the negative one (asymmetry), breakaway 1.5 x that, Stribeck velocity 0.5 deg/s;
-fixed gains, stab mode, a two-tone hull rate and gyro noise. The curve fitted through the
+fixed gains, stab mode, a two-tone hull rate and gyro noise; the RLS identifier with the
+matrix' ridge towards a first-order model (``ident_rls_p0_high = 1``). The curve fitted through the
 identified model must match the law's sliding levels on each side, learn whether or not it is
-applied, and its compensation must take part of the friction's error out, sooner than the
+applied, and its compensation must take most of the friction's error out, sooner than the
 thesis' network.
 """
 
@@ -18,6 +19,7 @@ from hypothesis import strategies as st
 
 from controller import AxisParams, MultiAxisController
 from controller.friction_curve import friction_advance
+from controller.friction_curve import steady_curve as curve_at
 from controller.params import DEG
 
 DT = 1e-3
@@ -63,7 +65,8 @@ def run(seconds=40.0, applied=True, estimator="rls", switch_on_s=None):
     the compensation; ``switch_on_s``: the compensation switched on then."""
     p = AxisParams.elevation(tuner_enabled=False, pid_kp=3.8, pid_ki=0.5,
                              unbalance_enabled=False, ident_algorithm="rls",
-                             friction_enabled=applied, friction_estimator=estimator)
+                             ident_rls_p0_high=1.0, friction_enabled=applied,
+                             friction_estimator=estimator)
     c = MultiAxisController({"elevation": p}, dt=DT, seed=0)
     names = c.signal_names["elevation"]
     ax = Axis()
@@ -87,20 +90,9 @@ def run(seconds=40.0, applied=True, estimator="rls", switch_on_s=None):
 
 
 def steady_curve(c, v):
-    """The fitted curve while sliding steadily at ``v`` (the pre-sliding states at sign(v)),
-    from the basis of :func:`controller.friction_curve.friction_basis`, in N m."""
+    """The fitted curve while sliding steadily at ``v``, in N m."""
     p = c.params["elevation"]
-    w = c.state["elevation"]["f_rw"]
-    h = np.tanh(v / p.friction_rls_step_speed)
-    z = np.sign(v)
-    x = v / p.friction_speed_scale
-    g1, g2 = np.exp(-4.0 * x * x), np.exp(-x * x / 2.25)
-
-    def sides(f):
-        return [max(f, 0.0), min(f, 0.0)]
-
-    phi = sides(h) + sides(z) + sides(z) + sides(h * g1) + sides(h * g2)
-    return float(np.dot(w, phi)) * TMAX
+    return float(curve_at(p, c.state["elevation"]["f_rw"], [v])[0]) * TMAX
 
 
 #: sliding above the Stribeck hump, both directions (deg/s)
@@ -108,8 +100,8 @@ RATES = np.r_[-3.0, -2.0, -1.4, 1.4, 2.0, 3.0] * DEG
 
 
 def test_curve_matches_the_sliding_levels_of_each_side():
-    """Measured: within 2 % on both sides. The hump below 1 deg/s is fitted only in part here
-    (at 0.3 deg/s 1063 N m against the law's 1349): while the axis sticks, the friction is the
+    """Measured: within 3 % on both sides. The hump below 1 deg/s is fitted only in part here
+    (at 0.3 deg/s 1155 N m against the law's 1349): while the axis sticks, the friction is the
     holding torque, not the law's (docs/controller.md, reading 18)."""
     c, _, _, _ = run()
     for v in RATES:
@@ -119,17 +111,14 @@ def test_curve_matches_the_sliding_levels_of_each_side():
     assert abs(pos / neg - FC[1] / FC[-1]) < 0.05, (pos, neg)  # the asymmetry
 
 
-def test_curve_switched_off_applies_nothing_and_still_learns():
-    """Off, the curve learns from the identifier's one-step error but applies nothing. Its fit
-    is then biased in this soft loop, which sticks much of the time uncompensated (measured:
-    the sliding levels at 29 and 42 % of the law's after 40 s, docs/controller.md, reading
-    18): it learns, it has
-    not converged."""
+def test_curve_learns_while_not_applied():
+    """The identifier's one-step error holds the friction whether or not it is compensated:
+    switched off, the curve applies nothing and learns the same levels (measured: within 3 %)."""
     c, _, _, u_fric = run(applied=False)
     assert np.all(u_fric == 0.0)
     for v in RATES:
-        got = -steady_curve(c, v) * np.sign(v)
-        assert 0.2 * friction_nm(v) < got < 1.05 * friction_nm(v), (v / DEG, got)
+        got, want = -steady_curve(c, v) * np.sign(v), friction_nm(v)
+        assert abs(got - want) < 0.05 * want, (v / DEG, got, want)
 
 
 def test_compensation_takes_the_friction_error_out():
@@ -138,7 +127,7 @@ def test_compensation_takes_the_friction_error_out():
     _, _, network, _ = run(estimator="network")
     rms = {k: float(np.sqrt(np.mean(e * e)))
            for k, e in (("curve", with_curve), ("off", without), ("network", network))}
-    assert rms["curve"] < 0.8 * rms["off"], rms  # measured: 0.63
+    assert rms["curve"] < 0.5 * rms["off"], rms  # measured: 0.28
     assert rms["curve"] < rms["network"], rms  # in 40 s the thesis' network has not learnt it
 
 
@@ -157,3 +146,48 @@ def test_presliding_states_stay_in_range_and_switch_over_their_travel(rates):
     for _ in range(int(np.ceil(6 * 10 * p.friction_rls_presliding_rad / (abs(v) * DT)))):
         friction_advance(buf, off, prow, v)
     assert np.all(z < -0.99)
+
+
+def _built_in_run(tmp_path, *extra):
+    from pathlib import Path
+
+    from cosim import config, scenario
+    from cosim.recording import load_run
+
+    example = Path(__file__).resolve().parent.parent / "examples" / "elevation_apg_friction.toml"
+    sets = ['controller.elevation.ident.algorithm="rls"',
+            'controller.elevation.friction.estimator="rls"', "recording.csv=false",
+            "recording.mat=false", *extra]
+    out = scenario.run(config.load(example, sets, stop_time=20.0), tmp_path, progress=False)
+    assert out.exit_code == 0
+    return load_run(tmp_path)
+
+
+def test_built_in_plant_run_draws_the_curve_at_the_plants_level(tmp_path):
+    """20 s on the built-in plant (the thesis' example: APG 10 km/h, Coulomb 10 %, the tuner),
+    the RLS identifier with the matrix' ridge towards a first-order model: the recording has
+    the curve's weights, the figure is drawn, and the curve's sliding level is the plant's
+    (measured: 0.102 against 0.101 from 15 s on)."""
+    run = _built_in_run(tmp_path, "controller.elevation.ident.rls_p0_high=1.0")
+    assert (tmp_path / "plots" / "elevation_friction_curve.png").stat().st_size > 10000
+    w = [run.signals[f"elevation.friction_w{j}"][-1] for j in range(10)]
+    p = AxisParams.elevation(friction_estimator="rls")
+    level = curve_at(p, w, [2.0 * DEG, -2.0 * DEG])
+    rel, ft = run.signals["plant.rel_rate_el"], run.signals["plant.friction_torque_el"]
+    plant = np.mean(np.abs(ft[np.abs(rel) > 2.0 * DEG])) / 10000.0  # the plant's torque_max_nm
+    assert np.all(np.abs(np.abs(level) - plant) < 0.05 * plant), (level, plant)
+    assert level[0] * level[1] < 0  # it opposes the motion on both sides
+
+
+def test_curve_does_not_learn_on_a_model_without_the_inputs_lasting_effect(tmp_path):
+    """Without the ridge the RLS model here sums its numerator to about 0 (reading 6): the
+    friction's level is not in its error, and the curve stays at nothing rather than drift
+    (fitted anyway, it reached 3.5 x the plant's friction by 90 s)."""
+    run = _built_in_run(tmp_path, "recording.plots=false")
+    r = 10
+    a = np.array([run.signals[f"elevation.arx_a{i}"][-1] for i in range(r + 1)])
+    assert run.signals["elevation.ident_ready"][-1] == 1.0
+    assert abs(a.sum()) < 0.5 * abs(a[0])  # the case the gate is for
+    for j in range(10):
+        assert np.all(run.signals[f"elevation.friction_w{j}"] == 0.0)
+    assert np.all(run.signals["elevation.u_friction"] == 0.0)
