@@ -68,9 +68,11 @@ VARIANTS = {"off": {"friction.enabled": "false"}, "thesis": {},
                                                           "design")}
             | {"pid.kp": "5.0", "pid.ki": "0.5", "pid.kd": "0.0"},
             "guarded": {"friction.guard": "true", "ident.algorithm": '"rls"'},
-            # the guarded curve fitted by RLS through the identified model (reading 18)
+            # the guarded curve fitted by RLS through the identified model, on a model that
+            # keeps the input's lasting effect (the matrix' ridge, reading 18)
             "curve": {"friction.guard": "true", "ident.algorithm": '"rls"',
-                      "friction.estimator": '"rls"', "friction.guard_level": "2.0"}}
+                      "ident.rls_p0_high": "1.0", "friction.estimator": '"rls"',
+                      "friction.guard_level": "2.0"}}
 #: the scenario matrix's conditions and the drive family: plant parameters per axis suffix
 #: (the lag and the backlash are estimates: a 5 ms current loop, 0.05 deg of backlash)
 CONDITIONS = {
