@@ -286,7 +286,7 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     # whose response loop runs away (traverse/RLS, sum a ~ 0) it was 20 x e~
     if p[P_F_EST] > 0.5:  # the "rls" curve is bounded by the clamp alone
         ulim = p[P_F_GLEVEL] * abs(coulomb_input(buf, off, p))
-        if not ulim == ulim:
+        if math.isnan(ulim):  # no model (or no offset term): the network's bound
             ulim = p[P_F_GAIN]
     else:
         seed = abs(coulomb_input(buf, off, p)) if p[P_F_GSEED] > 0.5 else 0.0
