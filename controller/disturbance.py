@@ -46,6 +46,7 @@ import math
 
 from numba import njit
 
+from .identifier import numerator_sum
 from .layout import (
     BLOCK_JIT,
     F_DQ,
@@ -89,9 +90,7 @@ def nominal_gain(p):
 def model_gains(w, r, yscale):
     """``(B(1), A(1))`` of the identified ARX model ``w = (a_0..a_r, b_1..b_r, ...)``, ``B`` in
     rad/s per unit command (the identifier's output is ``y / yscale``)."""
-    bsum = 0.0
-    for i in range(r + 1):
-        bsum += w[i]
+    bsum = numerator_sum(w, r)
     asum = 1.0
     for i in range(r):
         asum += w[r + 1 + i]

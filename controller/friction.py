@@ -42,7 +42,7 @@ import numpy as np
 from numba import njit
 
 from .friction_curve import friction_curve
-from .identifier import arx_predict
+from .identifier import arx_predict, numerator_sum
 from .layout import (
     BLOCK_JIT,
     F_FB1,
@@ -165,9 +165,7 @@ def coulomb_input(buf, off, p):
         return math.nan
     r = int(p[P_I_R])
     iw = field(buf, off, F_IW)
-    sa = 0.0
-    for i in range(r + 1):
-        sa += iw[i]
+    sa = numerator_sum(iw, r)
     return iw[2 * r + 1] / sa if abs(sa) > 0.0 else math.nan
 
 

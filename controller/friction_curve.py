@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from .estimators import rls_step
-from .identifier import arx_predict
+from .identifier import arx_predict, numerator_sum
 from .layout import (
     BLOCK_JIT,
     F_FRH,
@@ -137,13 +137,10 @@ def friction_rls_update(buf, off, p, sc, fb, rel, flags):
     hist = field(buf, off, F_FRH)
     training = 0.0
     iw = field(buf, off, F_IW)
-    sa = 0.0
-    for i in range(r + 1):
-        sa += iw[i]
     # a model whose numerator sums to about 0 has no lasting effect of the input (the fit that
     # cancels it, reading 6): the friction's level is then not in its error
     if (p[P_F_TRAIN] > 0.5 and sc[S_IREADY] > 0.5 and sc[S_FFROZEN] < 0.5
-            and sc[S_STEP] > r and abs(sa) >= 0.5 * abs(iw[0])):
+            and sc[S_STEP] > r and abs(numerator_sum(iw, r)) >= 0.5 * abs(iw[0])):
         fq = field(buf, off, F_FRQ)
         q = fq[:nb]
         pq = fq[nb:]

@@ -90,7 +90,8 @@ from .layout import (
 )
 from .low_level import clip, copy_into, pid_filter, pid_increment, shift_in
 
-__all__ = ["arx_predict", "emulator_step", "identifier_step", "lms_update", "random_arx_model"]
+__all__ = ["arx_predict", "emulator_step", "identifier_step", "lms_update", "numerator_sum",
+           "random_arx_model"]
 
 
 @njit(cache=True)
@@ -105,6 +106,16 @@ def arx_predict(w, uh, yh, r):
         s += w[i] * uh[i]
     for i in range(r):
         s -= w[r + 1 + i] * yh[i]
+    return s
+
+
+@njit(cache=True)
+def numerator_sum(w, r):
+    """``sum a_i`` of the ARX weights ``w = (a_0..a_r, ...)``: the input's lasting effect on the
+    normalised output (0 on the fit that cancels it, reading 6)."""
+    s = 0.0
+    for i in range(r + 1):
+        s += w[i]
     return s
 
 
