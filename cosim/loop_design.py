@@ -40,7 +40,10 @@ are checked. Default: +-30 % gain (the identified elevation DC gain was 37 again
 
 Search: a deterministic coarse grid in log space over ``(Kp, Ki)`` (and ``Kd`` for ``"PID"``)
 with the margins from the grid's frequency response, then a Nelder-Mead refinement
-(scipy.optimize) of the best candidate with the constraints as penalties; the result is checked
+(scipy.optimize) of the best candidate with the constraints as penalties, restarted until it
+stops improving; a fresh design also refines the PID from the PI's optimum. A redesign
+(``start``) refines once from the earlier gains, so that a design is its own redesign's fixed
+point and the hand-overs move only as the model does; the result is checked
 with python-control (``control.stability_margins`` through
 :func:`cosim.analysis.linear.margins`) on every corner. ``"PID"`` is kept only when it beats
 ``"PI"`` by ``kd_min_gain_db`` in the objective (Kd amplifies gyro noise).
@@ -328,11 +331,13 @@ def predicted_ratio(G, cur, new, rate_error, ts: float, *, filt_cur: PidFilter =
     return float(math.sqrt(np.sum(np.abs(r) ** 2 * power) / np.sum(power)))
 
 
-def _search(prob: _Problem, kind: str, bounds: dict, n_grid: int, start=None):
+def _search(prob: _Problem, kind: str, bounds: dict, n_grid: int, start=None, restarts=None):
     """Coarse grid (feasible best, else least violation), then penalised Nelder-Mead.
 
     With ``start`` (gains of an earlier design) the grid is skipped unless the refinement from
-    there ends infeasible.
+    there ends infeasible. Nelder-Mead is restarted from its end, with half the step, until it
+    stops improving, ``restarts`` runs at most (default: 6 fresh, 1 from ``start``, where the
+    next redesign goes on from the result).
     """
     names = ("kp", "ki") if kind == "PI" else ("kp", "ki", "kd")
     lo = np.array([math.log10(bounds[n][0]) for n in names])
@@ -352,13 +357,21 @@ def _search(prob: _Problem, kind: str, bounds: dict, n_grid: int, start=None):
         return prob.objective(g) + 1e3 * prob.violation(g) + out
 
     def refine(x0):
+        # one run stops at its evaluation budget on the penalised cost, short of the optimum:
+        # each redesign then went on from there, and the loop's gains crept for minutes
         step = (hi[0] - lo[0]) / max(1, n_grid - 1)
-        simplex = np.vstack([x0] + [x0 + step * 0.5 * np.eye(len(names))[i]
-                                    for i in range(len(names))])
-        res = minimize(cost, x0, method="Nelder-Mead",
-                       options={"initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-3,
-                                "maxfev": 300})
-        return res.x if res.fun <= cost(x0) else x0
+        f0 = cost(x0)
+        for _ in range(restarts or (6 if start is None else 1)):
+            simplex = np.vstack([x0] + [x0 + step * 0.5 * np.eye(len(names))[i]
+                                        for i in range(len(names))])
+            res = minimize(cost, x0, method="Nelder-Mead",
+                           options={"initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-3,
+                                    "maxfev": 300})
+            if not res.fun < f0 - 1e-3:
+                break
+            x0, f0 = res.x, res.fun
+            step *= 0.5
+        return x0
 
     if start is not None and (kind == "PID" or start[2] == 0.0):
         x0 = np.clip(np.log10(np.maximum(np.asarray(start[:len(names)], float), 1e-300)),
@@ -391,6 +404,13 @@ def _best_structure(prob: _Problem, kinds, bounds, n_grid, start, kd_min_gain_db
     cands = {}
     for kind in kinds:
         g = _search(prob, kind, bounds, n_grid, start)
+        if kind == "PID" and "PI" in cands and start is None:
+            # a fresh design also starts the PID from the PI's optimum (smallest Kd): the grid's
+            # three Kd values missed a PID 5 dB better that the redesigns found from the PI
+            g2 = _search(prob, kind, bounds, n_grid, cands["PI"][0], restarts=6)
+            if _better((g2, prob.violation(g2), prob.objective(g2)),
+                       (g, prob.violation(g), prob.objective(g)), 0.0):
+                g = g2
         cands[kind] = (g, prob.violation(g), prob.objective(g))
     kind = kinds[0]
     if "PI" in cands and "PID" in cands:

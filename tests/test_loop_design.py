@@ -666,3 +666,25 @@ def test_a_model_with_a_pole_just_outside_the_unit_circle_is_designed_on(pole, u
         C = control.tf(C.num, C.den, DT)
         cl = control.feedback(C * G, 1)
         assert np.max(np.abs(cl.poles())) < 1.0, cl.poles()
+
+
+def test_a_fresh_design_is_its_own_redesigns_fixed_point():
+    """A redesign on the same model, started from the design, finds nothing better: the first
+    design is the search's optimum, so the hand-overs move only as the model does. Before the
+    restarts, on this model (the traverse's identified model is near an integrator), the first
+    design stopped at a PI of -47.6 dB and each redesign went on (-51.0, -51.2, -51.5 dB)."""
+    from controller.params import AxisParams
+
+    s = DesignSettings()
+    kw = dict(gm_min_db=s.gm_min_db, pm_min_deg=s.pm_min_deg, ms_max=s.ms_max, kinds=s.kinds,
+              n_grid=s.n_grid, n_omega=s.n_omega, max_hf_gain=s.max_hf_gain,
+              uncertainty=Uncertainty(s.gain_uncertainty, s.extra_delay),
+              ki_corner_min_hz=s.ki_corner_min_hz)
+    G = arx_tf(np.array([0.031]), np.array([-1.0]), DT, delay=1,
+               gain=AxisParams().ident_y_scale)
+    d = design_pid(G, DT, **kw)
+    assert d.met, d.reason
+    again = design_pid(G, DT, start=d, **kw)
+    assert again.objective_db > d.objective_db - 0.1
+    assert np.allclose(again.gains, d.gains, rtol=0.02)
+    assert_meets(G, d.gains)
