@@ -404,14 +404,14 @@ def _best_structure(prob: _Problem, kinds, bounds, n_grid, start, kd_min_gain_db
     cands = {}
     for kind in kinds:
         g = _search(prob, kind, bounds, n_grid, start)
+        cands[kind] = c = (g, prob.violation(g), prob.objective(g))
         if kind == "PID" and "PI" in cands and start is None:
             # a fresh design also starts the PID from the PI's optimum (smallest Kd): the grid's
             # three Kd values missed a PID 5 dB better that the redesigns found from the PI
             g2 = _search(prob, kind, bounds, n_grid, cands["PI"][0], restarts=6)
-            if _better((g2, prob.violation(g2), prob.objective(g2)),
-                       (g, prob.violation(g), prob.objective(g)), 0.0):
-                g = g2
-        cands[kind] = (g, prob.violation(g), prob.objective(g))
+            c2 = (g2, prob.violation(g2), prob.objective(g2))
+            if _better(c2, c, 0.0):
+                cands[kind] = c2
     kind = kinds[0]
     if "PI" in cands and "PID" in cands:
         kind = "PID" if _better(cands["PID"], cands["PI"], kd_min_gain_db) else "PI"
