@@ -160,7 +160,10 @@ class AxisParams:
 
     # --- neural friction compensator (section 3.3.2, Table 9) -------------------------------
     friction_enabled: bool = _f(True, "-", "apply the compensation (and allow its training)")
-    friction_train: bool = _f(True, "-", "back-propagation on (only below the activation speed)")
+    friction_train: bool = _f(
+        True, "-", "the compensation learns (back-propagation only below the activation speed; "
+        "the 'rls' curve); False holds it whole, the guard's gain too"
+    )
     friction_inputs: int = _f(15, "-", "taps of the relative-rate delay line (Table 9)")
     friction_hidden: int = _f(3, "-", "tanh neurons of the hidden layer (Table 9)")
     friction_eta: float = _f(0.003, "-", "learning rate eta of eq. 3.48 (Table 9)")

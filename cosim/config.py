@@ -25,6 +25,7 @@ from typing import Any
 
 from cosim.axis_params import (
     FREEZE_GAINS,
+    PSEUDO_OPTIONS,
     check_controller_option,
     controller_options,
     parse_axis_params,
@@ -200,15 +201,18 @@ def _check_finite_values(table: dict, path: str) -> None:
                 raise ConfigError(where, f"expected a finite value, found {x}")
 
 
-def _controller(cfg: dict) -> tuple[list[AxisSpec], list[AxisSpec], float | None,
-                                    float | None]:
+#: ``[controller]`` times (s, >= 0; None when not set)
+TIMES = ("freeze_gains_at_s", "freeze_after_friction_s", "design_latency_s")
+#: what ``freeze_after_friction_s`` freezes: the whole axis, or its friction compensation alone
+FREEZE_SCOPES = ("axis", "friction")
+
+
+def _controller(cfg: dict) -> tuple[list[AxisSpec], list[AxisSpec], dict[str, Any]]:
     t = get_table(cfg, "controller", "")
-    check_keys(t, list(AXES) + ["freeze_gains_at_s", "design_latency_s"], "controller")
-    freeze = latency = None
-    if "freeze_gains_at_s" in t:
-        freeze = get_number(t, "freeze_gains_at_s", "controller", minimum=0)
-    if "design_latency_s" in t:
-        latency = get_number(t, "design_latency_s", "controller", minimum=0)
+    check_keys(t, [*AXES, *TIMES, "freeze_scope"], "controller")
+    times = {k: get_number(t, k, "controller", minimum=0) if k in t else None for k in TIMES}
+    times["freeze_scope"] = get_str(t, "freeze_scope", "controller", "axis",
+                                    choices=FREEZE_SCOPES)
     on, off = [], []
     for axis in AXES:
         if axis not in t:
@@ -223,7 +227,7 @@ def _controller(cfg: dict) -> tuple[list[AxisSpec], list[AxisSpec], float | None
     if not on:
         raise ConfigError("controller", "no axis enabled: expected a [controller.elevation] "
                           "and/or [controller.traverse] table")
-    return on, off, freeze, latency
+    return on, off, times
 
 
 #: ``[controller.<axis>.design]`` keys: (minimum, exclusive, maximum) of each number; the
@@ -362,7 +366,7 @@ def _events(cfg: dict, axes: list[str]) -> list[EventSpec]:
                               f"{did_you_mean(axis, AXES)}")
         if axis not in axes:
             raise ConfigError(f"{p}.controller", f"axis {axis!r} is not enabled")
-        options = (*controller_options(), FREEZE_GAINS)
+        options = (*controller_options(), *PSEUDO_OPTIONS)
         if option not in options:
             raise ConfigError(f"{p}.controller", f"expected an option, one of "
                               f"{', '.join(options)}; found {option!r}"
@@ -484,15 +488,15 @@ def validate(cfg: dict, base_dir: str | Path | None = None, source: Source | Non
     check_keys(cfg, TOP_KEYS + RESOLVED_KEYS, "")
     base = Path(base_dir) if base_dir is not None else None
     sim = _simulation(cfg)
-    axes, disabled, freeze, latency = _controller(cfg)
+    axes, disabled, times = _controller(cfg)
     names = [a.name for a in axes]
     plant = _plant(cfg, axes, base)
     events = _events(cfg, names)
-    if freeze is not None:
+    if times["freeze_gains_at_s"] is not None:
         for axis in names:
-            events.append(EventSpec(freeze, "controller", f"{axis}.{FREEZE_GAINS}", True,
-                                    "controller.freeze_gains_at_s", "freeze gains", axis=axis,
-                                    option=FREEZE_GAINS))
+            events.append(EventSpec(times["freeze_gains_at_s"], "controller",
+                                    f"{axis}.{FREEZE_GAINS}", True, "controller.freeze_gains_at_s",
+                                    "freeze gains", axis=axis, option=FREEZE_GAINS))
     events.sort(key=lambda e: e.time_s)  # stable: same-time events keep their order
     recording = _recording(cfg)
     _check_size(sim, len(axes), recording)
@@ -502,7 +506,9 @@ def validate(cfg: dict, base_dir: str | Path | None = None, source: Source | Non
         metrics=_metrics(cfg, sim.stop_time_s),
         title=get_str(cfg, "title", "", None), description=get_str(cfg, "description", "", None),
         bench=dict(cfg["hil"]) if "hil" in cfg else None,
-        source=source or Source(base_dir=base), design_latency_s=latency,
+        source=source or Source(base_dir=base), design_latency_s=times["design_latency_s"],
+        freeze_after_friction_s=times["freeze_after_friction_s"],
+        freeze_scope=times["freeze_scope"],
     )
 
 

@@ -1,10 +1,11 @@
 """Scenario events, resolved to periods, and what applies them at a period boundary.
 
 Plant events set an input or tunable parameter (at once, or along a ramp over ``ramp_steps``
-periods); controller events change an option of one axis (``freeze_gains`` fixes the PID at the
-tuner's current gains, thesis 6.2.1); command events move an axis' rate command to a new value
-through its rate limiter from that period on. The live page's changes are events too
-(``origin = "live"``), so a run replays from its resolved config and its events.
+periods); controller events change an option of one axis (``freeze_gains`` fixes the PID at
+the tuner's current gains, thesis 6.2.1; ``freeze`` fixes everything the axis learns); command
+events move an axis' rate command to a new value through its rate limiter from that period on.
+The live page's changes are events too (``origin = "live"``), so a run replays from its
+resolved config and its events.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from cosim.axis_params import FREEZE, FREEZE_GAINS
 from cosim.command import rate_limited
 
 __all__ = ["Event", "EventApplier"]
@@ -51,6 +53,7 @@ class EventApplier:
         self.rate_limits = list(rate_limits)
         self.ramps: list = []  # [name, start value, end value, first period, periods]
         self.values: dict[str, float] = {}  # plant values set so far (ramps start from them)
+        self.frozen: set[str] = set()  # axes frozen whole: the loop designer leaves them alone
 
     def fire(self, ev: Event, k: int) -> None:
         """Apply ``ev`` at the boundary before period ``k``."""
@@ -64,8 +67,10 @@ class EventApplier:
                     self.values[ev.target] = float(ev.value)
         elif ev.kind == "command":
             self.set_command(self.axes.index(ev.axis), k, float(ev.value) * np.pi / 180.0)
-        elif ev.option == "freeze_gains":
+        elif ev.option == FREEZE_GAINS:
             self.freeze_gains(ev.axis)
+        elif ev.option == FREEZE:
+            self.freeze(ev.axis)
         else:
             self.controller.set_option(ev.axis, ev.option, ev.value)
         ev.fired_at_s = self.t0 + k * self.h
@@ -86,6 +91,14 @@ class EventApplier:
         for g in ("kp", "ki", "kd"):
             ctrl.set_option(axis, f"pid_{g}", float(sig[names.index(g)]))
         ctrl.set_option(axis, "tuner_enabled", False)
+
+    def freeze(self, axis: str) -> None:
+        """Fix everything ``axis`` learns: the gains, the identified model, the friction
+        compensation (with the guard's gain); the loop designer hands nothing over after."""
+        self.freeze_gains(axis)
+        for option in ("ident_train", "friction_train"):
+            self.controller.set_option(axis, option, False)
+        self.frozen.add(axis)
 
     def _value_of(self, name: str) -> float:
         if name in self.values:

@@ -155,6 +155,7 @@ class LoopDesigner:
                 "period": max(1, int(round(1.0 / (s.rate_hz * master.h)))), "next": 0,
                 "current": None, "last": None})
         self._queue: list[dict] = []
+        self._frozen = master.applier.frozen  # axes frozen by a ``freeze`` event
 
     def exchange(self, k: int, t: float, frame: np.ndarray, signals: np.ndarray) -> Sequence:
         """Hand over a finished design; start the next due one (copies only, never waits)."""
@@ -170,7 +171,7 @@ class LoopDesigner:
         for ax in self._axes:
             if ax["err"] is not None:
                 ax["hist"].append(float(signals[ax["ai"]][ax["err"]]))
-            if k >= ax["next"]:
+            if k >= ax["next"] and ax["axis"] not in self._frozen:
                 ax["next"] = k + ax["period"]
                 row = signals[ax["ai"]]
                 if row[ax["ready"]] > 0.5:  # the newest model replaces a waiting one
@@ -235,6 +236,8 @@ class LoopDesigner:
                 ax["last"] = d
             if not d.met:
                 why = d.reason
+        if why is None and a in self._frozen:
+            why = "the axis is frozen"
         if why is not None:
             self.skipped.append((t, a, why))
             return []

@@ -15,6 +15,7 @@ metric, thesis value) and how its figure is computed; each computation is a shor
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -28,8 +29,9 @@ from cosim.errors import ConfigError
 from cosim.sweep import SUMMARY_FILE, Sweep, Variant, load_sweep, run_sweep
 
 __all__ = [
-    "EXAMPLES", "SWEEPS", "CLAIM_RUNS", "INDEX_FILE", "stats", "group_stats", "best_by",
-    "apply_best_pid", "claims_sweep", "run_all", "collect", "verdict_value", "verdict_effect",
+    "EXAMPLES", "SWEEPS", "FROZEN_PARTS", "CLAIM_RUNS", "INDEX_FILE", "stats",
+    "group_stats", "best_by", "apply_best_pid", "frozen_sweep", "claims_sweep", "run_all",
+    "collect", "verdict_value", "verdict_effect",
     "estimate_levels", "settling_time", "friction_figures", "matrix_tables", "hull_rate_growth",
     "window_series", "compensator_check", "compensator_checks",
 ]
@@ -67,6 +69,11 @@ CLAIM_RUNS: dict[str, tuple[str, list[str]]] = {
     "design_el_noise": ("elevation_apg_design.toml",
                         ["plant.parameters.gyro_noise_sigma_dps=0.14"]),
 }
+#: the frozen replays of the convergence check: part -> (its matrix part, what is frozen)
+FROZEN_PARTS = {"frozen_elevation": ("matrix_elevation", "axis"),
+                "frozen_traverse": ("matrix_traverse", "axis"),
+                "frozen_friction_elevation": ("matrix_elevation", "friction"),
+                "frozen_friction_traverse": ("matrix_traverse", "friction")}
 #: the controller rows that run on the best fixed PID's gains
 PID_ROWS = ("pid", "dob")
 INDEX_FILE = "results.json"
@@ -127,6 +134,22 @@ def apply_best_pid(matrix: Sweep, best: dict[str, dict]) -> None:
             row.when[("scenario", name)] = gains
 
 
+def frozen_sweep(matrix: Sweep, scope: str = "axis") -> Sweep:
+    """The matrix's rows with a compensator (the first of each of ``COMPENSATOR_PAIRS``)
+    frozen ``CONVERGE_S`` after the compensator starts (``controller.freeze_after_friction_s``,
+    cosim.freeze_timer): the whole axis (``scope = "axis"``) or only its compensation
+    (``"friction"``). Each run repeats its matrix run (the same seed) to that time, then holds
+    what it has learned."""
+    rows = {n: v for n, v in matrix.variants.get("controller", {}).items()
+            if n in {w for w, _ in COMPENSATOR_PAIRS}}
+    what = "frozen replays" if scope == "axis" else "compensation frozen"
+    return dataclasses.replace(matrix, title=f"{matrix.title}, {what}",
+                               variants={**matrix.variants, "controller": rows},
+                               fixed={**matrix.fixed,
+                                      "controller.freeze_after_friction_s": CONVERGE_S,
+                                      "controller.freeze_scope": scope})
+
+
 def claims_sweep(repeats: int = 1) -> Sweep:
     """The claim runs as one sweep of named variants, each with its own base."""
     runs = {name: Variant(name, dict(o.split("=", 1) for o in sets), EXAMPLES / ex)
@@ -154,7 +177,7 @@ def run_all(out: Path, *, stop_time_s: float | None = None, repeats: int | None 
     ``stop_time_s`` and ``repeats`` override every sweep's (a short look); a matrix's ``pid``
     row takes the best gains of its PID search in ``out`` (run first when both are asked).
     """
-    names = [*SWEEPS, "claims"]
+    names = [*SWEEPS, *FROZEN_PARTS, "claims"]
     for p in parts or []:
         if p not in names:
             raise ConfigError("--only", f"unknown part {p!r}; expected one of: "
@@ -165,7 +188,13 @@ def run_all(out: Path, *, stop_time_s: float | None = None, repeats: int | None 
     index = _read_index(out)
     t_all = time.perf_counter()
     for part in parts:
-        sweep = claims_sweep() if part == "claims" else load_sweep(EXAMPLES / SWEEPS[part])
+        if part == "claims":
+            sweep = claims_sweep()
+        elif part in FROZEN_PARTS:
+            matrix, scope = FROZEN_PARTS[part]
+            sweep = frozen_sweep(load_sweep(EXAMPLES / SWEEPS[matrix]), scope)
+        else:
+            sweep = load_sweep(EXAMPLES / SWEEPS[part])
         if stop_time_s is not None:
             sweep.stop_time_s = stop_time_s
         file_repeats = sweep.repeats
@@ -338,8 +367,6 @@ def matrix_tables(result: dict) -> dict:
 
 #: (with, without) compensator rows the do-no-harm check compares, where both exist
 COMPENSATOR_PAIRS = (("thesis", "tuner"), ("thesis_guard", "tuner"), ("design_comp", "design"))
-#: the fixed-gain row whose windows take the course's own changes out of the convergence check
-COURSE_REFERENCE = "pid"
 #: do-no-harm and convergence (benchmarks/friction_harm.py uses the same bounds): at most 2 %
 #: worse in any 30 s window; by 60 s within 10 % of final, the mean over the last FINAL_S
 HARM_MAX, CONVERGE_S, CONVERGE_TOL, FINAL_S = 0.02, 60.0, 0.10, 60.0
@@ -355,65 +382,76 @@ def window_series(summary: dict, axis: str) -> list[tuple[float, float, float]]:
             if x is not None and math.isfinite(x)]
 
 
-def compensator_check(with_s: dict, without_s: dict, reference_s: dict | None,
+def compensator_check(with_s: dict, without_s: dict, replays: dict[str, dict],
                       axis: str) -> dict[str, float]:
     """The compensator's do-no-harm and convergence in one run triple (same scenario and seed),
     on the sliding windows after the compensator's start:
 
     - ``worst``: the largest ratio with / without less 1 (the hull motion is the same in both
       runs, so the ratio takes the course's own changes out);
-    - ``early``: the compensated loop's own accuracy in the last window that ends within 60 s
-      of the start against its final one (the mean over the windows in the last 60 s), less 1
-      (within ``CONVERGE_TOL``: converged within 60 s). Each window is divided by the fixed-gain
-      reference run's (``COURSE_REFERENCE``): that takes the course's changes out and brings
-      in no adaptation of its own;
-    - ``early_effect``: the same for the ratio with / without, the compensator's effect. The
-      two differ where the loops adapt: a design that keeps stiffening in both runs slows the
-      loop's own convergence but not the effect's, and one that redesigns itself worse only
-      without the compensator slows the effect's.
+    - ``early``: the compensated run frozen whole 60 s after the start (the replay
+      ``replays["axis"]``, :func:`frozen_sweep`) against the same run adapting on, over the
+      windows in the last 60 s, less 1 (within ``CONVERGE_TOL``: the loop converged within
+      60 s). Both runs see the same course, so its own changes are out, and nothing but what
+      the loop learns after 60 s differs;
+    - ``early_effect``: the same with only the compensation frozen (``replays["friction"]``:
+      its curve or network and the guard's gain), the loop adapting on: the compensator
+      converged within 60 s, whatever the loop's design still learns.
 
-    benchmarks/friction_harm.py measures the same. NaN without windows or start (``early``
-    also without the reference run)."""
+    benchmarks/friction_harm.py uses the same bounds, with a window reading of convergence (it
+    runs no replays). NaN without windows or start (the convergence also without its replay,
+    or with one frozen later than 60 s after the start)."""
     nan = {"worst": math.nan, "early": math.nan, "early_effect": math.nan}
     start = ((with_s.get("axes") or {}).get(axis) or {}).get("friction_start_s")
     a, b = window_series(with_s, axis), window_series(without_s, axis)
     if start is None or not a or len(a) != len(b):
         return nan
-    after = [(wa[0], wa[1], wa[2], wb[2]) for wa, wb in zip(a, b, strict=True)
+    after = [(wa[2], wb[2]) for wa, wb in zip(a, b, strict=True)
              if wa[0] >= start - 1e-9 and wb[2] > 0]
     if not after:
         return nan
-    ref = {w[0]: w[2] for w in window_series(reference_s, axis)} if reference_s else {}
-    own = [(t0, t1, x / ref[t0]) for t0, t1, x, _ in after if ref.get(t0, 0) > 0]
-    return {"worst": max(x / y for *_, x, y in after) - 1.0,
-            "early": _early(own, start) if len(own) == len(after) else math.nan,
-            "early_effect": _early([(t0, t1, x / y) for t0, t1, x, y in after], start)}
+    return {"worst": max(x / y for x, y in after) - 1.0,
+            "early": _frozen_early(a, replays.get("axis"), axis, start),
+            "early_effect": _frozen_early(a, replays.get("friction"), axis, start)}
 
 
-def _early(series: list[tuple[float, float, float]], start: float) -> float:
-    """The value of the last window to end within ``CONVERGE_S`` of ``start`` against the
-    mean over the windows in the last ``FINAL_S``, less 1."""
+def _final(series: list[tuple[float, float, float]]) -> float:
+    """The mean over the windows in the last ``FINAL_S``."""
     end = series[-1][1]
-    final = float(np.mean([q for t0, _, q in series if t0 >= end - FINAL_S - 1e-9]))
-    early = [q for _, t1, q in series if t1 <= start + CONVERGE_S + 1e-9]
-    return early[-1] / final - 1.0 if early and final > 0 else math.nan
+    return float(np.mean([q for t0, _, q in series if t0 >= end - FINAL_S - 1e-9]))
+
+
+def _frozen_early(own: list, frozen_s: dict | None, axis: str, start: float) -> float:
+    """The frozen replay's :func:`_final` against the adapting run's, less 1; NaN without the
+    replay, its windows, or a freeze (the freeze timer's event) within ``CONVERGE_S`` of
+    ``start``."""
+    if frozen_s is None:
+        return math.nan
+    frozen = window_series(frozen_s, axis)
+    at = [e["time_s"] for e in frozen_s.get("events") or []
+          if e.get("origin") == "freeze" and str(e.get("target")).startswith(f"{axis}.")]
+    if (len(frozen) != len(own) or not at or at[0] > start + CONVERGE_S + 1e-9
+            or not _final(own) > 0):
+        return math.nan
+    return _final(frozen) / _final(own) - 1.0
 
 
 def compensator_checks(out: Path, part: str) -> list[dict] | None:
     """:func:`compensator_check` per matrix cell and pair, worst over the seeds: per row the
     cell, ``with`` and ``without``, the figures, and ``no_harm``, ``converged`` (the loop) and
-    ``effect`` (converged on the effect) as booleans, None without the figure."""
+    ``effect`` (the compensation converged) as booleans, None without the figure; the replays
+    are read from the ``FROZEN_PARTS`` of ``part``."""
     res = _load_result(out / part)
     if res is None:
         return None
     axis = part.split("_", 1)[1]
     dims = [d for d in res["dimensions"] if d != "controller"]
-    summaries: dict[tuple, dict] = {}
-    for r in res["rows"]:
-        f = out / part / "points" / f"{r['index']:04d}" / "summary.json"
-        if r["status"] == "completed" and f.exists():
-            key = (*(r[d] for d in dims), r["trial"], r["controller"])
-            summaries[key] = json.loads(f.read_text())
+    summaries = _summaries(out / part, res, dims)
+    replays: dict[str, dict] = {}  # scope -> the replays' summaries
+    for name, (matrix, scope) in FROZEN_PARTS.items():
+        frozen = _load_result(out / name) if matrix == part else None
+        if frozen:
+            replays[scope] = _summaries(out / name, frozen, dims)
     ctrls = res["dimensions"]["controller"]
     pairs = [p for p in COMPENSATOR_PAIRS if p[0] in ctrls and p[1] in ctrls]
     cells: dict[tuple, dict] = {}
@@ -422,7 +460,7 @@ def compensator_checks(out: Path, part: str) -> list[dict] | None:
             if key[-1] != w or (*key[:-1], wo) not in summaries:
                 continue
             c = compensator_check(s_with, summaries[(*key[:-1], wo)],
-                                  summaries.get((*key[:-1], COURSE_REFERENCE)), axis)
+                                  {k: v[key] for k, v in replays.items() if key in v}, axis)
             cell = cells.setdefault((*key[:-2], w, wo), {k: [] for k in c})
             for k, v in c.items():
                 cell[k].append(v)
@@ -438,6 +476,16 @@ def compensator_checks(out: Path, part: str) -> list[dict] | None:
                      "converged": within(f["early"], CONVERGE_TOL),
                      "effect": within(f["early_effect"], CONVERGE_TOL)})
     return rows
+
+
+def _summaries(path: Path, res: dict, dims: list[str]) -> dict[tuple, dict]:
+    """The completed runs' summaries of a sweep result by (*dims, trial, controller)."""
+    out: dict[tuple, dict] = {}
+    for r in res["rows"]:
+        f = path / "points" / f"{r['index']:04d}" / "summary.json"
+        if r["status"] == "completed" and f.exists():
+            out[(*(r[d] for d in dims), r["trial"], r["controller"])] = json.loads(f.read_text())
+    return out
 
 
 def _run_dir(out: Path, name: str) -> Path | None:

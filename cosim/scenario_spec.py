@@ -241,6 +241,12 @@ class Scenario:
     source: Source = Source()
     #: ``[controller] design_latency_s``: hand designs over exactly this long after they start
     design_latency_s: float | None = None
+    #: ``[controller] freeze_after_friction_s``: freeze each axis whole this long after its
+    #: friction compensator starts (cosim.freeze_timer)
+    freeze_after_friction_s: float | None = None
+    #: ``[controller] freeze_scope``: "axis" (everything it learns) or "friction" (only the
+    #: compensation: friction_train off, which holds the guard's gain too)
+    freeze_scope: str = "axis"
 
     @property
     def axis_names(self) -> list[str]:
@@ -276,8 +282,11 @@ class Scenario:
             ctrl[a.name] = {"enabled": a.enabled, "mode": a.mode}
             if a.design is not None:
                 ctrl[a.name]["design"] = {"enabled": True, **a.design}
-        if self.design_latency_s is not None:
-            ctrl["design_latency_s"] = self.design_latency_s
+        for key in ("design_latency_s", "freeze_after_friction_s"):
+            if getattr(self, key) is not None:
+                ctrl[key] = getattr(self, key)
+        if self.freeze_after_friction_s is not None:
+            ctrl["freeze_scope"] = self.freeze_scope
         out["controller"] = ctrl
         out["command"] = {axis: c.resolved() for axis, c in self.commands.items()}
         out["events"] = [e.resolved() for e in self.events]

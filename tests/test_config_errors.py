@@ -188,6 +188,33 @@ def test_freeze_gains_option_adds_events(tmp_path):
     assert ev[0].target == "elevation.freeze_gains" and ev[0].value is True
 
 
+def test_freeze_after_friction_is_a_time_of_the_controller_table(tmp_path, capsys):
+    r = config.load(_write(tmp_path, BASE + "[controller]\nfreeze_after_friction_s = 60\n"))
+    assert r.freeze_after_friction_s == 60.0 and r.events == ()
+    assert r.resolved()["controller"]["freeze_after_friction_s"] == 60.0
+    assert r.freeze_scope == r.resolved()["controller"]["freeze_scope"] == "axis"
+    scoped = _write(tmp_path, BASE + "[controller]\nfreeze_after_friction_s = 6\n"
+                    'freeze_scope = "friction"\n')
+    assert config.load(scoped).freeze_scope == "friction"
+    wrong = _write(tmp_path, BASE + '[controller]\nfreeze_scope = "gains"\n')
+    assert main(["validate", str(wrong)]) == 2
+    err = capsys.readouterr().err
+    assert "controller.freeze_scope" in err and "friction" in err and "gains" in err
+    bad = _write(tmp_path, BASE + "[controller]\nfreeze_after_friction_s = -1.0\n")
+    assert main(["validate", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "controller.freeze_after_friction_s" in err and "-1" in err
+
+
+def test_a_freeze_event_takes_only_true(tmp_path, capsys):
+    cfg = _write(tmp_path, BASE + '[[events]]\ntime_s = 0.01\ncontroller = "elevation.freeze"'
+                 '\nvalue = false\n')
+    code = main(["validate", str(cfg)])
+    err = capsys.readouterr().err
+    assert code == 2 and "events[0].value" in err and "expected true" in err
+    assert "found false" in err or "found bool" in err
+
+
 def test_toml_round_trip():
     import tomllib
 

@@ -223,6 +223,7 @@ class FakeMaster:
         self.controller = type("C", (), {"params": {"elevation": p}})()
         names = ("kp", "ki", "kd", "ident_ready", "arx_a0", "arx_a1", "arx_b1")
         self.signal_names = [names]
+        self.applier = type("A", (), {"frozen": set()})()  # no axis frozen
         g = control.c2d(control.tf([10000.0], [3400.0, 200.0]), DT, "zoh")
         self.sig = np.array([[1.0, 0.1, 0.0, 1.0, g.num[0][0][0] / 0.05, 0.0, g.den[0][0][1]]])
 
@@ -477,6 +478,63 @@ def apply(events, params):
     for e in events:
         c.set_option("elevation", e.option, e.value)
     return c.params["elevation"]
+
+
+def test_designer_hands_nothing_over_to_a_frozen_axis():
+    m = FakeMaster()
+    des = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",))},
+                       latency_s=0.0)
+    des.start(m)
+    des.exchange(0, 0.0, np.zeros(3), m.sig)  # a design starts ...
+    m.applier.frozen.add("elevation")  # ... the axis is frozen before it is handed over
+    assert list(des.exchange(50, 0.05, np.zeros(3), m.sig)) == []
+    assert des.skipped[-1][2] == "the axis is frozen" and des.designs  # designed, not handed
+    n = len(des.designs)
+    for k in range(100, 5000, 50):  # and no design starts after
+        assert list(des.exchange(k, k * DT, np.zeros(3), m.sig)) == []
+    assert len(des.designs) == n and not des._queue
+    # the same designer on an axis not frozen hands the design over (the test can fail)
+    m2 = FakeMaster()
+    des2 = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",))},
+                        latency_s=0.0)
+    des2.start(m2)
+    des2.exchange(0, 0.0, np.zeros(3), m2.sig)
+    assert [e.option for e in des2.exchange(50, 0.05, np.zeros(3), m2.sig)][:1] == ["pid_kp"]
+
+
+def test_freeze_holds_everything_the_axis_learns_in_a_closed_loop_run(tmp_path):
+    ax = "controller.elevation."
+    cfg = config.load(EXAMPLES / "elevation_apg_design.toml", [
+        "controller.freeze_after_friction_s=10.0", ax + "ident.algorithm=\"rls\"",
+        ax + "ident.rls_p0_high=1.0", ax + "emulator.enabled=true", ax + "friction.guard=true",
+        ax + "friction.enabled=false", ax + "design.friction_on_handover=true",
+        ax + "friction.guard_z=0.0", ax + "friction.guard_tau_s=5.0",  # the matrix row
+        ax + "friction.guard_level=2.0",
+        ax + "friction.estimator=\"rls\"", ax + "design.rate_hz=0.5",
+        "plant.parameters.friction_el_nm=1000"], stop_time=40.0)
+    out = scenario.run(cfg, tmp_path / "run", progress=False, plots=False)
+    run = recording.load_run(tmp_path / "run")
+    t = run.time
+    start = out.summary["axes"]["elevation"]["friction_start_s"]
+    (frozen,) = [e["time_s"] for e in out.summary["events"] if e["target"] == "elevation.freeze"]
+    # the compensator starts with the first hand-over, after the curve began to train (the
+    # identifier's ready): the freeze counts from the compensator's start, at most 10 s later
+    ready = t[np.flatnonzero(run.signals["elevation.friction_training"] > 0.5)[0]]
+    assert ready < start - 1.0 and start + 9.9 <= frozen <= start + 10.0
+    before, after = (t >= frozen - 10.0) & (t < frozen), t > frozen
+    learned = [n for n in run.signals if n.startswith("elevation.") and (
+        n.split(".", 1)[1] in ("kp", "ki", "kd", "friction_guard_gain")
+        or n.split(".", 1)[1].startswith(("arx_", "friction_w")))]
+    assert len(learned) > 10
+    for n in learned:  # nothing learned moves after the freeze ...
+        x = run.signals[n]
+        assert np.all(x[after] == x[after][0]), n
+    # ... where the model, the curve and the guard's gain were still moving before it
+    for n in ("arx_a0", "friction_w0", "friction_guard_gain"):
+        assert np.ptp(run.signals[f"elevation.{n}"][before]) > 0, n
+    assert np.ptp(run.signals["elevation.u_friction"][after]) > 0  # it still compensates
+    design = [e.fired_at_s for e in out.result.events if e.origin == "design"]
+    assert design and max(design) < frozen
 
 
 def test_designer_hands_over_tuner_ranges_and_filter_in_design_mode():

@@ -228,10 +228,15 @@ def test_hull_rate_growth_compares_the_last_segment_with_the_first():
     assert math.isnan(hull_rate_growth(run))
 
 
-def _windows_summary(accs, start=10.0, axis="elevation"):
+def _windows_summary(accs, start=10.0, axis="elevation", frozen_at=None, scope="axis"):
     sliding = {"length_s": 30.0, "step_s": 30.0, "start_s": [30.0 * i for i in range(len(accs))],
                "accuracy_mrad": list(accs)}
-    return {"axes": {axis: {"friction_start_s": start, "sliding": sliding}}}
+    out = {"axes": {axis: {"friction_start_s": start, "sliding": sliding}}}
+    if frozen_at is not None:  # the freeze timer's event
+        target = f"{axis}.freeze" if scope == "axis" else f"{axis}.friction_train"
+        out["events"] = [{"kind": "controller", "target": target, "time_s": frozen_at,
+                          "origin": "freeze"}]
+    return out
 
 
 def test_compensator_check_finds_the_worst_window_after_the_start_and_the_convergence():
@@ -240,45 +245,37 @@ def test_compensator_check_finds_the_worst_window_after_the_start_and_the_conver
     flat = _windows_summary([1.0, 1.0, 1.0, 1.0, 1.0])
     # the first window (before the start at 10 s) is far worse and must not count
     with_ = _windows_summary([3.0, 1.05, 0.9, 0.5, 0.5])
-    c = compensator_check(with_, flat, flat, "elevation")
+    replays = {"axis": _windows_summary([3.0, 1.05, 0.9, 0.6, 0.5], frozen_at=70.0),
+               "friction": _windows_summary([3.0, 1.05, 0.9, 0.52, 0.52], frozen_at=70.0,
+                                            scope="friction")}
+    c = compensator_check(with_, flat, replays, "elevation")
     assert c["worst"] == pytest.approx(0.05)  # the window at 30 s: +5 %, do-no-harm missed
-    # the last window ending within 60 s of the start (10 s) is the one at 30 s: 1.05 against
-    # the final 0.5 (the mean of the windows at 90 and 120 s, the ones in the last 60 s)
-    assert c["early"] == pytest.approx(1.05 / 0.5 - 1)
-    better = _windows_summary([3.0, 0.52, 0.5, 0.5, 0.48])
-    c = compensator_check(better, flat, flat, "elevation")
-    assert c["worst"] == pytest.approx(-0.48) and c["early"] == pytest.approx(0.52 / 0.49 - 1)
-    # the run without the compensator growing worse over the run (its own adaptation) is no
-    # slow convergence of the compensated loop, which is flat from the start
-    drifting = _windows_summary([3.0, 1.0, 2.0, 3.0, 4.0])
-    c = compensator_check(_windows_summary([3.0, 0.5, 0.5, 0.5, 0.5]), drifting, flat,
-                          "elevation")
-    assert c["worst"] == pytest.approx(-0.5) and c["early"] == pytest.approx(0.0)
-    # ... though the compensator's effect, the ratio with / without, is still changing
-    assert c["early_effect"] == pytest.approx(0.5 / ((0.5 / 3 + 0.5 / 4) / 2) - 1)
-    # both loops stiffening alike: the loop's own accuracy is slow, the effect converged
-    both = compensator_check(_windows_summary([3.0, 1.0, 0.5, 0.25, 0.25]),
-                             _windows_summary([3.0, 2.0, 1.0, 0.5, 0.5]), flat, "elevation")
-    assert both["early"] == pytest.approx(3.0) and both["early_effect"] == pytest.approx(0.0)
-    # a stretch of the course that is harder for every loop is not a slow convergence either
-    harder = _windows_summary([1.0, 2.0, 1.0, 1.0, 1.0])
-    c = compensator_check(_windows_summary([3.0, 1.8, 0.9, 0.9, 0.9]), harder, harder,
-                          "elevation")
-    assert c["worst"] == pytest.approx(-0.1) and c["early"] == pytest.approx(0.0)
-    # without the fixed-gain reference only do-no-harm is judged; without windows, nothing
-    c = compensator_check(with_, flat, None, "elevation")
-    assert c["worst"] == pytest.approx(0.05) and math.isnan(c["early"])
-    assert c["early_effect"] == pytest.approx(1.05 / 0.5 - 1)
-    none = compensator_check(with_, _windows_summary([1.0, 1.0]), flat, "elevation")
-    assert math.isnan(none["worst"]) and math.isnan(none["early"])
+    # frozen 60 s after the start at 10 s, the loop ends at 0.55 (the mean of the windows at
+    # 90 and 120 s, the ones in the last 60 s) against 0.5 adapting on; the compensation
+    # alone frozen, at 0.52
+    assert c["early"] == pytest.approx(0.55 / 0.5 - 1)
+    assert c["early_effect"] == pytest.approx(0.52 / 0.5 - 1)
+    # a course that grows harder for every loop is no slow convergence: the replay sees it too
+    harder = _windows_summary([3.0, 1.0, 1.0, 2.0, 2.0])
+    c = compensator_check(harder, flat, {"axis": _windows_summary(
+        [3.0, 1.0, 1.0, 2.1, 2.1], frozen_at=70.0)}, "elevation")
+    assert c["early"] == pytest.approx(0.05) and math.isnan(c["early_effect"])
+    # a replay frozen later than 60 s after the start, or one without windows, judges nothing
+    late = _windows_summary([3.0, 1.05, 0.9, 0.5, 0.5], frozen_at=75.0)
+    for replay in (late, _windows_summary([3.0, 1.0], frozen_at=70.0), with_):
+        c = compensator_check(with_, flat, {"axis": replay, "friction": replay}, "elevation")
+        assert math.isnan(c["early"]) and math.isnan(c["early_effect"])
+        assert c["worst"] == pytest.approx(0.05)
+    none = compensator_check(with_, _windows_summary([1.0, 1.0]), replays, "elevation")
+    assert all(math.isnan(v) for v in none.values())
 
 
 def test_compensator_checks_on_real_runs(tmp_path):
-    """Three real 95 s runs, with and without the compensator and a fixed PID, checked window
-    by window."""
+    """Real 95 s runs with and without the compensator, and the frozen replay of the one with
+    it (results.frozen_sweep), checked window by window."""
     import json
 
-    from cosim.results import compensator_checks
+    from cosim.results import compensator_checks, frozen_sweep
 
     (tmp_path / "m.toml").write_text(MATRIX + """
 stop_time_s = 95.0
@@ -286,29 +283,41 @@ stop_time_s = 95.0
 "metrics.sliding" = {length_s = 30.0, step_s = 30.0}
 [variants.scenario.apg10]
 "plant.parameters.speed_kmh" = 10.0
-""" + THESIS_ROWS + """
-[variants.controller.pid]
-"controller.elevation.tuner.enabled" = false
-"controller.elevation.pid.kp" = 20.0
-"controller.elevation.pid.ki" = 0.5
-""")
+""" + THESIS_ROWS)
     out = tmp_path / "runs"
-    run_sweep(load_sweep(tmp_path / "m.toml"), out / "matrix_elevation", workers=2)
+    sweep = load_sweep(tmp_path / "m.toml")
+    run_sweep(sweep, out / "matrix_elevation", workers=2)
+    replay = frozen_sweep(sweep)
+    assert list(replay.variants["controller"]) == ["thesis"]  # the row with the compensator
+    run_sweep(replay, out / "frozen_elevation", workers=2)
+    run_sweep(frozen_sweep(sweep, "friction"), out / "frozen_friction_elevation", workers=2)
     (check,) = compensator_checks(out, "matrix_elevation")
     assert (check["with"], check["without"], check["cell"]) == ("thesis", "tuner",
                                                                 {"scenario": "apg10"})
-    s = [json.loads((out / "matrix_elevation" / "points" / f"{i:04d}" / "summary.json")
-                    .read_text())["axes"]["elevation"] for i in (0, 1, 2)]  # tuner, thesis, pid
+
+    def summary(part, i):
+        return json.loads((out / part / "points" / f"{i:04d}" / "summary.json").read_text())
+
+    s = [summary("matrix_elevation", i)["axes"]["elevation"] for i in (0, 1)]  # tuner, thesis
+    frozen, comp = summary("frozen_elevation", 0), summary("frozen_friction_elevation", 0)
     start = s[1]["friction_start_s"]
     assert 0 < start < 30  # the compensator starts in the first window
-    acc = [x["sliding"]["accuracy_mrad"] for x in s]
-    assert [len(a) for a in acc] == [3, 3, 3]  # windows at 0, 30 and 60 s
+    acc = [x["sliding"]["accuracy_mrad"] for x in (*s, frozen["axes"]["elevation"],
+                                                   comp["axes"]["elevation"])]
+    assert [len(a) for a in acc] == [3, 3, 3, 3]  # windows at 0, 30 and 60 s
+    # each replay is the same run up to its freeze 60 s after the start, and not after it
+    for replay, target, i in ((frozen, "elevation.freeze", 2),
+                              (comp, "elevation.friction_train", 3)):
+        (at,) = [e["time_s"] for e in replay["events"] if e["origin"] == "freeze"]
+        assert [e["target"] for e in replay["events"] if e["origin"] == "freeze"] == [target]
+        assert start + 59.9 <= at <= start + 60.0 and 60.0 < at < 90.0
+        assert acc[i][:2] == acc[1][:2] and acc[i][2] != acc[1][2]
+    assert acc[2][2] != acc[3][2]  # the tuner learns on in the second
     assert check["worst"] == pytest.approx(max(acc[1][k] / acc[0][k] - 1 for k in (1, 2)))
-    own = [acc[1][k] / acc[2][k] for k in (1, 2)]
-    # the window at 30 s is the last to end within 60 s of the start; both lie in the last 60 s
-    assert check["early"] == pytest.approx(own[0] / (sum(own) / 2) - 1)
-    ratio = [acc[1][k] / acc[0][k] for k in (1, 2)]
-    assert check["early_effect"] == pytest.approx(ratio[0] / (sum(ratio) / 2) - 1)
+    # both the windows at 30 and 60 s lie in the last 60 s
+    assert check["early"] == pytest.approx((acc[2][1] + acc[2][2]) / (acc[1][1] + acc[1][2]) - 1)
+    assert check["early_effect"] == pytest.approx(
+        (acc[3][1] + acc[3][2]) / (acc[1][1] + acc[1][2]) - 1)
     assert check["no_harm"] == (check["worst"] <= 0.02)
     assert check["converged"] == (check["early"] <= 0.1)
 
@@ -325,7 +334,7 @@ def test_the_checks_section_shows_both_convergence_readings():
                                                     row("apg40", 0.03, 0.02, 0.3)]))
     assert "| apg10 | -50 % | +40 % | +5 % |" in text.replace("−", "-")
     assert ("design_comp against design: do-no-harm missed in 1 of 2 cells; 60 s convergence "
-            "missed in 1 (the loop) and 1 (the effect) of 2.") in text
+            "missed in 1 (the loop) and 1 (the compensation) of 2.") in text
 
 
 def test_the_page_says_which_parts_ran_shorter_or_on_fewer_seeds():
