@@ -147,7 +147,10 @@ def frozen_sweep(matrix: Sweep, scope: str = "axis") -> Sweep:
                                variants={**matrix.variants, "controller": rows},
                                fixed={**matrix.fixed,
                                       "controller.freeze_after_friction_s": CONVERGE_S,
-                                      "controller.freeze_scope": scope})
+                                      "controller.freeze_scope": scope,
+                                      # the check reads the windows alone, which the summary
+                                      # takes at the full rate: 10 Hz records a tenth
+                                      "recording.every": 100})
 
 
 def claims_sweep(repeats: int = 1) -> Sweep:
