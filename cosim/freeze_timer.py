@@ -2,7 +2,8 @@
 
 ``[controller] freeze_after_friction_s = T`` adds this monitor: when an axis' compensator is
 first on and training (``friction_enabled`` and its ``friction_training`` signal: the summary's
-``friction_start_s``), it fires, at the last check before ``T`` s later (never after), either a
+``friction_start_s``, looked for at every period), it fires, at the last check (every 0.05 s)
+before ``T`` s later (never after), either a
 ``<axis>.freeze`` event (``freeze_scope = "axis"``, :data:`cosim.axis_params.FREEZE`: gains,
 model, compensation and design held) or ``<axis>.friction_train = false`` (``"friction"``: the
 compensation alone, with the guard's gain). A run so frozen holds what it had learned within
@@ -41,33 +42,43 @@ class FreezeTimer:
         self.every = 1
 
     def start(self, master) -> None:
-        self.every = max(1, int(round(self.check_s * master.rate_hz)))
-        self._period = self.every * master.h
+        self._check = max(1, int(round(self.check_s * master.rate_hz)))
+        self._period = self._check * master.h
+        self._h = master.h
         self._params = master.controller.params  # the options in force (events change them)
-        # per axis: the training signal's index, the last check before the start, frozen yet
+        # per axis: the training signal's index, its start, frozen yet, the last look and
+        # whether the compensator was on then
         self._axes = [{"axis": a, "ai": i, "train": master.signal_names[i].index(
-            "friction_training"), "start": None, "before": None, "done": False}
+            "friction_training"), "start": None, "done": False, "look": None, "on": False}
             for i, a in enumerate(master.axes)]
+        self.every = self._check
 
     def exchange(self, k: int, t: float, frame: np.ndarray, signals: np.ndarray) -> Sequence:
         out = []
         option, value, name = _EVENTS[self.scope]
+        waiting = False  # an axis whose compensator is on but has not trained yet
         for ax in self._axes:
             if ax["done"]:
                 continue
             if ax["start"] is None:
-                if (self._params[ax["axis"]].friction_enabled
-                        and signals[ax["ai"]][ax["train"]] > 0.5):
-                    # it started after the previous check: count from there (never late)
-                    ax["start"] = t - self._period if ax["before"] is None else ax["before"]
+                was_on, look = ax["on"], ax["look"]
+                ax["on"], ax["look"] = self._params[ax["axis"]].friction_enabled, t
+                if not ax["on"]:
+                    continue
+                if signals[ax["ai"]][ax["train"]] > 0.5:  # it trained in the last period
+                    # switched on since the last look (a hand-over's event): from that look
+                    ax["start"] = t - self._h if was_on or look is None else look
                 else:
-                    ax["before"] = t
+                    # the network trains only below its activation speed: look at every
+                    # period until it first does, not only at the checks
+                    waiting = True
                     continue
             if t + self._period > ax["start"] + self.after_s:  # the next check would be late
                 ax["done"] = True
                 out.append(Event(step=k, time_s=t, kind="controller",
                                  target=f"{ax['axis']}.{option}", value=value, name=name,
                                  axis=ax["axis"], option=option, origin="freeze"))
+        self.every = 1 if waiting else self._check
         return out
 
     def finish(self, result) -> None:
