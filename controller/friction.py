@@ -71,6 +71,7 @@ from .layout import (
     P_F_EST,
     P_F_ETA,
     P_F_GAIN,
+    P_F_GHOLD,
     P_F_GHP,
     P_F_GLEVEL,
     P_F_GSEED,
@@ -243,8 +244,8 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
     standard errors (from the fit's residual), clipped to [0, 1], and 0 while the full
     compensation disagrees in sign with the identified friction (the sum kept by
     :func:`guard_estimate`). The applied gain falls to it at once and rises towards it at most
-    ``friction_guard_slew`` per second; with ``friction_train`` off it holds (the compensation
-    is frozen whole). Nothing is applied until the identifier is ready; when
+    ``friction_guard_slew`` per second; with ``friction_guard_hold`` it stays where it is.
+    Nothing is applied until the identifier is ready; when
     the response loop runs away (``|y1|`` above the emulator's limit), the loop and the
     judgement start anew from gain 0.
 
@@ -318,7 +319,7 @@ def friction_guard(buf, off, p, sc, e, kpa, kia, kda):
         target = clip(ratio - p[P_F_GZ] * math.sqrt(var), 0.0, 1.0)
     if not sc[S_FGAGREE] > 0.0:  # the full compensation is not the identified friction
         target = 0.0
-    if p[P_F_TRAIN] > 0.5:  # without training the gain holds: the compensation is frozen
+    if p[P_F_GHOLD] < 0.5:  # held: the compensation is frozen whole
         g = min(target, g + p[P_F_GSLEW] * dt)
     if not math.isfinite(g):
         g = 0.0

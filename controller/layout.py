@@ -50,7 +50,8 @@ __all__ = [
     "P_F_VSCALE", "P_FF_ON", "P_FF_GAIN", "P_WMAX", "P_GUNIT", "P_DT", "P_F_CLIP", "P_I_FTERM",
     "P_I_LEAK", "P_T_RANGE", "P_I_ALG", "P_I_NMU", "P_I_RLAM", "P_I_RTRMAX",
     "P_F_GUARD", "P_F_GTAU", "P_F_GHP", "P_F_GSLEW", "P_F_GLEVEL", "P_F_GZ", "P_F_GSEED",
-    "P_F_GSPEED", "P_F_EST", "P_F_RTAU", "P_F_RPRE", "P_F_RP0", "P_F_RSTEP", "P_PF_ON",
+    "P_F_GSPEED", "P_F_EST", "P_F_RTAU", "P_F_RPRE", "P_F_RP0", "P_F_RSTEP", "P_F_GHOLD",
+    "P_PF_ON",
     "P_PF_B0", "P_PF_B1", "P_PF_B2", "P_PF_A1", "P_PF_A2",
     # state fields
     "F_SC", "F_TX", "F_TW1", "F_TB1", "F_TW2", "F_TB2", "F_TDW1", "F_TDB1", "F_TDW2", "F_TDB2",
@@ -103,7 +104,7 @@ PARAM_NAMES = (
     "pid_filter_enabled", "pid_filter_b0", "pid_filter_b1", "pid_filter_b2", "pid_filter_a1",
     "pid_filter_a2", "friction_guard_seed_speed",
     "friction_estimator", "friction_rls_tau_s", "friction_rls_presliding_rad", "friction_rls_p0",
-    "friction_rls_step_speed",
+    "friction_rls_step_speed", "friction_guard_hold",
 )
 (P_TMAX, P_SIGN, P_KP, P_KI, P_KD, P_UMIN, P_UMAX,
  P_UNB_ON, P_UNB_M, P_UNB_L,
@@ -119,7 +120,7 @@ PARAM_NAMES = (
  P_D_ON, P_D_MODEL, P_D_J, P_D_FC, P_D_N, P_D_LIM, P_FF_MODEL, P_F_GUARD, P_F_GTAU, P_F_GHP,
  P_F_GSLEW, P_F_GLEVEL, P_F_GZ, P_F_GSEED,
  P_PF_ON, P_PF_B0, P_PF_B1, P_PF_B2, P_PF_A1, P_PF_A2, P_F_GSPEED,
- P_F_EST, P_F_RTAU, P_F_RPRE, P_F_RP0, P_F_RSTEP) = range(len(PARAM_NAMES))
+ P_F_EST, P_F_RTAU, P_F_RPRE, P_F_RP0, P_F_RSTEP, P_F_GHOLD) = range(len(PARAM_NAMES))
 N_PARAMS = len(PARAM_NAMES)
 
 # ---- state fields (offset table columns) ------------------------------------------------------

@@ -44,7 +44,7 @@ OPTION_NAMES = (
     "tuner_threshold", "ident_eta", "friction_eta", "friction_gain", "sign_dydu",
     "tuner_kp_min", "tuner_kp_max", "tuner_ki_min", "tuner_ki_max", "tuner_kd_min",
     "tuner_kd_max", "pid_filter_enabled", "pid_filter_b0", "pid_filter_b1", "pid_filter_b2",
-    "pid_filter_a1", "pid_filter_a2",
+    "pid_filter_a1", "pid_filter_a2", "friction_guard_hold",
 )
 
 

@@ -160,10 +160,7 @@ class AxisParams:
 
     # --- neural friction compensator (section 3.3.2, Table 9) -------------------------------
     friction_enabled: bool = _f(True, "-", "apply the compensation (and allow its training)")
-    friction_train: bool = _f(
-        True, "-", "the compensation learns (back-propagation only below the activation speed; "
-        "the 'rls' curve); False holds it whole, the guard's gain too"
-    )
+    friction_train: bool = _f(True, "-", "back-propagation on (only below the activation speed)")
     friction_inputs: int = _f(15, "-", "taps of the relative-rate delay line (Table 9)")
     friction_hidden: int = _f(3, "-", "tanh neurons of the hidden layer (Table 9)")
     friction_eta: float = _f(0.003, "-", "learning rate eta of eq. 3.48 (Table 9)")
@@ -183,6 +180,10 @@ class AxisParams:
     friction_guard: bool = _f(
         False, "-", "apply the compensation through a gain judged on the identified model "
         "(off: the thesis' compensator, applied in full); assumes ident_algorithm 'rls'"
+    )
+    friction_guard_hold: bool = _f(
+        False, "-", "hold the guard's gain where it is (it neither rises nor falls): with "
+        "friction_train off, the compensation frozen whole (the freeze events)"
     )
     friction_guard_tau_s: float = _f(
         20.0, "s", "forgetting time of the guard's sums (how long an effect is judged over)"

@@ -15,9 +15,9 @@ from typing import Any
 from cosim.errors import ConfigError
 from cosim.validation import check_keys, check_like, did_you_mean, join_path, type_name
 
-__all__ = ["BLOCKS", "FREEZE", "FREEZE_GAINS", "PLANT_DEFAULTS", "PSEUDO_OPTIONS",
-           "controller_options", "axis_param_fields", "base_axis_params", "parse_axis_params",
-           "nest_axis_params", "check_controller_option", "axis_params"]
+__all__ = ["BLOCKS", "FREEZE", "FREEZE_FRICTION", "FREEZE_GAINS", "PLANT_DEFAULTS",
+           "PSEUDO_OPTIONS", "controller_options", "axis_param_fields", "base_axis_params",
+           "parse_axis_params", "nest_axis_params", "check_controller_option", "axis_params"]
 
 #: AxisParams field prefixes that become nested tables
 BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "dob",
@@ -25,12 +25,15 @@ BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "d
 #: pseudo-option of controller events: fix the PID gains at the tuner's current values (the
 #: thesis' "fixed PID parameters" of 6.2.1): pid_kp/ki/kd := current gains, tuner_enabled off
 FREEZE_GAINS = "freeze_gains"
+#: pseudo-option of controller events: fix the friction compensation where it is: its curve or
+#: network (friction_train off) and the guard's gain (friction_guard_hold on)
+FREEZE_FRICTION = "freeze_friction"
 #: pseudo-option of controller events: fix everything the axis learns at its current value:
 #: the gains (as FREEZE_GAINS), the identified model (ident_train off), the friction
-#: compensation (friction_train off: its curve or network and the guard's gain), and the loop
-#: designer hands nothing over from then on -- the frozen replay of the results page
+#: compensation (as FREEZE_FRICTION), and the loop designer hands nothing over from then on --
+#: the frozen replay of the results page
 FREEZE = "freeze"
-PSEUDO_OPTIONS = (FREEZE_GAINS, FREEZE)
+PSEUDO_OPTIONS = (FREEZE_GAINS, FREEZE_FRICTION, FREEZE)
 
 #: controller parameters that default to the plant's start values, per axis
 PLANT_DEFAULTS = {
@@ -118,7 +121,8 @@ def check_controller_option(axis: str, option: str, value: Any, path: str) -> An
                           f"{option!r}{did_you_mean(option, options)}")
     if option in PSEUDO_OPTIONS:
         if value is not True:
-            what = "the gains" if option == FREEZE_GAINS else "what the axis learns"
+            what = {FREEZE_GAINS: "the gains", FREEZE_FRICTION: "the compensation"}.get(
+                option, "what the axis learns")
             raise ConfigError(path, f"expected true (freeze {what}), found "
                               f"{type_name(value)}")
         return True

@@ -2,7 +2,8 @@
 
 Plant events set an input or tunable parameter (at once, or along a ramp over ``ramp_steps``
 periods); controller events change an option of one axis (``freeze_gains`` fixes the PID at
-the tuner's current gains, thesis 6.2.1; ``freeze`` fixes everything the axis learns); command
+the tuner's current gains, thesis 6.2.1; ``freeze_friction`` the compensation; ``freeze``
+everything the axis learns); command
 events move an axis' rate command to a new value through its rate limiter from that period on.
 The live page's changes are events too (``origin = "live"``), so a run replays from its
 resolved config and its events.
@@ -15,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.axis_params import FREEZE, FREEZE_GAINS
+from cosim.axis_params import FREEZE, FREEZE_FRICTION, FREEZE_GAINS
 from cosim.command import rate_limited
 
 __all__ = ["Event", "EventApplier"]
@@ -69,6 +70,8 @@ class EventApplier:
             self.set_command(self.axes.index(ev.axis), k, float(ev.value) * np.pi / 180.0)
         elif ev.option == FREEZE_GAINS:
             self.freeze_gains(ev.axis)
+        elif ev.option == FREEZE_FRICTION:
+            self.freeze_friction(ev.axis)
         elif ev.option == FREEZE:
             self.freeze(ev.axis)
         else:
@@ -92,12 +95,17 @@ class EventApplier:
             ctrl.set_option(axis, f"pid_{g}", float(sig[names.index(g)]))
         ctrl.set_option(axis, "tuner_enabled", False)
 
+    def freeze_friction(self, axis: str) -> None:
+        """Fix the friction compensation: its curve or network, and the guard's gain."""
+        self.controller.set_option(axis, "friction_train", False)
+        self.controller.set_option(axis, "friction_guard_hold", True)
+
     def freeze(self, axis: str) -> None:
         """Fix everything ``axis`` learns: the gains, the identified model, the friction
-        compensation (with the guard's gain); the loop designer hands nothing over after."""
+        compensation; the loop designer hands nothing over after."""
         self.freeze_gains(axis)
-        for option in ("ident_train", "friction_train"):
-            self.controller.set_option(axis, option, False)
+        self.controller.set_option(axis, "ident_train", False)
+        self.freeze_friction(axis)
         self.frozen.add(axis)
 
     def _value_of(self, name: str) -> float:

@@ -1,15 +1,15 @@
 """Freeze each axis a set time after its friction compensator starts.
 
-``[controller] freeze_after_friction_s = T`` adds this monitor: when an axis' compensator is
-first on and training (``friction_enabled`` and its ``friction_training`` signal: the summary's
-``friction_start_s``, looked for at every period), it fires, at the last check (every 0.05 s)
-before ``T`` s later (never after), either a
-``<axis>.freeze`` event (``freeze_scope = "axis"``, :data:`cosim.axis_params.FREEZE`: gains,
-model, compensation and design held) or ``<axis>.friction_train = false`` (``"friction"``: the
-compensation alone, with the guard's gain). A run so frozen holds what it had learned within
-``T`` s of the start. The results page's convergence check replays the matrix's compensated
-rows both ways (cosim.results.frozen_sweep); compensators start at different times in
-different runs, so no fixed freeze time would do.
+``[controller] freeze_after_friction_s = T`` adds this monitor. It looks at every period for an
+axis' compensator to be first on and training (``friction_enabled`` and its
+``friction_training`` signal: the summary's ``friction_start_s``). At the last check (every
+0.05 s) before ``T`` s later, never after, it fires a ``<axis>.freeze`` event
+(``freeze_scope = "axis"``, :data:`cosim.axis_params.FREEZE`: gains, model, compensation and
+design held) or ``<axis>.freeze_friction`` (``"friction"``: the compensation alone, its curve
+or network and the guard's gain). A run so frozen holds what it had learned within ``T`` s of
+the start. The results page's convergence check replays the matrix's compensated rows both
+ways (cosim.results.frozen_sweep); compensators start at different times in different runs,
+so no fixed freeze time would do.
 """
 
 from __future__ import annotations
@@ -18,13 +18,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from cosim.axis_params import FREEZE
+from cosim.axis_params import FREEZE, FREEZE_FRICTION
 from cosim.events import Event
 
 __all__ = ["FreezeTimer"]
 
 #: scope -> (option, value, event name)
-_EVENTS = {"axis": (FREEZE, True, "freeze"), "friction": ("friction_train", False,
+_EVENTS = {"axis": (FREEZE, True, "freeze"), "friction": (FREEZE_FRICTION, True,
                                                          "freeze friction")}
 
 

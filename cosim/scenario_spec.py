@@ -245,7 +245,7 @@ class Scenario:
     #: friction compensator starts (cosim.freeze_timer)
     freeze_after_friction_s: float | None = None
     #: ``[controller] freeze_scope``: "axis" (everything it learns) or "friction" (only the
-    #: compensation: friction_train off, which holds the guard's gain too)
+    #: compensation: the freeze_friction event)
     freeze_scope: str = "axis"
 
     @property

@@ -47,8 +47,8 @@ def test_switched_on_between_looks_it_counts_from_the_look_before():
     # curve); the timer looked at 1200 with it still off: it counts from there, not later
     (k, ev), = drive(FreezeTimer(1.0, scope="friction"), set(range(1230, 4000)),
                      enabled_from=1230)
-    assert (ev.target, ev.value, ev.option) == ("elevation.friction_train", False,
-                                               "friction_train")
+    assert (ev.target, ev.value, ev.option) == ("elevation.freeze_friction", True,
+                                               "freeze_friction")
     assert 1.2 + 1.0 - 0.05 - 1e-9 <= k * H <= 1.2 + 1.0 + 1e-12  # within 1 s of 1.23 s, from 1.2 s
 
 

@@ -233,7 +233,7 @@ def _windows_summary(accs, start=10.0, axis="elevation", frozen_at=None, scope="
                "accuracy_mrad": list(accs)}
     out = {"axes": {axis: {"friction_start_s": start, "sliding": sliding}}}
     if frozen_at is not None:  # the freeze timer's event
-        target = f"{axis}.freeze" if scope == "axis" else f"{axis}.friction_train"
+        target = f"{axis}.freeze" if scope == "axis" else f"{axis}.freeze_friction"
         out["events"] = [{"kind": "controller", "target": target, "time_s": frozen_at,
                           "origin": "freeze"}]
     return out
@@ -307,7 +307,7 @@ stop_time_s = 95.0
     assert [len(a) for a in acc] == [3, 3, 3, 3]  # windows at 0, 30 and 60 s
     # each replay is the same run up to its freeze 60 s after the start, and not after it
     for replay, target, i in ((frozen, "elevation.freeze", 2),
-                              (comp, "elevation.friction_train", 3)):
+                              (comp, "elevation.freeze_friction", 3)):
         (at,) = [e["time_s"] for e in replay["events"] if e["origin"] == "freeze"]
         assert [e["target"] for e in replay["events"] if e["origin"] == "freeze"] == [target]
         assert start + 59.9 <= at <= start + 60.0 and 60.0 < at < 90.0
