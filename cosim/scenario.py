@@ -28,6 +28,7 @@ from cosim.events import Event
 from cosim.frame import Wiring
 from cosim.interrupts import StopSignals
 from cosim.master import Master, MasterResult
+from cosim.monitors import with_monitors
 from cosim.plant import Plant, load_plant
 from cosim.recording import CONFIG_FILE, Recorder, clear_run, export_all, write_text_atomic
 from cosim.run_dir import select_columns
@@ -282,42 +283,10 @@ def make_controller(prep: Prepared):
                                           dt=sim.h, seed=sim.seed)
 
 
-def with_monitors(prep: Prepared, monitor=None):
-    """``monitor`` plus the model-based loop designer of the axes that ask for one and the
-    freeze timer (``[controller] freeze_after_friction_s``)."""
-    from cosim.loop_designer import MonitorGroup
-
-    sc = prep.scenario
-    extra = [_designer(prep)]
-    if sc.freeze_after_friction_s is not None:
-        from cosim.freeze_timer import FreezeTimer
-
-        extra.append(FreezeTimer(sc.freeze_after_friction_s, scope=sc.freeze_scope))
-    members = [m for m in (monitor, *extra) if m is not None]
-    return None if not members else members[0] if len(members) == 1 else MonitorGroup(*members)
-
-
-def _designer(prep: Prepared):
-    """The model-based loop designer of the axes that ask for one (None for none)."""
-    sc = prep.scenario
-    axes = {a.name: a.design for a in sc.axes if a.design is not None}
-    if not axes:
-        return None
-    from cosim.loop_designer import DesignSettings, LoopDesigner
-
-    for name in axes:
-        if not prep.params[name].ident_enabled:
-            raise ConfigError(f"controller.{name}.design.enabled", "the loop design needs the "
-                              "identifier's model: expected ident.enabled = true")
-    settings = {a: DesignSettings(**{k: tuple(v) if k == "kinds" else v for k, v in d.items()})
-                for a, d in axes.items()}
-    return LoopDesigner(settings, latency_s=sc.design_latency_s)
-
-
 def make_master(prep: Prepared, ctrl, monitor=None) -> Master:
     sc = prep.scenario
     sim = sc.simulation
-    monitor = with_monitors(prep, monitor)
+    monitor = with_monitors(prep.scenario, prep.params, monitor)
     return Master(prep.plant, ctrl, prep.wiring, prep.commands, rate_hz=sim.rate_hz,
                   start_time=sim.start_time_s, events=prep.events,
                   record_every=sc.recording.every, monitor=monitor,
