@@ -30,7 +30,8 @@ from cosim.sweep import SUMMARY_FILE, Sweep, Variant, load_sweep, run_sweep
 
 __all__ = [
     "EXAMPLES", "SWEEPS", "FROZEN_PARTS", "CLAIM_RUNS", "INDEX_FILE", "stats",
-    "group_stats", "best_by", "apply_best_pid", "frozen_sweep", "claims_sweep", "run_all",
+    "group_stats", "best_by", "apply_best_pid", "part_source", "frozen_sweep", "claims_sweep",
+    "run_all",
     "collect", "verdict_value", "verdict_effect",
     "estimate_levels", "settling_time", "friction_figures", "matrix_tables", "hull_rate_growth",
     "window_series", "compensator_check", "compensator_checks",
@@ -132,6 +133,17 @@ def apply_best_pid(matrix: Sweep, best: dict[str, dict]) -> None:
         gains = {k: v for k, v in best[name].items() if k != "mean"}
         for row in rows:
             row.when[("scenario", name)] = gains
+
+
+def part_source(part: str) -> str:
+    """Where a part of the page comes from, for its header."""
+    if part in SWEEPS:
+        return f"examples/{SWEEPS[part]}"
+    if part in FROZEN_PARTS:
+        matrix, scope = FROZEN_PARTS[part]
+        what = "frozen" if scope == "axis" else "compensation frozen"
+        return f"examples/{SWEEPS[matrix]}, {what} {CONVERGE_S:g} s after its start"
+    return "cosim/results.py, CLAIM_RUNS"
 
 
 def frozen_sweep(matrix: Sweep, scope: str = "axis") -> Sweep:

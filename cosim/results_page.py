@@ -9,7 +9,7 @@ import math
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from cosim.results import CONVERGE_S, FROZEN_PARTS, SWEEPS, best_by, group_stats
+from cosim.results import best_by, group_stats, part_source
 
 __all__ = ["Study", "STUDIES", "fmt", "cell_text", "md_table", "render", "write_page"]
 
@@ -105,11 +105,10 @@ def _checks_section(axis: str, checks: list[dict] | None) -> list[str]:
     out = [f"Compensator checks, {axis} (worst seed; `[metrics.sliding]`: 30 s windows slid "
            "by 5 s): *worst window* — the largest ratio of the row with the compensator to the "
            "same row without it, less 1, in any window after the compensator starts (do-no-harm: "
-           "at most +2 %); *by 60 s, loop* — the row frozen whole 60 s after that start "
-           f"(gains, model, compensation and design held; part `frozen_{axis}`) against the "
-           "row adapting on, over the windows in the last 60 s, less 1 (converged: within "
-           "+10 %; both runs see the same course); *compensation* — the same with only the "
-           f"compensation frozen (part `frozen_friction_{axis}`), the loop adapting on.", ""]
+           "at most +2 %); *by 60 s, loop* — the row frozen whole 60 s after that start (part "
+           f"`frozen_{axis}`) against the row adapting on, over the windows in the last 60 s, "
+           "less 1 (converged: within +10 %; both runs see the same course); *compensation* — "
+           f"the same with only the compensation frozen (part `frozen_friction_{axis}`).", ""]
     pairs = list(dict.fromkeys((c["with"], c["without"]) for c in checks))
     dims = list(checks[0]["cell"])
     by = {(tuple(c["cell"].values()), c["with"]): c for c in checks}
@@ -301,12 +300,7 @@ def _header(idx: dict) -> list[str]:
     rows = []
     for k, p in idx.items():
         stop = f"{p['stop_time_s']:g}" + (" (shortened)" if p.get("shortened") else "")
-        source = (f"examples/{SWEEPS[k]}" if k in SWEEPS else
-                  f"examples/{SWEEPS[FROZEN_PARTS[k][0]]}, "
-                  f"{'frozen' if FROZEN_PARTS[k][1] == 'axis' else 'compensation frozen'} "
-                  f"{CONVERGE_S:g} s after its start"
-                  if k in FROZEN_PARTS else "cosim/results.py, CLAIM_RUNS")
-        rows.append([k, f"`{source}`", f"{p['finished']}/{p['runs']}", stop, _seeds(p),
+        rows.append([k, f"`{part_source(k)}`", f"{p['finished']}/{p['runs']}", stop, _seeds(p),
                      f"{p['wall_s'] / 60:.1f} min", p["executor"]])
     total = sum(p["wall_s"] for p in idx.values())
     stops = ", ".join(f"{s:g} s" for s in sorted({p["stop_time_s"] for p in idx.values()}))
