@@ -31,8 +31,7 @@ from cosim.sweep import SUMMARY_FILE, Sweep, Variant, load_sweep, run_sweep
 __all__ = [
     "EXAMPLES", "SWEEPS", "FROZEN_PARTS", "CLAIM_RUNS", "INDEX_FILE", "stats",
     "group_stats", "best_by", "apply_best_pid", "part_source", "frozen_sweep", "claims_sweep",
-    "run_all",
-    "collect", "verdict_value", "verdict_effect",
+    "run_all", "collect", "verdict_value", "verdict_effect",
     "estimate_levels", "settling_time", "friction_figures", "matrix_tables", "hull_rate_growth",
     "window_series", "compensator_check", "compensator_checks",
 ]
