@@ -3,10 +3,9 @@
 Plant events set an input or tunable parameter (at once, or along a ramp over ``ramp_steps``
 periods); controller events change an option of one axis (``freeze_gains`` fixes the PID at
 the tuner's current gains, thesis 6.2.1; ``freeze_friction`` the compensation; ``freeze``
-everything the axis learns); command
-events move an axis' rate command to a new value through its rate limiter from that period on.
-The live page's changes are events too (``origin = "live"``), so a run replays from its
-resolved config and its events.
+everything the axis learns); command events move an axis' rate command to a new value through
+its rate limiter from that period on. The live page's changes are events too
+(``origin = "live"``), so a run replays from its resolved config and its events.
 """
 
 from __future__ import annotations

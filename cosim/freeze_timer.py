@@ -23,9 +23,8 @@ from cosim.events import Event
 
 __all__ = ["FreezeTimer"]
 
-#: scope -> (option, value, event name)
-_EVENTS = {"axis": (FREEZE, True, "freeze"), "friction": (FREEZE_FRICTION, True,
-                                                         "freeze friction")}
+#: scope -> (pseudo-option, event name); the event's value is True
+_EVENTS = {"axis": (FREEZE, "freeze"), "friction": (FREEZE_FRICTION, "freeze friction")}
 
 
 class FreezeTimer:
@@ -55,7 +54,7 @@ class FreezeTimer:
 
     def exchange(self, k: int, t: float, frame: np.ndarray, signals: np.ndarray) -> Sequence:
         out = []
-        option, value, name = _EVENTS[self.scope]
+        option, name = _EVENTS[self.scope]
         waiting = False  # an axis whose compensator is on but has not trained yet
         for ax in self._axes:
             if ax["done"]:
@@ -76,7 +75,7 @@ class FreezeTimer:
             if t + self._period > ax["start"] + self.after_s:  # the next check would be late
                 ax["done"] = True
                 out.append(Event(step=k, time_s=t, kind="controller",
-                                 target=f"{ax['axis']}.{option}", value=value, name=name,
+                                 target=f"{ax['axis']}.{option}", value=True, name=name,
                                  axis=ax["axis"], option=option, origin="freeze"))
         self.every = 1 if waiting else self._check
         return out

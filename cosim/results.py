@@ -444,10 +444,10 @@ def _frozen_early(own: list, frozen_s: dict | None, axis: str, start: float) -> 
     frozen = window_series(frozen_s, axis)
     at = [e["time_s"] for e in frozen_s.get("events") or []
           if e.get("origin") == "freeze" and str(e.get("target")).startswith(f"{axis}.")]
-    if (len(frozen) != len(own) or not at or at[0] > start + CONVERGE_S + 1e-9
-            or not _final(own) > 0):
+    final = _final(own) if own else math.nan
+    if len(frozen) != len(own) or not at or at[0] > start + CONVERGE_S + 1e-9 or not final > 0:
         return math.nan
-    return _final(frozen) / _final(own) - 1.0
+    return _final(frozen) / final - 1.0
 
 
 def compensator_checks(out: Path, part: str) -> list[dict] | None:

@@ -26,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run the parts first (else: only write the page from --out)")
     parser.add_argument("--only", nargs="+", metavar="PART", default=None,
                         help="run only these parts (pid_elevation, matrix_elevation, ..., "
-                        "frozen_elevation, frozen_traverse, claims)")
+                        "frozen_elevation, frozen_friction_elevation, ..., claims)")
     add_stop_time_argument(parser)
     parser.add_argument("--repeats", type=int, default=None, metavar="N",
                         help="seeds per point in every sweep (default: each file's)")
