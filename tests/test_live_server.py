@@ -10,6 +10,7 @@ import http.client
 import io
 import json
 import threading
+import time
 import tomllib
 from pathlib import Path
 
@@ -196,6 +197,41 @@ def test_stop_before_the_start_never_starts_the_plant(tmp_path):
     s = out["outcome"].summary
     assert s["status"] == "interrupted" and s["steps"] == 0
     assert s["interrupted_by"] == "stopped from the live page before the start"
+
+
+def test_a_page_open_before_the_run_attaches_gets_its_series(tmp_path):
+    """The run attaches between two of the server's ticks: a page that connected while the run
+    was being prepared must still get the meta that lists the series it can subscribe to."""
+    sc = config.load(EXAMPLE, QUIET, 60.0)
+    mon = LiveMonitor(sc, wait_start=True, stream=io.StringIO())  # serving, nothing attached
+    s, status, rest = probe.connect(mon.url)
+    out: dict = {}
+    try:
+        assert status == 101
+        buf = bytearray(rest)
+        metas = []
+        while not metas:
+            op, payload = probe.read_message(s, buf)
+            m = json.loads(payload) if op == 1 else {}
+            metas += [m] if m.get("type") == "meta" else []
+        assert metas[0]["ready"] is False  # opened before the attach
+        th = threading.Thread(target=lambda: out.setdefault(
+            "o", scenario.run(sc, tmp_path / "run", progress=False, monitor=mon)), daemon=True)
+        th.start()
+        t_end = time.monotonic() + 60  # the server's pings and states keep the socket busy
+        while not metas[-1]["ready"]:
+            assert time.monotonic() < t_end, "no meta of the attached run reached the page"
+            op, payload = probe.read_message(s, buf)
+            m = json.loads(payload) if op == 1 else {}
+            metas += [m] if m.get("type") == "meta" else []
+        assert "elevation" in json.dumps(metas[-1]["groups"])
+        _get(mon, "/api/change", {"X-Cosim-Token": mon.token}, "POST",
+             json.dumps({"type": "stop", "token": mon.token}).encode())
+        th.join(60)
+    finally:
+        s.close()
+        mon.close(0)
+    assert out["o"].summary["steps"] == 0
 
 
 @pytest.mark.slow

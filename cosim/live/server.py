@@ -88,6 +88,7 @@ class LiveServer:
         self._bode_at = 0.0
         self._bode_final = False
         self._ticks = 0
+        self._ready_told = False  # the pages have the meta of the attached run
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="bode")
         self._pool.submit(importlib.import_module, "cosim.analysis.linear")  # python-control
         args = {"server": self}
@@ -209,11 +210,13 @@ class LiveServer:
     # -- the tick -----------------------------------------------------------------------------
 
     def tick(self) -> None:
-        was_ready = self.source.ready
         applied = self.source.poll()
         self._ticks += 1
+        # the run attaches between ticks (or in poll): pages open before it get the new meta
+        tell = self.source.ready and not self._ready_told
+        self._ready_told = self.source.ready
         for c in list(self.clients):
-            if not was_ready and self.source.ready:
+            if tell:
                 c.pending["meta"] = {"type": "meta", **self.meta()}
             for ev in applied:
                 c.outbox.append({"type": "applied", **ev})
