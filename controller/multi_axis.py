@@ -116,7 +116,7 @@ class MultiAxisController:
             if p.ident_algorithm == "rls":
                 rls_init(st["i_p"], p.ident_order, p.ident_rls_p0, p.ident_rls_p0_high)
             if p.friction_estimator == "rls":
-                st["f_rp"][:: FRICTION_BASIS + 1] = p.friction_rls_p0
+                self.restart_friction_curve(a)
             sc = st["scalars"]
             sc[S_KP], sc[S_KI], sc[S_KD] = (p.tuner_kp_min, p.tuner_ki_min, p.tuner_kd_min) \
                 if p.tuner_enabled else (p.pid_kp, p.pid_ki, p.pid_kd)
@@ -253,6 +253,20 @@ class MultiAxisController:
                 self.gain_scale[i] = 1.0
             self._configure_supervisors()
             self._cancel_supervisor_checks(only_disabled=True)
+
+    def restart_friction_curve(self, axis: str | int) -> None:
+        """The 'rls' friction curve of one axis forgets how sure it is: its covariance back to
+        ``friction_rls_p0 I``, its weights kept as the new fit's prior (docs/controller.md,
+        reading 22). The network (``friction_estimator = "network"``) has nothing to restart."""
+        i = self._axis_index(axis)
+        a = self.axis_names[i]
+        p = self.params[a]
+        if p.friction_estimator != "rls":
+            raise ValueError(f"restart_friction_curve: axis {a!r} has friction_estimator "
+                             f"{p.friction_estimator!r}; only the 'rls' curve has a covariance")
+        rp = self.state[a]["f_rp"]
+        rp[:] = 0.0
+        rp[:: FRICTION_BASIS + 1] = p.friction_rls_p0
 
     def reset(self) -> None:
         """Back to the state right after construction (same seed, same initial weights)."""

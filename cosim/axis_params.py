@@ -15,9 +15,10 @@ from typing import Any
 from cosim.errors import ConfigError
 from cosim.validation import check_keys, check_like, did_you_mean, join_path, type_name
 
-__all__ = ["BLOCKS", "FREEZE", "FREEZE_FRICTION", "FREEZE_GAINS", "PLANT_DEFAULTS",
-           "PSEUDO_OPTIONS", "controller_options", "axis_param_fields", "base_axis_params",
-           "parse_axis_params", "nest_axis_params", "check_controller_option", "axis_params"]
+__all__ = ["BLOCKS", "FREEZE", "FREEZE_FRICTION", "FREEZE_GAINS", "FRICTION_RESTART",
+           "PLANT_DEFAULTS", "PSEUDO_OPTIONS", "controller_options", "axis_param_fields",
+           "base_axis_params", "parse_axis_params", "nest_axis_params", "check_controller_option",
+           "axis_params"]
 
 #: AxisParams field prefixes that become nested tables
 BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "dob",
@@ -33,7 +34,11 @@ FREEZE_FRICTION = "freeze_friction"
 #: compensation (as FREEZE_FRICTION), and the loop designer hands nothing over from then on --
 #: the frozen replay of the results page
 FREEZE = "freeze"
-PSEUDO_OPTIONS = (FREEZE_GAINS, FREEZE_FRICTION, FREEZE)
+#: pseudo-option of controller events: the 'rls' friction curve forgets how sure it is (its
+#: covariance back to friction_rls_p0 I, its weights kept), so that it fits the loop in force
+#: and not the one before (the design's first hand-over, docs/controller.md reading 22)
+FRICTION_RESTART = "friction_restart"
+PSEUDO_OPTIONS = (FREEZE_GAINS, FREEZE_FRICTION, FREEZE, FRICTION_RESTART)
 
 #: controller parameters that default to the plant's start values, per axis
 PLANT_DEFAULTS = {
@@ -121,10 +126,10 @@ def check_controller_option(axis: str, option: str, value: Any, path: str) -> An
                           f"{option!r}{did_you_mean(option, options)}")
     if option in PSEUDO_OPTIONS:
         if value is not True:
-            what = {FREEZE_GAINS: "the gains", FREEZE_FRICTION: "the compensation"}.get(
-                option, "what the axis learns")
-            raise ConfigError(path, f"expected true (freeze {what}), found "
-                              f"{type_name(value)}")
+            what = {FREEZE_GAINS: "freeze the gains", FREEZE_FRICTION: "freeze the compensation",
+                    FRICTION_RESTART: "restart the friction curve"}.get(
+                option, "freeze what the axis learns")
+            raise ConfigError(path, f"expected true ({what}), found {type_name(value)}")
         return True
     return check_like(value, getattr(base_axis_params(axis), option), path)
 

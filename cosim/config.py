@@ -25,7 +25,9 @@ from typing import Any
 
 from cosim.axis_params import (
     FREEZE_GAINS,
+    FRICTION_RESTART,
     PSEUDO_OPTIONS,
+    base_axis_params,
     check_controller_option,
     controller_options,
     parse_axis_params,
@@ -242,13 +244,17 @@ _DESIGN_BOUNDS = {"rate_hz": (0.0, True, 100.0), "gm_min_db": (0.0, False, 40.0)
                   "judge_s": (0.0, False, 600.0)}
 
 
+#: ``[controller.<axis>.design]`` switches (cosim.loop_designer.DesignSettings)
+_DESIGN_SWITCHES = ("friction_on_handover", "friction_restart_on_handover")
+
+
 def _design(table: Any, path: str) -> dict | None:
     """The model-based loop design of one axis (docs/analysis.md), or None when it is off."""
     if table is None:
         return None
     if not isinstance(table, dict):
         raise ConfigError(path, f"expected a table, found {type_name(table)}")
-    check_keys(table, ["enabled", "kinds", "filters", "tuner_ranges", "friction_on_handover",
+    check_keys(table, ["enabled", "kinds", "filters", "tuner_ranges", *_DESIGN_SWITCHES,
                        *_DESIGN_BOUNDS], path)
     if not get_bool(table, "enabled", path, False):
         return None
@@ -271,8 +277,9 @@ def _design(table: Any, path: str) -> dict | None:
                 raise ConfigError(f"{path}.{key}", f"expected a{size} array of {allowed[0]!r} "
                                   f"and/or {allowed[1]!r}, found {what}")
             out[key] = list(v)
-    if "friction_on_handover" in table:
-        out["friction_on_handover"] = get_bool(table, "friction_on_handover", path, False)
+    for key in _DESIGN_SWITCHES:
+        if key in table:
+            out[key] = get_bool(table, key, path, False)
     if "tuner_ranges" in table:
         out["tuner_ranges"] = get_str(table, "tuner_ranges", path, choices=TUNER_RANGES)
     return out
@@ -375,6 +382,21 @@ def _events(cfg: dict, axes: list[str]) -> list[EventSpec]:
         out.append(EventSpec(time_s, "controller", target, v, p, name, axis=axis,
                              option=option))
     return out
+
+
+def _check_restarts(axes: list[AxisSpec], events: list[EventSpec]) -> None:
+    """A friction restart (the design's switch or an event) needs the 'rls' curve: the
+    network has no covariance to restart."""
+    wants = [(f"{a.path}.design.friction_restart_on_handover", a.name) for a in axes
+             if a.design and a.design.get("friction_restart_on_handover")]
+    wants += [(f"{e.path}.controller", e.axis) for e in events if e.option == FRICTION_RESTART]
+    for path, axis in wants:
+        spec = next(a for a in axes if a.name == axis)
+        found = spec.overrides.get("friction_estimator",
+                                   base_axis_params(axis).friction_estimator)
+        if found != "rls":
+            raise ConfigError(path, f"expected controller.{axis}.friction.estimator = 'rls' "
+                              f"(only its curve has a covariance to restart), found {found!r}")
 
 
 def _recording(cfg: dict) -> RecordingSpec:
@@ -492,6 +514,7 @@ def validate(cfg: dict, base_dir: str | Path | None = None, source: Source | Non
     names = [a.name for a in axes]
     plant = _plant(cfg, axes, base)
     events = _events(cfg, names)
+    _check_restarts(axes, events)
     if times["freeze_gains_at_s"] is not None:
         for axis in names:
             events.append(EventSpec(times["freeze_gains_at_s"], "controller",

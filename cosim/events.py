@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.axis_params import FREEZE, FREEZE_FRICTION, FREEZE_GAINS
+from cosim.axis_params import FREEZE, FREEZE_FRICTION, FREEZE_GAINS, FRICTION_RESTART
 from cosim.command import rate_limited
 
 __all__ = ["Event", "EventApplier"]
@@ -73,6 +73,8 @@ class EventApplier:
             self.freeze_friction(ev.axis)
         elif ev.option == FREEZE:
             self.freeze(ev.axis)
+        elif ev.option == FRICTION_RESTART:
+            self.controller.restart_friction_curve(ev.axis)
         else:
             self.controller.set_option(ev.axis, ev.option, ev.value)
         ev.fired_at_s = self.t0 + k * self.h

@@ -14,9 +14,11 @@ keeps each minimum below its maximum) and ``tuner_enabled = True``, and the tune
 them. With ``filters`` the section on the PID output follows (``pid_filter_enabled = False``,
 the five coefficients, then ``pid_filter_enabled``). With ``supervisor_enabled`` the
 controller's gain supervisor still scales the handed-over gains. With ``friction_on_handover``
-the first hand-over ends with ``friction_enabled = True``. With ``judge_s`` a redesign is handed
-over only when it is predicted better on the rate error the loop in force had over the last
-``judge_s`` (sampled at each check, :func:`cosim.loop_design.predicted_ratio`).
+the first hand-over ends with ``friction_enabled = True``; with ``friction_restart_on_handover``
+it carries a ``friction_restart`` (the 'rls' curve's covariance back to its start). With
+``judge_s`` a redesign is handed over only when it is predicted better on the rate error the
+loop in force had over the last ``judge_s`` (sampled at each check,
+:func:`cosim.loop_design.predicted_ratio`).
 
 :class:`MonitorGroup` forwards the protocol to several monitors (the live page and the
 designer), each at its own ``every``.
@@ -33,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cosim.analysis.linear import arx_tf, dc_gain
+from cosim.axis_params import FRICTION_RESTART
 from cosim.events import Event
 from cosim.loop_design import Design, Uncertainty, design_pid, predicted_ratio
 from cosim.loop_filter import IDENTITY
@@ -77,6 +80,9 @@ class DesignSettings:
     # switch the friction compensator on with the first hand-over: it then starts on the loop
     # it will work with, not on the soft one before (docs/controller.md, reading 17)
     friction_on_handover: bool = False
+    # the 'rls' friction curve restarts its covariance at the first hand-over: it then fits
+    # the design's loop, not what it learned in the soft one (docs/controller.md, reading 22)
+    friction_restart_on_handover: bool = False
     # judge a redesign on the loop's rate error over this long before handing it over (0: off):
     # only a design predicted better there is (cosim.loop_design.predicted_ratio)
     judge_s: float = 0.0
@@ -270,6 +276,8 @@ class LoopDesigner:
             fp = d.filter.params()
             opts += [("pid_filter_enabled", False)] + [(c, fp[c]) for c in _FILTER_COEFFS]
             opts.append(("pid_filter_enabled", fp["pid_filter_enabled"]))
+        if s.friction_restart_on_handover and cur is None:  # the first hand-over
+            opts.append((FRICTION_RESTART, True))
         if s.friction_on_handover and not ax["friction_on"]:
             ax["friction_on"] = True
             opts.append(("friction_enabled", True))

@@ -215,6 +215,23 @@ def test_a_freeze_event_takes_only_true(tmp_path, capsys):
     assert "found false" in err or "found bool" in err
 
 
+@pytest.mark.parametrize(("text", "where"), [
+    ("[controller.elevation.design]\nenabled = true\nfriction_restart_on_handover = true\n",
+     "controller.elevation.design.friction_restart_on_handover"),
+    ('[[events]]\ntime_s = 1.0\ncontroller = "elevation.friction_restart"\nvalue = true\n',
+     "events[0].controller")])
+def test_a_friction_restart_needs_the_rls_curve(tmp_path, capsys, text, where):
+    cfg = _write(tmp_path, BASE + text)
+    code = main(["validate", str(cfg)])
+    err = capsys.readouterr().err
+    assert code == 2 and where in err and "friction.estimator = 'rls'" in err
+    assert "found 'network'" in err
+    ok = _write(tmp_path, BASE + '[controller.elevation.friction]\nestimator = "rls"\n' + text)
+    sc = config.load(ok)
+    assert sc.axis("elevation").design in (None, {"friction_restart_on_handover": True})
+    assert [e.option for e in sc.events] in ([], ["friction_restart"])
+
+
 def test_toml_round_trip():
     import tomllib
 

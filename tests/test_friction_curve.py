@@ -14,6 +14,7 @@ thesis' network.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -177,6 +178,44 @@ def test_built_in_plant_run_draws_the_curve_at_the_plants_level(tmp_path):
     plant = np.mean(np.abs(ft[np.abs(rel) > 2.0 * DEG])) / 10000.0  # the plant's torque_max_nm
     assert np.all(np.abs(np.abs(level) - plant) < 0.05 * plant), (level, plant)
     assert level[0] * level[1] < 0  # it opposes the motion on both sides
+
+
+def test_a_restart_forgets_how_sure_the_curve_is_and_keeps_what_it_learned():
+    c, _, _, _ = run(seconds=10.0)
+    st, p = c.state["elevation"], c.params["elevation"]
+    nb = st["f_rw"].size
+    w, rp = st["f_rw"].copy(), st["f_rp"].reshape(nb, nb)
+    start = p.friction_rls_p0 * np.eye(nb)
+    assert not np.allclose(rp, start)  # learning had shrunk it
+    c.restart_friction_curve("elevation")
+    assert np.array_equal(st["f_rw"], w) and np.array_equal(rp, start)
+    net = MultiAxisController({"elevation": AxisParams.elevation()}, dt=DT, seed=0)
+    with pytest.raises(ValueError, match="only the 'rls' curve"):
+        net.restart_friction_curve("elevation")
+
+
+def test_a_restart_event_makes_the_curve_learn_faster_in_a_run(tmp_path):
+    """The restart as a config event on the built-in plant: fired at its time, and the curve,
+    sure of itself by 15 s, moves more in the second after it than in the second before
+    (measured: 11 x; without the event 0.5 x); by 20 s it is at the plant's sliding level
+    again (measured: within 0.6 %)."""
+    run = _built_in_run(tmp_path, "controller.elevation.ident.rls_p0_high=1.0",
+                        "recording.plots=false", 'events=[{time_s = 15.0, controller = '
+                        '"elevation.friction_restart", value = true}]')
+    (ev,) = [e for e in run.summary["events"] if e["target"] == "elevation.friction_restart"]
+    assert ev["time_s"] == 15.0
+    t = run.time
+    w = np.stack([run.signals[f"elevation.friction_w{j}"] for j in range(10)], axis=1)
+
+    def moved(t0):
+        i0, i1 = np.searchsorted(t, [t0, t0 + 1.0])
+        return float(np.abs(np.diff(w[i0:i1], axis=0)).sum())
+
+    assert moved(15.0) > 3.0 * moved(14.0), (moved(14.0), moved(15.0))
+    level = curve_at(AxisParams.elevation(friction_estimator="rls"), w[-1], [2.0 * DEG])
+    rel, ft = run.signals["plant.rel_rate_el"], run.signals["plant.friction_torque_el"]
+    plant = np.mean(np.abs(ft[np.abs(rel) > 2.0 * DEG])) / 10000.0
+    assert abs(abs(level[0]) - plant) < 0.05 * plant, (level, plant)
 
 
 def test_curve_does_not_learn_on_a_model_without_the_inputs_lasting_effect(tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import io
 import json
 
@@ -88,6 +89,8 @@ def test_malformed_messages_are_refused(text, needle):
     ({"target": "elevation.sign_dydu", "value": 0.5}, "sign_dydu"),
     ({"target": "elevation.tuner_etaa", "value": 0.1}, "tuner_eta"),
     ({"target": "traverse.pid_kp", "value": 1.0}, "axis"),
+    ({"target": "elevation.friction_restart", "value": True}, "found 'network'"),
+    ({"target": "elevation.friction_restart", "value": 1}, "expected true"),
     ({"target": "elevation.pid_kp"}, "missing")])
 def test_wrong_writes_are_refused(msg, needle):
     with pytest.raises(RequestError, match=needle):
@@ -105,6 +108,10 @@ def test_good_writes_become_changes():
     with pytest.raises(RequestError, match="number"):
         check_change({"type": "command", "axis": "elevation", "value": "up"}, ["elevation"],
                      _params())
+    rls = {"elevation": dataclasses.replace(_params()["elevation"], friction_estimator="rls")}
+    r = check_change({"type": "set", "target": "elevation.friction_restart", "value": True},
+                     ["elevation"], rls)
+    assert r.change["option"] == "friction_restart" and r.change["value"] is True
 
 
 def test_handoff_ring_mailbox_and_acks():

@@ -563,15 +563,19 @@ def test_designer_hands_over_tuner_ranges_and_filter_in_design_mode():
     assert not p.pid_filter_enabled
 
 
-def test_designer_switches_the_friction_compensator_on_with_its_first_hand_over():
+@pytest.mark.parametrize(("switch", "option"), [("friction_on_handover", "friction_enabled"),
+                                                ("friction_restart_on_handover",
+                                                 "friction_restart")])
+def test_designer_acts_on_the_friction_compensator_with_its_first_hand_over_only(switch, option):
     m = FakeMaster()
     des = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",),
-                                                    friction_on_handover=True)},
+                                                    **{switch: True})},
                        latency_s=0.0)
     des.start(m)
     des.exchange(0, 0.0, np.zeros(3), m.sig)
     first = list(des.exchange(50, 0.05, np.zeros(3), m.sig))
-    assert [e.option for e in first][-1] == "friction_enabled" and first[-1].value is True
+    assert [e.option for e in first][-1] == option and first[-1].value is True
+    assert first[-1].target == f"elevation.{option}" and "pid_kp" in [e.option for e in first]
     # a model twice as stiff: a new design is handed over, the compensator is not switched again
     sig = m.sig.copy()
     sig[0, 4] *= 2.0
@@ -582,14 +586,13 @@ def test_designer_switches_the_friction_compensator_on_with_its_first_hand_over(
             break
         time.sleep(0.01)
     assert got and "pid_kp" in [e.option for e in got]
-    assert "friction_enabled" not in [e.option for e in got]
+    assert option not in [e.option for e in got]
     # off (the default): no hand-over touches the compensator
     plain = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",))},
                          latency_s=0.0)
     plain.start(m)
     plain.exchange(0, 0.0, np.zeros(3), m.sig)
-    assert "friction_enabled" not in [e.option for e in plain.exchange(50, 0.05, np.zeros(3),
-                                                                       m.sig)]
+    assert option not in [e.option for e in plain.exchange(50, 0.05, np.zeros(3), m.sig)]
 
 
 @pytest.mark.parametrize(("cur", "new"), [((1.0, 0.002, 0.0), (5.0, 0.02, 0.0)),
@@ -673,6 +676,8 @@ def test_design_keys_are_bounded(tmp_path):
                         ("filters = ['comb']", "filters"),
                         ("ki_corner_min_hz = 1000.0", "ki_corner_min_hz"),
                         ("friction_on_handover = 1", "friction_on_handover"),
+                        ("friction_restart_on_handover = 'yes'",
+                         "friction_restart_on_handover"),
                         ("judge_s = -1.0", "judge_s")):
         f = tmp_path / "s.toml"
         f.write_text(base + line + "\n")
