@@ -290,7 +290,7 @@ MATRIX_NOTE = ("Accuracy over the last quarter (mrad, eq. 3.26), mean ± sample 
                "best fixed PID in Table 7's ranges, *tuner* 5.1.1, *thesis* 5.1.2 (tuner + "
                "identifier + emulator + the thesis' compensator), *thesis_guard* it with the "
                "guarded compensator, *design* the model-based design, *design_comp* it with the "
-               "guarded friction curve fitted by RLS (docs/controller.md, readings 17, 18), "
+               "guarded friction curve fitted by RLS (docs/controller.md, readings 17, 18, 22), "
                "*dob* the fixed PID with the disturbance observer. *best vs thesis* / *best vs "
                "PID*: the best row's change against those two.")
 
