@@ -18,7 +18,7 @@ from cosim.validation import check_keys, check_like, did_you_mean, join_path, ty
 __all__ = ["BLOCKS", "FREEZE", "FREEZE_FRICTION", "FREEZE_GAINS", "FRICTION_RESTART",
            "PLANT_DEFAULTS", "PSEUDO_OPTIONS", "controller_options", "axis_param_fields",
            "base_axis_params", "parse_axis_params", "nest_axis_params", "check_controller_option",
-           "axis_params"]
+           "axis_params", "restart_refusal"]
 
 #: AxisParams field prefixes that become nested tables
 BLOCKS = ("pid", "unbalance", "tuner", "ident", "emulator", "friction", "ff", "dob",
@@ -39,6 +39,15 @@ FREEZE = "freeze"
 #: and not the one before (the design's first hand-over, docs/controller.md reading 22)
 FRICTION_RESTART = "friction_restart"
 PSEUDO_OPTIONS = (FREEZE_GAINS, FREEZE_FRICTION, FREEZE, FRICTION_RESTART)
+
+
+def restart_refusal(estimator: str) -> str | None:
+    """Why a friction restart cannot apply to an axis with this ``friction_estimator``, or
+    None (the config's check and the live page's)."""
+    if estimator == "rls":
+        return None
+    return (f"expected friction.estimator = 'rls' (only its curve has a covariance to "
+            f"restart), found {estimator!r}")
 
 #: controller parameters that default to the plant's start values, per axis
 PLANT_DEFAULTS = {

@@ -31,6 +31,7 @@ from cosim.axis_params import (
     check_controller_option,
     controller_options,
     parse_axis_params,
+    restart_refusal,
 )
 from cosim.errors import ConfigError
 from cosim.scenario_spec import (
@@ -392,11 +393,10 @@ def _check_restarts(axes: list[AxisSpec], events: list[EventSpec]) -> None:
     wants += [(f"{e.path}.controller", e.axis) for e in events if e.option == FRICTION_RESTART]
     for path, axis in wants:
         spec = next(a for a in axes if a.name == axis)
-        found = spec.overrides.get("friction_estimator",
-                                   base_axis_params(axis).friction_estimator)
-        if found != "rls":
-            raise ConfigError(path, f"expected controller.{axis}.friction.estimator = 'rls' "
-                              f"(only its curve has a covariance to restart), found {found!r}")
+        why = restart_refusal(spec.overrides.get("friction_estimator",
+                                                 base_axis_params(axis).friction_estimator))
+        if why:
+            raise ConfigError(path, why)
 
 
 def _recording(cfg: dict) -> RecordingSpec:

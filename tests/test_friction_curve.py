@@ -164,6 +164,12 @@ def _built_in_run(tmp_path, *extra):
     return load_run(tmp_path)
 
 
+def _plant_level(run) -> float:
+    """The built-in plant's friction while sliding above 2 deg/s, in input units."""
+    rel, ft = run.signals["plant.rel_rate_el"], run.signals["plant.friction_torque_el"]
+    return np.mean(np.abs(ft[np.abs(rel) > 2.0 * DEG])) / 10000.0  # the plant's torque_max_nm
+
+
 def test_built_in_plant_run_draws_the_curve_at_the_plants_level(tmp_path):
     """20 s on the built-in plant (the thesis' example: APG 10 km/h, Coulomb 10 %, the tuner),
     the RLS identifier with the matrix' ridge towards a first-order model: the recording has
@@ -174,8 +180,7 @@ def test_built_in_plant_run_draws_the_curve_at_the_plants_level(tmp_path):
     w = [run.signals[f"elevation.friction_w{j}"][-1] for j in range(10)]
     p = AxisParams.elevation(friction_estimator="rls")
     level = curve_at(p, w, [2.0 * DEG, -2.0 * DEG])
-    rel, ft = run.signals["plant.rel_rate_el"], run.signals["plant.friction_torque_el"]
-    plant = np.mean(np.abs(ft[np.abs(rel) > 2.0 * DEG])) / 10000.0  # the plant's torque_max_nm
+    plant = _plant_level(run)
     assert np.all(np.abs(np.abs(level) - plant) < 0.05 * plant), (level, plant)
     assert level[0] * level[1] < 0  # it opposes the motion on both sides
 
@@ -213,8 +218,7 @@ def test_a_restart_event_makes_the_curve_learn_faster_in_a_run(tmp_path):
 
     assert moved(15.0) > 3.0 * moved(14.0), (moved(14.0), moved(15.0))
     level = curve_at(AxisParams.elevation(friction_estimator="rls"), w[-1], [2.0 * DEG])
-    rel, ft = run.signals["plant.rel_rate_el"], run.signals["plant.friction_torque_el"]
-    plant = np.mean(np.abs(ft[np.abs(rel) > 2.0 * DEG])) / 10000.0
+    plant = _plant_level(run)
     assert abs(abs(level[0]) - plant) < 0.05 * plant, (level, plant)
 
 

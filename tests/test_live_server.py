@@ -209,21 +209,23 @@ def test_a_page_open_before_the_run_attaches_gets_its_series(tmp_path):
     try:
         assert status == 101
         buf = bytearray(rest)
-        metas = []
-        while not metas:
-            op, payload = probe.read_message(s, buf)
-            m = json.loads(payload) if op == 1 else {}
-            metas += [m] if m.get("type") == "meta" else []
+        t_end = time.monotonic() + 60  # the server's pings and states keep the socket busy
+
+        def next_meta() -> dict:
+            while True:
+                assert time.monotonic() < t_end, "no meta of the attached run reached the page"
+                op, payload = probe.read_message(s, buf)
+                m = json.loads(payload) if op == 1 else {}
+                if m.get("type") == "meta":
+                    return m
+
+        metas = [next_meta()]
         assert metas[0]["ready"] is False  # opened before the attach
         th = threading.Thread(target=lambda: out.setdefault(
             "o", scenario.run(sc, tmp_path / "run", progress=False, monitor=mon)), daemon=True)
         th.start()
-        t_end = time.monotonic() + 60  # the server's pings and states keep the socket busy
         while not metas[-1]["ready"]:
-            assert time.monotonic() < t_end, "no meta of the attached run reached the page"
-            op, payload = probe.read_message(s, buf)
-            m = json.loads(payload) if op == 1 else {}
-            metas += [m] if m.get("type") == "meta" else []
+            metas.append(next_meta())
         assert "elevation" in json.dumps(metas[-1]["groups"])
         _get(mon, "/api/change", {"X-Cosim-Token": mon.token}, "POST",
              json.dumps({"type": "stop", "token": mon.token}).encode())

@@ -143,11 +143,9 @@ def check_change(msg: dict, axes: list[str], params: dict) -> Request:
         value = axis_params.check_controller_option(axis, option, msg["value"], path)
         if option in {f.name for f in dataclasses.fields(params[axis])}:
             dataclasses.replace(params[axis], **{option: value})
-        elif (option == axis_params.FRICTION_RESTART
-              and params[axis].friction_estimator != "rls"):
-            raise RequestError("expected an axis with friction_estimator 'rls' (only its curve "
-                               "has a covariance to restart), found "
-                               f"{params[axis].friction_estimator!r}", path)
+        elif option == axis_params.FRICTION_RESTART and (
+                why := axis_params.restart_refusal(params[axis].friction_estimator)):
+            raise RequestError(why, path)
     except ConfigError as exc:
         raise RequestError(exc.message, exc.path) from None
     except (ValueError, TypeError) as exc:
