@@ -216,6 +216,10 @@ def _controller(cfg: dict) -> tuple[list[AxisSpec], list[AxisSpec], dict[str, An
     times = {k: get_number(t, k, "controller", minimum=0) if k in t else None for k in TIMES}
     times["freeze_scope"] = get_str(t, "freeze_scope", "controller", "axis",
                                     choices=FREEZE_SCOPES)
+    if "freeze_scope" in t and times["freeze_after_friction_s"] is None:
+        # a scope without its time freezes nothing: say so rather than run unfrozen
+        raise ConfigError("controller.freeze_scope", "has no effect without "
+                          "controller.freeze_after_friction_s: set the time, or remove the scope")
     on, off = [], []
     for axis in AXES:
         if axis not in t:

@@ -200,6 +200,11 @@ def test_freeze_after_friction_is_a_time_of_the_controller_table(tmp_path, capsy
     assert main(["validate", str(wrong)]) == 2
     err = capsys.readouterr().err
     assert "controller.freeze_scope" in err and "friction" in err and "gains" in err
+    # a valid scope without its time would freeze nothing
+    alone = _write(tmp_path, BASE + '[controller]\nfreeze_scope = "friction"\n')
+    assert main(["validate", str(alone)]) == 2
+    err = capsys.readouterr().err
+    assert "controller.freeze_scope" in err and "freeze_after_friction_s" in err
     bad = _write(tmp_path, BASE + "[controller]\nfreeze_after_friction_s = -1.0\n")
     assert main(["validate", str(bad)]) == 2
     err = capsys.readouterr().err
