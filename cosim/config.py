@@ -246,7 +246,7 @@ _DESIGN_BOUNDS = {"rate_hz": (0.0, True, 100.0), "gm_min_db": (0.0, False, 40.0)
                   "n_grid": (2, False, 41), "n_omega": (50, False, 5000),
                   "tuner_box": (0.0, True, 0.9), "max_hf_gain": (0.0, True, 1e9),
                   "filter_min_gain_db": (0.0, False, 60.0), "ki_corner_min_hz": (0.0, False, 100.0),
-                  "judge_s": (0.0, False, 600.0)}
+                  "judge_s": (0.0, False, 600.0), "hold_models": (0, False, 100)}
 
 
 #: ``[controller.<axis>.design]`` switches (cosim.loop_designer.DesignSettings)

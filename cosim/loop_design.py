@@ -100,7 +100,8 @@ class LoopFigures:
 
     ``hf_gain`` is the controller's gain at Nyquist ``|C(-1) F(-1)|`` (what white gyro noise
     sees where ``S`` is about 1), ``w_gc`` python-control's gain crossover (rad/s), ``gains``
-    the PID gains of a corner of the tuner's box (None: the designed gains).
+    the PID gains of a corner of the tuner's box (None: the designed gains), ``model`` which
+    model (0: the design's own, ``i``: the ``i``-th of its ``also``).
     """
 
     stable: bool
@@ -113,6 +114,7 @@ class LoopFigures:
     hf_gain: float = math.nan
     w_gc: float = math.nan
     gains: tuple[float, float, float] | None = None
+    model: int = 0
 
     def meets(self, gm_min_db: float, pm_min_deg: float, ms_max: float) -> bool:
         return bool(self.stable and self.gm_db >= gm_min_db and self.pm_deg >= pm_min_deg
@@ -198,35 +200,39 @@ class _Problem:
     output is in series with the plant: the problem is the same on ``F G``.
     """
 
-    def __init__(self, model, dt, unc, band_hz, n_omega, spec, filt=IDENTITY, box=0.0):
-        num, den, mdt = _tf_nd(model)
-        if abs(mdt - dt) > 1e-12 * dt:
-            raise ValueError(f"design_pid: model sample time {mdt} differs from dt {dt}")
-        if filt.kind != "none":
-            num, den = np.polymul(num, filt.b), np.polymul(den, filt.a)
+    def __init__(self, model, dt, unc, band_hz, n_omega, spec, filt=IDENTITY, box=0.0,
+                 also=()):
         self.dt, self.spec, self.filt, self.box = dt, spec, filt, box
         self.ki_corner_w = 2.0 * math.pi * spec.get("ki_corner_min_hz", 0.0)
         w_nyq = math.pi / dt
         w = np.logspace(math.log10(w_nyq * 1e-5), math.log10(w_nyq), n_omega)
         self.w = np.append(w[:-1], w_nyq)  # Nyquist exactly (L real there)
         wb = 2 * math.pi * np.logspace(math.log10(band_hz[0]), math.log10(band_hz[1]), 24)
-        G = control.tf(num, den, dt)
-        g_w = np.asarray(control.frequency_response(G, self.w).complex).ravel()
-        g_b = np.asarray(control.frequency_response(G, wb).complex).ravel()
         zi, zbi = np.exp(-1j * self.w * dt), np.exp(-1j * wb * dt)
         # C's basis on both grids: Kp, Ki, Kd terms
         self.cw = np.stack([np.ones_like(zi), 1.0 / (1.0 - zi), 1.0 - zi])
-        self.cb = np.stack([np.ones_like(zbi), 1.0 / (1.0 - zbi), 1.0 - zbi]) * g_b
         self.corners = []  # (G(w) of the corner, characteristic polynomial basis)
         dc = np.array([1.0, -1.0, 0.0])
         basis = (np.array([1.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0]),
                  np.array([1.0, -2.0, 1.0]))
-        for g, d in unc.corners():
-            dd = np.append(den, np.zeros(d))
-            polys = [np.polymul(dc, dd)] + [np.polymul(bb, num * g) for bb in basis]
-            n = max(len(q) for q in polys)
-            P = np.stack([np.pad(q, (n - len(q), 0)) for q in polys])
-            self.corners.append((g * g_w * zi ** d, P))
+        # the objective on the model; the constraints on every corner of it and of ``also``
+        for i, m in enumerate((model, *also)):
+            num, den, mdt = _tf_nd(m)
+            if abs(mdt - dt) > 1e-12 * dt:
+                raise ValueError(f"design_pid: model sample time {mdt} differs from dt {dt}")
+            if filt.kind != "none":
+                num, den = np.polymul(num, filt.b), np.polymul(den, filt.a)
+            G = control.tf(num, den, dt)
+            g_w = np.asarray(control.frequency_response(G, self.w).complex).ravel()
+            if i == 0:
+                g_b = np.asarray(control.frequency_response(G, wb).complex).ravel()
+                self.cb = np.stack([np.ones_like(zbi), 1.0 / (1.0 - zbi), 1.0 - zbi]) * g_b
+            for g, d in unc.corners():
+                dd = np.append(den, np.zeros(d))
+                polys = [np.polymul(dc, dd)] + [np.polymul(bb, num * g) for bb in basis]
+                n = max(len(q) for q in polys)
+                P = np.stack([np.pad(q, (n - len(q), 0)) for q in polys])
+                self.corners.append((g * g_w * zi ** d, P))
         self.n = 0
 
     def objective(self, gains) -> float:
@@ -440,7 +446,7 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
                bounds: dict | None = None, n_grid: int = 13, n_omega: int = 400,
                kd_min_gain_db: float = 0.5, start=None, max_hf_gain: float = math.inf,
                filters: tuple[str, ...] = (), filter_min_gain_db: float = 0.5,
-               tuner_box: float = 0.0, ki_corner_min_hz: float = 0.0) -> Design:
+               tuner_box: float = 0.0, ki_corner_min_hz: float = 0.0, also=()) -> Design:
     """Design the incremental PID (eq. 3.1) for ``model`` with robust margins.
 
     Parameters
@@ -485,6 +491,9 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
         Floor on the integral action: the PI's corner ``Ki / (Kp dt)`` at or above this
         frequency, or a tenth of the nominal loop's bandwidth where that is lower (0: none; the
         designer's default is 2 Hz).
+    also : sequence of control.TransferFunction
+        More models (same ``dt``) on whose every corner the constraints must hold as well; the
+        objective stays on ``model`` (the designer's earlier hand-overs' models, ``hold_models``).
 
     Returns
     -------
@@ -512,7 +521,7 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
             "tuner_box": float(tuner_box), "ki_corner_min_hz": float(ki_corner_min_hz)}
 
     def solve(filt):
-        prob = _Problem(model, dt, unc, band_hz, n_omega, spec, filt, tuner_box)
+        prob = _Problem(model, dt, unc, band_hz, n_omega, spec, filt, tuner_box, also)
         s0 = start
         if isinstance(start, Design):  # its gains fit only a loop with the same filter kind
             s0 = start.gains if start.filter.kind == filt.kind else None
@@ -548,10 +557,12 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
             lo, hi = (prob.box, hi) if prob.violation(g) == 0.0 else (lo, prob.box)
         box = lo
     figs = []
-    for i, gc in enumerate(_box_corners(g, box)):
-        for cg, cd in unc.corners():
-            figs.append(loop_figures(model, gc, dt, gain=cg, extra_delay=cd, filt=filt))
-            figs[-1].gains = tuple(gc) if i else None
+    for j, m in enumerate((model, *also)):
+        for i, gc in enumerate(_box_corners(g, box)):
+            for cg, cd in unc.corners():
+                figs.append(loop_figures(m, gc, dt, gain=cg, extra_delay=cd, filt=filt))
+                figs[-1].gains = tuple(gc) if i else None
+                figs[-1].model = j
 
     def slack(x: LoopFigures) -> float:
         if not x.stable:
@@ -569,7 +580,8 @@ def design_pid(model, dt: float, *, gm_min_db: float = 6.0, pm_min_deg: float = 
         reason = (f"the integral's corner is {10 ** deficit:.3g}x below its floor "
                   f"({ki_corner_min_hz:g} Hz)")
     elif not met:
-        reason = (f"no gains meet the constraints on every corner; closest: gain "
+        reason = (f"no gains meet the constraints on every corner; closest: "
+                  f"{f'earlier model {worst.model}, ' if worst.model else ''}gain "
                   f"x{worst.gain:g}, +{worst.extra_delay} sample(s)"
                   f"{'' if worst.gains is None else ', box corner'}: stable={worst.stable}, "
                   f"GM {worst.gm_db:.2f} dB, PM {worst.pm_deg:.1f} deg, Ms {worst.ms:.2f}, "

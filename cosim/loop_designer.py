@@ -18,7 +18,8 @@ the first hand-over ends with ``friction_enabled = True``; with ``friction_resta
 it carries a ``friction_restart`` (the 'rls' curve's covariance back to its start). With
 ``judge_s`` a redesign is handed over only when it is predicted better on the rate error the
 loop in force had over the last ``judge_s`` (sampled at each check,
-:func:`cosim.loop_design.predicted_ratio`).
+:func:`cosim.loop_design.predicted_ratio`). With ``hold_models`` a redesign meets its
+constraints on the models of the last ``hold_models`` hand-overs as well.
 
 :class:`MonitorGroup` forwards the protocol to several monitors (the live page and the
 designer), each at its own ``every``.
@@ -86,6 +87,11 @@ class DesignSettings:
     # judge a redesign on the loop's rate error over this long before handing it over (0: off):
     # only a design predicted better there is (cosim.loop_design.predicted_ratio)
     judge_s: float = 0.0
+    # a redesign must also meet its constraints on the models of the last this many
+    # hand-overs (0: off): on a plant that sticks and slides, the model drifts with the share
+    # of sticking, and the loop keeps its margins on the models it was handed over on
+    # (docs/controller.md, reading 23)
+    hold_models: int = 0
 
     def __post_init__(self):
         for name in ("kinds", "filters"):  # a config's arrays arrive as lists
@@ -159,7 +165,7 @@ class LoopDesigner:
                 "ranges": {g: (getattr(p, f"tuner_{g}_min"), getattr(p, f"tuner_{g}_max"))
                            for g in _GAINS},
                 "period": max(1, int(round(1.0 / (s.rate_hz * master.h)))), "next": 0,
-                "current": None, "last": None})
+                "current": None, "last": None, "held": deque(maxlen=s.hold_models)})
         self._queue: list[dict] = []
         self._frozen = master.applier.frozen  # axes frozen by a ``freeze`` event
 
@@ -183,7 +189,7 @@ class LoopDesigner:
                 if row[ax["ready"]] > 0.5:  # the newest model replaces a waiting one
                     self._queue = [q for q in self._queue if q["ax"] is not ax]
                     self._queue.append({"ax": ax, "t": t, "a": row[ax["ia"]].copy(),
-                                        "b": row[ax["ib"]].copy(),
+                                        "b": row[ax["ib"]].copy(), "also": tuple(ax["held"]),
                                         "gains": row[ax["gains"]] * ax["unit"],
                                         "err": np.array(ax["hist"] or ())})
         if self._queue and (self._thread is None or not self._thread.is_alive()):
@@ -220,7 +226,8 @@ class LoopDesigner:
                                max_hf_gain=s.max_hf_gain, filters=s.filters,
                                filter_min_gain_db=s.filter_min_gain_db,
                                tuner_box=s.tuner_box if s.tuner_ranges == "design" else 0.0,
-                               ki_corner_min_hz=s.ki_corner_min_hz)
+                               ki_corner_min_hz=s.ki_corner_min_hz, also=job["also"])
+                job["G"] = G
             if d is not None and d.met and s.judge_s > 0 and ax["current"] is not None:
                 # a redesign (not the first design) on the error of the loop in force
                 job["ratio"] = r = predicted_ratio(
@@ -260,6 +267,8 @@ class LoopDesigner:
             self.skipped.append((t, a, "no meaningful change"))
             return []
         ax["current"] = new
+        if s.hold_models:
+            ax["held"].append(job["G"])
         ax["filter"] = d.filter if s.filters else IDENTITY
         opts: list[tuple[str, float | bool]] = []
         if s.tuner_ranges == "design":

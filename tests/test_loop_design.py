@@ -595,6 +595,50 @@ def test_designer_acts_on_the_friction_compensator_with_its_first_hand_over_only
     assert option not in [e.option for e in plain.exchange(50, 0.05, np.zeros(3), m.sig)]
 
 
+def test_design_meets_its_margins_on_the_models_it_must_also_hold():
+    G, soft = rate_plant(), 0.4 * rate_plant()  # the same axis, its model's gain fallen
+    alone = design_pid(soft, DT, kinds=("PI",))
+    held = design_pid(soft, DT, kinds=("PI",), also=(G,))
+    assert alone.met and held.met, (alone.reason, held.reason)
+    # on the model alone the design stiffens as the gain falls; holding G keeps it within
+    # G's margins, checked on every corner of both models by python-control
+    assert alone.kp > 1.8 * held.kp
+    for m in (soft, G):
+        for g, dly in Uncertainty().corners():
+            assert_meets(g * m * Z1 ** dly if dly else g * m, held.gains)
+    assert {x.model for x in held.corners} == {0, 1}
+    stable, gm, _, ms = figures(1.3 * G, alone.gains)  # what holding G prevents
+    assert not stable or gm < 6.0 or ms > 2.0
+    # a model no gains can hold together with the design's own: not met, and it says which
+    bad = design_pid(soft, DT, kinds=("PI",), also=(-1.0 * G,), n_grid=5)  # the wrong sign
+    assert not bad.met and "earlier model 1" in bad.reason
+
+
+def test_designer_holds_the_models_of_its_hand_overs():
+    def redesign(hold):
+        m = FakeMaster()
+        des = LoopDesigner({"elevation": DesignSettings(rate_hz=1.0, kinds=("PI",),
+                                                        hold_models=hold)}, latency_s=0.0)
+        des.start(m)
+        des.exchange(0, 0.0, np.zeros(3), m.sig)
+        first = list(des.exchange(50, 0.05, np.zeros(3), m.sig))
+        kp0 = des.designs[-1][2].kp
+        sig = m.sig.copy()
+        sig[0, 4] *= 0.4  # the model's input gain falls: a stiffer loop looks possible
+        for k in range(1000, 1300, 50):
+            des.exchange(k, k * DT, np.zeros(3), sig)
+        assert first and len(des.designs) >= 2
+        return m, kp0, des.designs[-1][2]
+
+    m, kp0, free = redesign(0)
+    assert free.kp > 1.8 * kp0
+    m, kp0, held = redesign(1)
+    assert held.met and held.kp < 1.2 * kp0
+    G = arx_tf(m.sig[0, 4:6], m.sig[0, 6:], DT, delay=1, gain=0.05)  # the first hand-over's
+    for g, dly in Uncertainty().corners():
+        assert_meets(g * G * Z1 ** dly if dly else g * G, held.gains)
+
+
 @pytest.mark.parametrize(("cur", "new"), [((1.0, 0.002, 0.0), (5.0, 0.02, 0.0)),
                                           ((5.0, 0.02, 0.0), (1.0, 0.002, 0.0)),
                                           ((3.0, 0.01, 0.0), (3.0, 0.001, 2.0))])
@@ -678,7 +722,8 @@ def test_design_keys_are_bounded(tmp_path):
                         ("friction_on_handover = 1", "friction_on_handover"),
                         ("friction_restart_on_handover = 'yes'",
                          "friction_restart_on_handover"),
-                        ("judge_s = -1.0", "judge_s")):
+                        ("judge_s = -1.0", "judge_s"), ("hold_models = -1", "hold_models"),
+                        ("hold_models = 1.5", "hold_models")):
         f = tmp_path / "s.toml"
         f.write_text(base + line + "\n")
         with pytest.raises(ConfigError) as exc:
