@@ -267,8 +267,7 @@ class LoopDesigner:
             self.skipped.append((t, a, "no meaningful change"))
             return []
         ax["current"] = new
-        if s.hold_models:
-            ax["held"].append(job["G"])
+        ax["held"].append(job["G"])  # keeps the last hold_models (none when 0)
         ax["filter"] = d.filter if s.filters else IDENTITY
         opts: list[tuple[str, float | bool]] = []
         if s.tuner_ranges == "design":
